@@ -1,0 +1,1 @@
+"""mixteam agents."""
