@@ -1,0 +1,143 @@
+"""The key-expression scheme: the only place that builds key strings.
+
+Every key of a team lives under ``mixteam/<team>/``. Member names and team
+names are single chunks (no ``/``, ``*``, ``$``, ``?`` or ``#``), so that a key
+never matches more than its author meant.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+ROOT = "mixteam"
+_CHUNK = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+def check_name(name: str, what: str = "name") -> str:
+    """Return ``name`` if it is a valid single key chunk, else raise ValueError."""
+    if not isinstance(name, str) or not _CHUNK.match(name):
+        raise ValueError(
+            f"invalid {what} {name!r}: use letters, digits, '_', '-' or '.' only"
+        )
+    return name
+
+
+@dataclass(frozen=True)
+class TeamKeys:
+    """All key expressions of one team."""
+
+    team: str
+
+    def __post_init__(self) -> None:
+        check_name(self.team, "team name")
+
+    @property
+    def prefix(self) -> str:
+        return f"{ROOT}/{self.team}"
+
+    # --- member-scoped keys -------------------------------------------------
+    def action(self, member: str) -> str:
+        """Actions a member takes (Table II, dispatch acknowledgements)."""
+        return f"{self.prefix}/action/{check_name(member, 'member name')}"
+
+    def command(self, member: str) -> str:
+        """What the planner asks of a member (commands, dispatch, rejections)."""
+        return f"{self.prefix}/command/{check_name(member, 'member name')}"
+
+    def skill(self, member: str) -> str:
+        """Embodiment requests served by the world for a simulated member."""
+        return f"{self.prefix}/skill/{check_name(member, 'member name')}"
+
+    def alive(self, member: str) -> str:
+        """Liveliness token of a member."""
+        return f"{self.prefix}/alive/{check_name(member, 'member name')}"
+
+    def fault(self, member: str) -> str:
+        """Fault injections addressed to a member."""
+        return f"{self.prefix}/fault/{check_name(member, 'member name')}"
+
+    def tick_ack(self, member: str) -> str:
+        """A member's acknowledgement of a lockstep tick."""
+        return f"{self.prefix}/clock/ack/{check_name(member, 'member name')}"
+
+    # --- team-wide keys -----------------------------------------------------
+    @property
+    def board(self) -> str:
+        return f"{self.prefix}/board"
+
+    @property
+    def schedule(self) -> str:
+        return f"{self.prefix}/schedule"
+
+    @property
+    def belief(self) -> str:
+        return f"{self.prefix}/belief"
+
+    @property
+    def world_state(self) -> str:
+        return f"{self.prefix}/world/state"
+
+    @property
+    def world_event(self) -> str:
+        return f"{self.prefix}/world/event"
+
+    @property
+    def clock(self) -> str:
+        return f"{self.prefix}/clock/tick"
+
+    @property
+    def session(self) -> str:
+        """Session control: the end of a session and its figures."""
+        return f"{self.prefix}/session"
+
+    @property
+    def estop(self) -> str:
+        return f"{self.prefix}/estop"
+
+    # --- wildcards ----------------------------------------------------------
+    @property
+    def everything(self) -> str:
+        return f"{self.prefix}/**"
+
+    @property
+    def all_actions(self) -> str:
+        return f"{self.prefix}/action/*"
+
+    @property
+    def all_alive(self) -> str:
+        return f"{self.prefix}/alive/*"
+
+    @property
+    def all_tick_acks(self) -> str:
+        return f"{self.prefix}/clock/ack/*"
+
+    def member_of(self, key: str) -> str | None:
+        """The member chunk of a member-scoped key (``.../action/<member>``), else None."""
+        parts = str(key).split("/")
+        if len(parts) >= 4 and parts[0] == ROOT and parts[1] == self.team:
+            if parts[2] in ("action", "command", "skill", "alive", "fault"):
+                return parts[3]
+            if parts[2:4] == ["clock", "ack"] and len(parts) == 5:
+                return parts[4]
+        return None
+
+
+# Who publishes and who listens on each key: the protocol document is written from this.
+KEY_TABLE: list[tuple[str, str, str, str]] = [
+    ("action/<member>", "the member (human proxy, tablet, robot agent)",
+     "planner, recorder", "Table II actions (H1-H6, R1-R6) and dispatch acknowledgements (AckStart, AckFinish)"),
+    ("command/<member>", "planner", "that member, recorder",
+     "Commands (the robot's next action), Dispatch (start a subtask within a window), Rejection of an action"),
+    ("board", "planner (the only writer)", "every member, recorder", "TaskBoard: the Fig. 6 state of every subtask and who is busy with what"),
+    ("schedule", "planner", "members, recorder", "Schedule: every subtask's member, start and finish"),
+    ("belief", "planner", "recorder, dashboards", "Belief over following preference and error-proneness"),
+    ("world/state", "world", "members, recorder", "poses and sim state"),
+    ("world/event", "world", "planner, members, recorder", "physical facts: block picked/placed, light, zone checks"),
+    ("skill/<member>", "robot agent (query)", "world (queryable)", "embodiment requests: navigate, pick, place, return"),
+    ("clock/tick", "world, or the launcher before a world exists", "every peer", "Tick: simulation time"),
+    ("clock/ack/<member>", "each simulated member", "clock owner", "TickAck: the member has done all its work for a tick (lockstep)"),
+    ("session", "any peer that decides the session is over", "launcher, recorder", "SessionEnd: the outcome and the scenario's figures"),
+    ("fault/<member>", "launcher (fault plan), experimenter", "that member", "Fault: an injected failure"),
+    ("estop", "experimenter, safety monitor", "every member", "EmergencyStop"),
+    ("alive/<member>", "each member (liveliness token)", "launcher, planner, recorder", "the member is up; its DELETE means it is gone"),
+]

@@ -1,0 +1,177 @@
+"""Every message mixteam puts on the wire, and the envelope that carries it.
+
+A body is one of the tagged Structs below (its tag is the ``kind`` field);
+the envelope adds schema version, team, sender, sequence number and simulation
+time. The schema is what ``mixteam protocol schema`` writes out.
+"""
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import msgspec
+
+from .actions import (
+    AssignTask, CancelAssignment, PerformAssigned, RejectAssignment, ReturnBlock, Role, SelectTask, TeamAction,
+)
+from .subtask import TaskBoard
+
+SCHEMA_VERSION = 1
+
+Name = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9_.\-]+$", min_length=1, max_length=64)]
+Seconds = Annotated[float, msgspec.Meta(ge=0.0)]
+Share = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
+SubtaskRef = Annotated[int, msgspec.Meta(ge=0)] | Annotated[str, msgspec.Meta(min_length=1, max_length=64)]
+
+
+class _Body(msgspec.Struct, frozen=True, tag_field="kind", kw_only=True):
+    pass
+
+
+# --- planner to members ----------------------------------------------------
+class Command(_Body, frozen=True, tag="command"):
+    """The planner asks a member (the robot) to carry out its next Table II action."""
+
+    member: Name
+    action: TeamAction
+
+
+class Rejection(_Body, frozen=True, tag="rejection"):
+    """An action, or any message, was refused; nothing changed. ``reason`` says why."""
+
+    of_sender: str
+    of_seq: int
+    of_kind: str
+    reason: str
+
+
+class Dispatch(_Body, frozen=True, tag="dispatch"):
+    """IV.F of 003: the planner tells a member to start a subtask within a start window."""
+
+    member: Name
+    subtask: SubtaskRef
+    earliest_start: Seconds
+    latest_start: Seconds
+    expected_finish: Seconds | None = None
+
+
+# --- members to planner ------------------------------------------------------
+class AckStart(_Body, frozen=True, tag="ack_start"):
+    """A member has started a subtask (dispatched, or a physical Table II action)."""
+
+    member: Name
+    subtask: SubtaskRef
+
+
+class AckFinish(_Body, frozen=True, tag="ack_finish"):
+    """A member has finished a subtask; ``ok`` is false if it gave up or failed."""
+
+    member: Name
+    subtask: SubtaskRef
+    ok: bool = True
+    detail: str = ""
+
+
+# --- what the planner publishes ------------------------------------------------
+class ScheduledSubtask(msgspec.Struct, frozen=True):
+    subtask: SubtaskRef
+    member: Name
+    start: Seconds
+    finish: Seconds
+    label: str = ""
+
+
+class Schedule(_Body, frozen=True, tag="schedule"):
+    """The current schedule: every subtask with its member, start and finish."""
+
+    entries: tuple[ScheduledSubtask, ...]
+    makespan: Seconds
+    proven_optimal: bool = False
+    solve_ms: Seconds = 0.0
+
+
+class Belief(_Body, frozen=True, tag="belief"):
+    """The planner's belief over alpha_f (following preference) and alpha_e (error-proneness) on W."""
+
+    grid: tuple[Share, ...]
+    following: tuple[Share, ...]
+    error: tuple[Share, ...]
+    mean_following: Share
+    mean_error: Share
+
+
+# --- time --------------------------------------------------------------------
+ClockMode = Literal["realtime", "fast", "lockstep"]
+
+
+class Tick(_Body, frozen=True, tag="tick"):
+    """Simulation time advanced to ``time``; in lockstep every simulated member acknowledges it."""
+
+    tick: Annotated[int, msgspec.Meta(ge=0)]
+    time: Seconds
+    dt: Annotated[float, msgspec.Meta(gt=0.0)]
+    mode: ClockMode
+
+
+class TickAck(_Body, frozen=True, tag="tick_ack"):
+    """The member has done all its work for ``tick``."""
+
+    tick: Annotated[int, msgspec.Meta(ge=0)]
+
+
+# --- session control -------------------------------------------------------------
+class SessionEnd(_Body, frozen=True, tag="session_end"):
+    """The session is over; ``figures`` are the scenario's own results (makespan, ...)."""
+
+    reason: str
+    figures: dict[str, float] = {}
+
+
+class Fault(_Body, frozen=True, tag="fault"):
+    """An injected failure for a member (the fault plan of a team file)."""
+
+    member: Name
+    fault: Literal["fail_task", "stall", "kill"]
+    detail: str = ""
+
+
+class EmergencyStop(_Body, frozen=True, tag="estop"):
+    engaged: bool
+    reason: str = ""
+
+
+class Probe(_Body, frozen=True, tag="probe"):
+    """A timing probe (the protocol benchmark): echoed back unchanged."""
+
+    n: Annotated[int, msgspec.Meta(ge=0)]
+    action: TeamAction
+
+
+Body = (
+    SelectTask | AssignTask | ReturnBlock | PerformAssigned | CancelAssignment | RejectAssignment
+    | TaskBoard | Command | Rejection | Dispatch | AckStart | AckFinish | Schedule | Belief
+    | Tick | TickAck | SessionEnd | Fault | EmergencyStop | Probe
+)
+BODY_TYPES: tuple[type, ...] = Body.__args__  # type: ignore[attr-defined]
+KINDS: dict[str, type] = {msgspec.inspect.type_info(t).tag: t for t in BODY_TYPES}
+
+
+class Envelope(msgspec.Struct, frozen=True):
+    """One message on the wire: MessagePack of this Struct."""
+
+    v: Literal[1]  # SCHEMA_VERSION
+    team: Name
+    sender: Name
+    seq: Annotated[int, msgspec.Meta(ge=0)]
+    time: Seconds
+    body: Body
+
+    @property
+    def kind(self) -> str:
+        return type(self.body).__struct_config__.tag  # type: ignore[return-value]
+
+
+__all__ = [
+    "SCHEMA_VERSION", "Envelope", "Body", "BODY_TYPES", "KINDS", "Command", "Rejection", "Dispatch",
+    "AckStart", "AckFinish", "ScheduledSubtask", "Schedule", "Belief", "Tick", "TickAck", "SessionEnd",
+    "Fault", "EmergencyStop", "Probe", "TaskBoard", "TeamAction", "Role", "ClockMode",
+]
