@@ -103,19 +103,33 @@ class Belief(_Body, frozen=True, tag="belief"):
 ClockMode = Literal["realtime", "fast", "lockstep"]
 
 
+class Sent(msgspec.Struct, frozen=True, array_like=True):
+    """One message a member published during a tick: [sender, key, seq]."""
+
+    sender: str
+    key: str
+    seq: Annotated[int, msgspec.Meta(ge=0)]
+
+
 class Tick(_Body, frozen=True, tag="tick"):
-    """Simulation time advanced to ``time``; in lockstep every simulated member acknowledges it."""
+    """Simulation time advanced to ``time``; in lockstep every simulated member acknowledges it.
+
+    ``expect`` lists what the members published during the previous tick: a member
+    acts on this tick only once it holds every one of those on keys it listens to,
+    so no transport reordering can change a lockstep run."""
 
     tick: Annotated[int, msgspec.Meta(ge=0)]
     time: Seconds
     dt: Annotated[float, msgspec.Meta(gt=0.0)]
     mode: ClockMode
+    expect: tuple[Sent, ...] = ()
 
 
 class TickAck(_Body, frozen=True, tag="tick_ack"):
-    """The member has done all its work for ``tick``."""
+    """The member has done all its work for ``tick``; ``sent`` is what it published meanwhile."""
 
     tick: Annotated[int, msgspec.Meta(ge=0)]
+    sent: tuple[Sent, ...] = ()
 
 
 # --- session control -------------------------------------------------------------
@@ -173,5 +187,5 @@ class Envelope(msgspec.Struct, frozen=True):
 __all__ = [
     "SCHEMA_VERSION", "Envelope", "Body", "BODY_TYPES", "KINDS", "Command", "Rejection", "Dispatch",
     "AckStart", "AckFinish", "ScheduledSubtask", "Schedule", "Belief", "Tick", "TickAck", "SessionEnd",
-    "Fault", "EmergencyStop", "Probe", "TaskBoard", "TeamAction", "Role", "ClockMode",
+    "Fault", "EmergencyStop", "Probe", "Sent", "TaskBoard", "TeamAction", "Role", "ClockMode",
 ]

@@ -1,0 +1,119 @@
+"""The ``mixteam`` command."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+def main() -> None:
+    """mixteam: mixed human-robot teams, each member its own process and Zenoh peer.
+
+    Run a team session from a team file, replay a recording, write the protocol's
+    schema, or run a benchmark. Every command explains its options with --help.
+    """
+
+
+@main.command()
+@click.argument("teamfile", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--seed", type=int, default=None, help="Seed for every peer (default: the team file's seed).")
+@click.option("--clock", "clock_mode", type=click.Choice(["realtime", "fast", "lockstep"]), default=None,
+              help="realtime: wall-clock pace; fast: --speed times real time; lockstep: each tick waits for "
+                   "every simulated member (reproducible from the seed). Default: the team file's.")
+@click.option("--speed", type=float, default=None, help="Simulated seconds per wall second in fast mode.")
+@click.option("--max-time", type=float, default=None, help="End the session after this many simulated seconds.")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Run folder for session.sqlite, summary.json and one log per peer "
+                   "(default: runs/<team>-<date>-<time>).")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def run(teamfile: Path, seed, clock_mode, speed, max_time, out, quiet) -> None:
+    """Run a team session: every peer of TEAMFILE as its own process.
+
+    Waits until every member's liveliness token is up, runs the clock until a peer
+    ends the session (or --max-time), stops every process it started and writes
+    DIR/session.sqlite and DIR/summary.json. Exits 1 if a peer failed to start or
+    died, 3 if the session hit its time limit.
+    """
+    import time
+
+    import msgspec
+
+    from .launcher import LaunchError, Launcher
+    from .teamfile import TeamFileError, load_team
+
+    try:
+        team = load_team(teamfile)
+        clock = team.clock
+        changes = {k: v for k, v in (("mode", clock_mode), ("speed", speed), ("max_time", max_time)) if v is not None}
+        clock = msgspec.structs.replace(clock, **changes) if changes else clock
+        out = out or Path("runs") / f"{team.team}-{time.strftime('%Y%m%d-%H%M%S')}"
+        result = Launcher(team, out, seed=seed, clock=clock, progress=not quiet).run()
+    except (TeamFileError, LaunchError, ValueError) as e:
+        raise click.ClickException(str(e)) from None
+    click.echo(f"run folder: {out}")
+    sys.exit(result.exit_code)
+
+
+@main.command()
+@click.argument("rundir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("--speed", type=float, default=1.0, show_default=True,
+              help="Replay speed: simulated seconds per wall second (0 = as fast as possible).")
+@click.option("--connect", multiple=True, help="Zenoh endpoint to connect to (repeatable).")
+@click.option("--listen", multiple=True, help="Zenoh endpoint to listen on (repeatable; default tcp/127.0.0.1:7447 "
+                                                 "when no --connect is given).")
+def replay(rundir: Path, speed: float, connect, listen) -> None:
+    """Publish the recording of RUNDIR again, on the same keys, at any speed."""
+    from .replay import replay_run
+
+    try:
+        n = replay_run(rundir, speed=speed, connect=tuple(connect), listen=tuple(listen))
+    except (FileNotFoundError, ValueError) as e:
+        raise click.ClickException(str(e)) from None
+    click.echo(f"replayed {n} messages")
+
+
+@main.group()
+def protocol() -> None:
+    """The wire protocol: schema and documentation for other languages."""
+
+
+@protocol.command("schema")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("protocols/schema"),
+              show_default=True, help="Folder for messages.schema.json and PROTOCOL.md.")
+def protocol_schema(out: Path) -> None:
+    """Write the JSON Schema of every message and the protocol document (keys, publishers, listeners)."""
+    from protocols.schema import write_schema
+
+    for path in write_schema(out):
+        click.echo(f"wrote {path}")
+
+
+@main.command()
+@click.argument("name", type=click.Choice(["protocol", "planner", "scheduler"]))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also write the figures as JSON here (with the machine, the commit and the date).")
+@click.option("--quick", is_flag=True, help="A short run (fewer repetitions or instances) to check it works.")
+def bench(name: str, out: Path | None, quick: bool) -> None:
+    """Run a benchmark: prints its figures as a table, next to the issue's targets."""
+    from .bench import run_bench
+
+    try:
+        run_bench(name, out, quick=quick)
+    except (RuntimeError, ValueError, ImportError) as e:
+        raise click.ClickException(str(e)) from None
+
+
+def _register_optional() -> None:
+    try:
+        from .solve_command import solve
+    except ImportError:
+        return
+    main.add_command(solve)
+
+
+_register_optional()
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,331 @@
+"""``mixteam run``: start every peer of a team file as its own process, run the
+clock until the session ends, stop everything, and leave the record.
+
+The launcher is the team's Zenoh router (every peer connects to it) and, until a
+world peer owns time, the clock. Peers are started with subprocess (fork+exec),
+never forked from a process that holds a Zenoh session."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import msgspec
+import zenoh
+from rich.console import Console
+from rich.table import Table
+
+from protocols import codec
+from protocols.clock import ClockSource, LockstepStalled
+from protocols.keys import TeamKeys
+from protocols.messages import Fault, SessionEnd
+from protocols.peer import PeerSettings, ZenohSettings, free_endpoint, open_session
+
+from .recorder import open_db
+from .registry import peer_class
+from .teamfile import ClockSettings, PeerEntry, TeamFile
+
+GRACE_SECONDS = 5.0
+START_TIMEOUT = 30.0
+
+
+class LaunchError(RuntimeError):
+    """A run could not go on; the message says which peer and why."""
+
+
+@dataclass
+class PeerProcess:
+    entry: PeerEntry
+    log_path: Path
+    proc: subprocess.Popen | None = None
+    started: float = 0.0
+    ended: float | None = None
+    exit_code: int | None = None
+    expected_exit: bool = False  # ended by the fault plan or by the launcher
+
+    @property
+    def pid(self) -> int | None:
+        return self.proc.pid if self.proc else None
+
+    def log_tail(self, lines: int = 15) -> str:
+        try:
+            return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-lines:])
+        except OSError:
+            return "(no log)"
+
+
+@dataclass
+class RunResult:
+    outcome: str  # completed | max_time | failed
+    reason: str
+    summary: dict = field(default_factory=dict)
+
+    @property
+    def exit_code(self) -> int:
+        return {"completed": 0, "max_time": 3}.get(self.outcome, 1)
+
+
+def _with_recorder(team: TeamFile) -> TeamFile:
+    if any(p.kind == "recorder" for p in team.peers):
+        return team
+    return msgspec.structs.replace(team, peers=(PeerEntry(name="recorder", kind="recorder", lockstep=False),) + team.peers)
+
+
+class Launcher:
+    def __init__(self, team: TeamFile, out: Path, *, seed: int | None = None, clock: ClockSettings | None = None,
+                 console: Console | None = None, progress: bool = True):
+        self.team = _with_recorder(team)
+        self.out = Path(out)
+        self.seed = team.seed if seed is None else seed
+        self.clock_settings = clock or team.clock
+        self.console = console or Console(stderr=True)
+        self.show_progress = progress
+        self.keys = TeamKeys(team.team)
+        self.procs: dict[str, PeerProcess] = {}
+        self.alive: set[str] = set()
+        self.gone: set[str] = set()
+        self.session_end: SessionEnd | None = None
+        self.end_sender = ""
+        self._lock = threading.Lock()
+        self._seq = 0
+        self.session: zenoh.Session | None = None
+        for p in self.team.peers:  # fail early on a kind nobody implements
+            if not p.external:
+                peer_class(p.kind)
+
+    # --- callbacks (Zenoh's thread: record only) --------------------------------------
+    def _on_token(self, sample: zenoh.Sample) -> None:
+        member = self.keys.member_of(str(sample.key_expr))
+        with self._lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self.alive.add(member)
+            else:
+                self.alive.discard(member)
+                self.gone.add(member)
+
+    def _on_session(self, sample: zenoh.Sample) -> None:
+        env = codec.decode(sample.payload.to_bytes())
+        if not isinstance(env, codec.DecodeError) and isinstance(env.body, SessionEnd) and self.session_end is None:
+            self.end_sender = env.sender
+            self.session_end = env.body
+
+    # --- processes ---------------------------------------------------------------------
+    def _spawn(self, entry: PeerEntry, endpoint: str) -> PeerProcess:
+        params = dict(entry.params)
+        if entry.kind == "recorder":
+            params.setdefault("path", str(self.out / "session.sqlite"))
+        net = self.team.zenoh
+        mesh = net.mode == "peer"
+        zset = ZenohSettings(mode=net.mode, connect=(endpoint,) + net.extra_connect,
+                             listen=(free_endpoint(),) if mesh else (), gossip=mesh,
+                             multicast_scouting=net.multicast_scouting)
+        settings = PeerSettings(name=entry.name, kind=entry.kind, team=self.team.team, zenoh=zset, params=params,
+                                lockstep=entry.lockstep and self.clock_settings.mode == "lockstep", seed=self.seed)
+        spec = self.out / "peers" / f"{entry.name}.json"
+        spec.write_bytes(msgspec.json.encode(settings))
+        pp = PeerProcess(entry, self.out / "logs" / f"{entry.name}.log")
+        log = open(pp.log_path, "wb")
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        pp.proc = subprocess.Popen([sys.executable, "-m", "deploy.peer_main", str(spec)], stdout=log,
+                                   stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env, start_new_session=True)
+        log.close()
+        pp.started = time.time()
+        self.procs[entry.name] = pp
+        return pp
+
+    def _poll(self) -> PeerProcess | None:
+        """Reap finished processes; return one that died unexpectedly, if any."""
+        dead = None
+        for pp in self.procs.values():
+            if pp.proc and pp.exit_code is None and (rc := pp.proc.poll()) is not None:
+                pp.exit_code, pp.ended = rc, time.time()
+                if not pp.expected_exit and dead is None:
+                    dead = pp
+        return dead
+
+    def _died_message(self, pp: PeerProcess) -> str:
+        return (f"peer {pp.entry.name!r} ({pp.entry.kind}) died unexpectedly with exit code {pp.exit_code}; "
+                f"last lines of {pp.log_path}:\n{pp.log_tail()}")
+
+    def _wait_up(self, names: list[str], timeout: float) -> None:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if (dead := self._poll()) is not None:
+                raise LaunchError(f"peer {dead.entry.name!r} failed to start (exit code {dead.exit_code}); "
+                                  f"last lines of {dead.log_path}:\n{dead.log_tail()}")
+            with self._lock:
+                missing = [n for n in names if n not in self.alive]
+            if not missing:
+                return
+            time.sleep(0.01)
+        raise LaunchError(f"no liveliness token within {timeout:.0f} s from: {', '.join(missing)}"
+                          + "".join(f"\n--- {n} ---\n{self.procs[n].log_tail()}" for n in missing if n in self.procs))
+
+    def _stop(self, pp: PeerProcess, sig: int) -> None:
+        if pp.proc and pp.exit_code is None:
+            pp.expected_exit = True
+            try:
+                pp.proc.send_signal(sig)
+            except ProcessLookupError:
+                pass
+
+    def _stop_all(self) -> None:
+        """SIGTERM every peer (the recorder last, so it sees the others go), SIGKILL after a grace period."""
+        order = [pp for pp in self.procs.values() if pp.entry.kind != "recorder"]
+        last = [pp for pp in self.procs.values() if pp.entry.kind == "recorder"]
+        for group in (order, last):
+            for pp in group:
+                self._stop(pp, signal.SIGTERM)
+            end = time.monotonic() + GRACE_SECONDS
+            for pp in group:
+                if pp.proc and pp.exit_code is None:
+                    try:
+                        pp.exit_code = pp.proc.wait(max(0.0, end - time.monotonic()))
+                    except subprocess.TimeoutExpired:
+                        pp.proc.kill()
+                        pp.exit_code = pp.proc.wait()
+                    pp.ended = time.time()
+
+    # --- the run ---------------------------------------------------------------------------
+    def run(self) -> RunResult:
+        (self.out / "logs").mkdir(parents=True, exist_ok=True)
+        (self.out / "peers").mkdir(parents=True, exist_ok=True)
+        db = self.out / "session.sqlite"
+        if db.exists():
+            raise LaunchError(f"{db} exists already: give another --out folder, or remove the old run first")
+        endpoint = self.team.zenoh.router or free_endpoint()
+        wall0 = time.time()
+        session = open_session(ZenohSettings(mode="router", listen=(endpoint,), gossip=self.team.zenoh.mode == "peer",
+                                             multicast_scouting=self.team.zenoh.multicast_scouting))
+        self.session = session
+        entities = [session.liveliness().declare_subscriber(self.keys.all_alive, self._on_token, history=True),
+                    session.declare_subscriber(self.keys.session, self._on_session)]
+        clock = None
+        outcome, reason = "failed", ""
+        sim_time = 0.0
+        try:
+            self.console.print(f"[bold]{self.team.team}[/]: router on {endpoint}, clock {self.clock_settings.mode}, seed {self.seed}")
+            recorders = [p for p in self.team.peers if p.kind == "recorder"]
+            for p in recorders:  # the recorder first, so it sees everything
+                self._spawn(p, endpoint)
+            self._wait_up([p.name for p in recorders], START_TIMEOUT)
+            for p in self.team.peers:
+                if p.kind != "recorder" and not p.external:
+                    self._spawn(p, endpoint)
+            externals = [p.name for p in self.team.peers if p.external]
+            if externals:
+                self.console.print(f"waiting for external members to join at {endpoint}: {', '.join(externals)}")
+            self._wait_up([p.name for p in self.team.peers], START_TIMEOUT + (300 if externals else 0))
+            lockstep_members = {p.name for p in self.team.peers if p.lockstep and p.kind != "recorder"}
+            cs = self.clock_settings
+            clock = ClockSource(session, self.keys, cs.mode, cs.dt, cs.speed, lockstep_members)
+            outcome, reason, sim_time = self._drive(clock)
+        except LaunchError as e:
+            outcome, reason = "failed", str(e)
+        except LockstepStalled as e:
+            outcome, reason = "failed", f"lockstep stalled: {e}"
+        except KeyboardInterrupt:
+            outcome, reason = "failed", "interrupted by the user"
+        finally:
+            self._stop_all()
+            if clock is not None:
+                clock.close()
+            for e in entities:
+                e.undeclare()
+            session.close()
+        wall = time.time() - wall0
+        summary = self._summary(outcome, reason, sim_time, wall, endpoint)
+        self._write_peers(db)
+        (self.out / "summary.json").write_text(json.dumps(summary, indent=2))
+        self._print(summary)
+        return RunResult(outcome, reason, summary)
+
+    def _drive(self, clock: ClockSource) -> tuple[str, str, float]:
+        faults = sorted(self.team.faults, key=lambda f: f.at)
+        cs = self.clock_settings
+        progress = None
+        if self.show_progress:
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+            progress = Progress(TextColumn("sim {task.completed:>7.1f} s / {task.total:.0f} s"), BarColumn(),
+                                TextColumn("{task.fields[note]}"), TimeElapsedColumn(), console=self.console,
+                                transient=True)
+            progress.start()
+            task = progress.add_task("run", total=cs.max_time, note="")
+        last_draw = 0.0
+        try:
+            while True:
+                if (dead := self._poll()) is not None:
+                    return "failed", self._died_message(dead), clock.time
+                if self.session_end is not None:
+                    return "completed", f"{self.end_sender}: {self.session_end.reason}", clock.time
+                for name in [n for n in self.gone if n in clock.waiting_for]:
+                    clock.forget(name)
+                while faults and faults[0].at <= clock.time:
+                    self._inject(faults.pop(0), clock)
+                if clock.time >= cs.max_time:
+                    return "max_time", f"the session did not end within max_time = {cs.max_time:g} s", clock.time
+                clock.step(lambda: self.session_end is not None or self._any_unexpected_exit())
+                if progress and time.monotonic() - last_draw > 0.1:
+                    progress.update(task, completed=clock.time, note=f"{len(self.alive)} members up")
+                    last_draw = time.monotonic()
+        finally:
+            if progress:
+                progress.stop()
+
+    def _any_unexpected_exit(self) -> bool:
+        return any(pp.proc and pp.proc.poll() is not None and not pp.expected_exit for pp in self.procs.values())
+
+    def _inject(self, fault, clock: ClockSource) -> None:
+        pp = self.procs.get(fault.member)
+        self.console.print(f"fault at t={clock.time:.1f} s: {fault.fault} {fault.member}")
+        if fault.fault in ("kill", "terminate") and pp is not None:
+            self._stop(pp, signal.SIGKILL if fault.fault == "kill" else signal.SIGTERM)
+            clock.forget(fault.member)
+        else:  # a fault the member acts out itself
+            body = Fault(member=fault.member, fault=fault.fault, detail=fault.detail)
+            self._seq += 1
+            key = self.keys.fault(fault.member)
+            self.session.put(key, codec.encode(codec.make(self.keys.team, "launcher", self._seq, clock.time, body)))
+            clock.note_sent("launcher", key, self._seq)
+
+    # --- the record ---------------------------------------------------------------------------
+    def _summary(self, outcome: str, reason: str, sim_time: float, wall: float, endpoint: str) -> dict:
+        cs = self.clock_settings
+        return {
+            "team": self.team.team, "scenario": self.team.scenario, "seed": self.seed,
+            "clock": {"mode": cs.mode, "dt": cs.dt, "speed": cs.speed, "max_time": cs.max_time},
+            "outcome": outcome, "reason": reason,
+            "sim_duration": round(sim_time, 6), "wall_duration": round(wall, 3),
+            "real_time_factor": round(sim_time / wall, 3) if wall > 0 else None,
+            "router": endpoint,
+            "peers": [{"name": pp.entry.name, "kind": pp.entry.kind, "pid": pp.pid, "exit_code": pp.exit_code,
+                       "started": pp.started, "ended": pp.ended} for pp in self.procs.values()],
+            "figures": dict(self.session_end.figures) if self.session_end else {},
+        }
+
+    def _write_peers(self, db: Path) -> None:
+        con = open_db(db)
+        with con:
+            con.executemany("INSERT OR REPLACE INTO peers(name, kind, pid, started, ended, exit_code) VALUES (?,?,?,?,?,?)",
+                            [(pp.entry.name, pp.entry.kind, pp.pid, pp.started, pp.ended, pp.exit_code)
+                             for pp in self.procs.values()])
+        con.close()
+
+    def _print(self, s: dict) -> None:
+        t = Table(title=f"{s['team']} / {s['scenario']}: {s['outcome']}", show_header=False)
+        t.add_row("seed", str(s["seed"]))
+        t.add_row("clock", f"{s['clock']['mode']} (dt {s['clock']['dt']} s)")
+        t.add_row("simulated", f"{s['sim_duration']:.1f} s")
+        t.add_row("wall", f"{s['wall_duration']:.1f} s (x{s['real_time_factor'] or 0:.1f})")
+        for k, v in s["figures"].items():
+            t.add_row(k, f"{v:g}" if isinstance(v, float) else str(v))
+        t.add_row("peers", ", ".join(f"{p['name']}[{p['pid']}]={p['exit_code']}" for p in s["peers"]))
+        self.console.print(t)
+        if s["outcome"] != "completed":
+            self.console.print(f"[red]{s['reason']}[/]")

@@ -1,0 +1,98 @@
+"""The recorder peer: every message on the team's keys into ``DIR/session.sqlite``.
+
+Schema (what users analyse, e.g. ``pd.read_sql("select * from messages", con)``):
+
+``messages``: one row per message received, in arrival order
+    id       INTEGER  arrival order
+    time     REAL     simulation seconds (the envelope's time; the recorder's clock for bad payloads)
+    wall     REAL     wall-clock seconds (Unix time) at arrival
+    key      TEXT     the Zenoh key expression
+    sender   TEXT     the envelope's sender ('' if the payload did not decode)
+    seq      INTEGER  the sender's sequence number (-1 if it did not decode)
+    kind     TEXT     the body's kind (select_task, task_board, tick, ...), 'invalid' for a payload
+                      that did not decode, 'member_up' / 'member_down' for liveliness changes
+    body     TEXT     the decoded body as JSON (for 'invalid': the decode error)
+    payload  BLOB     the bytes as they were on the wire (what ``mixteam replay`` publishes)
+  indexes on time and on kind. ``ORDER BY time, sender, seq`` is the canonical order of a
+  lockstep run (arrival order between senders within one tick is not deterministic).
+
+``peers``: one row per peer the launcher started
+    name, kind, pid, started (Unix time), ended (Unix time), exit_code
+"""
+from __future__ import annotations
+
+import sqlite3
+import time
+from pathlib import Path
+
+import msgspec
+
+from protocols import codec
+from protocols.messages import Tick
+from protocols.peer import Peer
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS messages (
+    id INTEGER PRIMARY KEY, time REAL NOT NULL, wall REAL NOT NULL, key TEXT NOT NULL,
+    sender TEXT NOT NULL, seq INTEGER NOT NULL, kind TEXT NOT NULL, body TEXT NOT NULL, payload BLOB
+);
+CREATE INDEX IF NOT EXISTS messages_time ON messages(time);
+CREATE INDEX IF NOT EXISTS messages_kind ON messages(kind);
+CREATE TABLE IF NOT EXISTS peers (
+    name TEXT PRIMARY KEY, kind TEXT NOT NULL, pid INTEGER, started REAL, ended REAL, exit_code INTEGER
+);
+"""
+
+
+def open_db(path: str | Path) -> sqlite3.Connection:
+    con = sqlite3.connect(str(path))
+    con.execute("PRAGMA journal_mode=WAL")
+    con.executescript(SCHEMA)
+    return con
+
+
+class RecorderSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    path: str = "session.sqlite"
+    commit_every: float = 0.2  # wall seconds between commits
+
+
+class Recorder(Peer):
+    kind = "recorder"
+    settings_type = RecorderSettings
+
+    def setup(self) -> None:
+        self.db = open_db(self.params.path)
+        self._rows: list[tuple] = []
+        self._last_commit = time.monotonic()
+        self.subscribe(self.keys.everything, self._record, raw=True)
+        self.watch_members()
+
+    def _record(self, key: str, payload: bytes) -> None:
+        env = codec.decode(payload)
+        if isinstance(env, codec.DecodeError):
+            row = (self.now, time.time(), key, "", -1, "invalid", msgspec.json.encode(env).decode(), payload)
+        else:
+            if isinstance(env.body, Tick):
+                self.now = env.body.time
+            row = (env.time, time.time(), key, env.sender, env.seq, env.kind,
+                   msgspec.json.encode(env.body).decode(), payload)
+        self._rows.append(row)
+        if time.monotonic() - self._last_commit >= self.params.commit_every:
+            self.flush()
+
+    def on_member(self, member: str, alive: bool) -> None:
+        self._rows.append((self.now, time.time(), self.keys.alive(member), member, -1,
+                           "member_up" if alive else "member_down", "{}", None))
+
+    def flush(self) -> None:
+        if self._rows:
+            self.db.executemany(
+                "INSERT INTO messages(time, wall, key, sender, seq, kind, body, payload) VALUES (?,?,?,?,?,?,?,?)",
+                self._rows)
+            self.db.commit()
+            self._rows.clear()
+        self._last_commit = time.monotonic()
+
+    def teardown(self) -> None:
+        self.flush()
+        self.db.close()

@@ -1,0 +1,148 @@
+"""Tercio's fast sequencer (001 section 5): given an allocation, order the subtasks by simulating
+forward in time, committing one subtask at a time; before each commitment a schedulability test
+checks that the commitment keeps the temporal network consistent.
+
+The state is a simple temporal network over all subtasks: precedence (eq. 7), windows (eq. 8),
+deadlines (eq. 9), the orders committed so far on every member and resource (eqs. 10-13), and for
+every subtask not yet committed the fact that it will come after the last commitment on its
+member and resource. Committing subtask v appends it to its member's (and resource's) order and
+propagates earliest times (label correcting). The test fails, and the commitment is undone, when a
+deadline can no longer be met or the windows form a positive cycle (a build pushed so late that
+its fetch would have to move after itself); the sequencer then evaluates the next available task.
+"""
+from __future__ import annotations
+
+import random
+
+from .graph import EPS, Eval, evaluate
+from .model import INF, Compiled
+
+
+def assigned_tails(cp: Compiled, assign: list[int]) -> list[float]:
+    n = cp.n
+    p = [cp.dur[i][assign[i]] for i in range(n)]
+    indeg = [len(cp.ppred[i]) for i in range(n)]
+    order = [i for i in range(n) if indeg[i] == 0]
+    k = 0
+    while k < len(order):
+        u = order[k]; k += 1
+        for v, _ in cp.psucc[u]:
+            indeg[v] -= 1
+            if indeg[v] == 0:
+                order.append(v)
+    q = [0.0] * n
+    for u in reversed(order):
+        t = 0.0
+        for v, c in cp.psucc[u]:
+            if q[v] + c > t:
+                t = q[v] + c
+        q[u] = p[u] + t
+    return q
+
+
+def sequence(cp: Compiled, assign: list[int], rng: random.Random | None = None,
+             greed: float = 0.0, tail_weight: float = 0.0) -> tuple[Eval | None, list[list[int]] | None]:
+    """Returns (evaluation, machine orders) or (None, None) when no schedulable order was found."""
+    n, m = cp.n, cp.m
+    p = [cp.dur[i][assign[i]] for i in range(n)]
+    if any(x is None for x in p):
+        return None, None
+    base = evaluate(cp, assign, [[] for _ in range(cp.nmach)])
+    if not base.ok:
+        return None, None
+    s = base.start[:]
+    q = assigned_tails(cp, assign)
+    dl = cp.deadline
+    horizon = cp.horizon * 2
+    psucc, wout = cp.psucc, cp.wout
+    res = cp.res
+    placed = [False] * n
+    nxt = [[-1, -1] for _ in range(n)]  # successor on member / resource order once committed
+    last = [-1] * cp.nmach
+    unplaced_on: list[set[int]] = [set() for _ in range(cp.nmach)]
+    for i in range(n):
+        unplaced_on[assign[i]].add(i)
+        if res[i] >= 0:
+            unplaced_on[res[i]].add(i)
+    seqs: list[list[int]] = [[] for _ in range(cp.nmach)]
+    npred = [len(cp.ppred[i]) for i in range(n)]
+    eligible = {i for i in range(n) if npred[i] == 0}
+
+    def propagate(v: int, trail: list) -> bool:
+        stack = [v]
+        while stack:
+            x = stack.pop()
+            fx = s[x] + p[x]
+            outs = [(y, fx + c) for y, c in psucc[x]]
+            outs += [(y, fx + c) for y, c in wout[x]]
+            if placed[x]:
+                for slot, k in ((0, assign[x]), (1, res[x])):
+                    if k < 0:
+                        continue
+                    y = nxt[x][slot]
+                    if y >= 0:
+                        outs.append((y, fx))
+                    elif last[k] == x:
+                        outs += [(y, fx) for y in unplaced_on[k]]
+            for y, t in outs:
+                if t > s[y] + EPS:
+                    trail.append((y, s[y]))
+                    s[y] = t
+                    if t + p[y] > dl[y] + EPS or t > horizon:
+                        return False
+                    stack.append(y)
+        return True
+
+    for _step in range(n):
+        if not eligible:
+            return None, None
+        if rng is None:
+            cand = sorted(eligible, key=lambda i: (s[i] - tail_weight * q[i], -q[i], i))
+        else:
+            noise = greed
+            cand = sorted(eligible, key=lambda i: (s[i] - tail_weight * q[i] + noise * rng.random() * p[i], -q[i]))
+        done = False
+        for v in cand:
+            trail: list = []
+            km, kr = assign[v], res[v]
+            # commit v: append to its member's and resource's orders
+            saved = (last[km], last[kr] if kr >= 0 else -1)
+            placed[v] = True
+            unplaced_on[km].discard(v)
+            if kr >= 0:
+                unplaced_on[kr].discard(v)
+            for slot, k in ((0, km), (1, kr)):
+                if k >= 0:
+                    if last[k] >= 0:
+                        nxt[last[k]][slot] = v
+                    last[k] = v
+            ok = propagate(v, trail)
+            if ok:
+                for k in (km, kr):
+                    if k >= 0:
+                        seqs[k].append(v)
+                eligible.discard(v)
+                for w, _c in psucc[v]:
+                    npred[w] -= 1
+                    if npred[w] == 0:
+                        eligible.add(w)
+                done = True
+                break
+            # schedulability test failed: undo and evaluate the next available task
+            for y, old in reversed(trail):
+                s[y] = old
+            placed[v] = False
+            unplaced_on[km].add(v)
+            if kr >= 0:
+                unplaced_on[kr].add(v)
+            for slot, k, prev in ((0, km, saved[0]), (1, kr, saved[1])):
+                if k >= 0:
+                    last[k] = prev
+                    if prev >= 0:
+                        nxt[prev][slot] = -1
+        if not done:
+            return None, None
+    ev = evaluate(cp, assign, seqs)
+    if not ev.ok:
+        return None, None
+    return ev, seqs

@@ -1,0 +1,155 @@
+"""The Tercio loop (001 section 5): allocation MILP (eq. 14) -> fast sequencer with schedulability
+test -> next-best allocation, `iterations` times (25 by default), keeping the best schedule; then
+improvement (tabu search + ruin-and-recreate kicks) for the remaining time. Returns the best
+schedule with its lower bound; status "optimal" when the two meet."""
+from __future__ import annotations
+
+import math
+import random
+import time
+
+import msgspec
+
+from .allocation import AllocationMILP, static_heads_tails
+from .graph import objective, pref_ok
+from .improve import Solution, make_solution, tabu_search
+from .model import Compiled, Problem, ProblemError, compile_problem
+from .sequencer import sequence
+
+
+class Assignment(msgspec.Struct):
+    subtask: str
+    member: str
+    start: float
+    finish: float
+    earliest_start: float | None = None  # start window of the flexible schedule
+    latest_start: float | None = None
+    min_duration: float | None = None
+    max_duration: float | None = None
+
+
+class Schedule(msgspec.Struct):
+    status: str  # "optimal" (makespan equals the lower bound), "feasible", "infeasible", "unknown"
+    makespan: float | None
+    lower_bound: float
+    solve_seconds: float
+    assignments: list[Assignment] = []
+    objective: float | None = None
+    problem: str = ""
+    iterations: int = 0
+    message: str = ""
+    orders: dict[str, list[str]] = {}  # member / resource -> subtask ids in order
+
+
+def _integral(cp: Compiled) -> bool:
+    vals = [d for row in cp.dur for d in row if d is not None]
+    vals += [c for _, _, c in cp.prec] + list(cp.release)
+    return all(abs(x - round(x)) < 1e-9 for x in vals)
+
+
+def static_lower_bound(cp: Compiled) -> float:
+    head, tail = static_heads_tails(cp)
+    return max(head[i] + tail[i] for i in range(cp.n))
+
+
+def _sequence_variants(cp, assign, rng, k_random: int):
+    out = []
+    for tw in (0.0, 0.5):
+        ev, seqs = sequence(cp, assign, tail_weight=tw)
+        if ev is not None:
+            out.append((ev, seqs))
+    for _ in range(k_random):
+        ev, seqs = sequence(cp, assign, rng=rng, greed=0.5, tail_weight=rng.random() * 0.5)
+        if ev is not None:
+            out.append((ev, seqs))
+    return out
+
+
+def greedy_allocations(cp: Compiled, rng: random.Random, count: int):
+    """Fallback allocations: each subtask to a random capable member biased to the fastest."""
+    for _ in range(count):
+        load = [0.0] * cp.m
+        assign = []
+        for i in range(cp.n):
+            opts = sorted(cp.cap[i], key=lambda a: load[a] + cp.dur[i][a] * (1 + rng.random()))
+            a = opts[0]
+            assign.append(a)
+            load[a] += cp.dur[i][a]
+        yield assign
+
+
+def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int = 25, seed: int = 0,
+          improve: bool = True, alloc_share: float = 0.35) -> Schedule:
+    t0 = time.perf_counter()
+    deadline = t0 + time_limit
+    cp = problem if isinstance(problem, Compiled) else compile_problem(problem)
+    rng = random.Random(seed)
+    plain = cp.problem.preferences is None or (cp.problem.preferences.alpha is None and
+                                                  cp.problem.preferences.utilization_target is None)
+    lb = static_lower_bound(cp) if plain else -math.inf
+    milp = AllocationMILP(cp)
+    best: Solution | None = None
+    it = 0
+    alloc_deadline = t0 + alloc_share * time_limit
+    first_limit = max(0.05, min(0.25 * time_limit, 30.0))
+    while it < iterations and time.perf_counter() < alloc_deadline:
+        limit = first_limit if it == 0 else max(0.02, min(alloc_deadline - time.perf_counter(), 0.1 * time_limit))
+        assign = milp.solve(time_limit=limit, gap=1e-4 if cp.n <= 200 else 5e-3)
+        if it == 0:
+            b = milp.lower_bound()
+            if b == math.inf:
+                raise ProblemError("the allocation relaxation (eqs. 4-9, 14, 16-17) is infeasible: no "
+                                   "assignment of members meets the deadlines, windows and preference bounds",
+                                   "allocation")
+            lb = max(lb, b)
+            if _integral(cp) and plain:
+                lb = math.ceil(lb - 1e-6)
+        if assign is None:
+            break
+        it += 1
+        for ev, seqs in _sequence_variants(cp, assign, rng, 2 if cp.n <= 200 else 0):
+            obj = objective(cp, assign, ev.makespan)
+            if best is None or obj < best.obj - 1e-9:
+                best = Solution(assign, seqs, ev, obj)
+        if best is not None and best.obj <= lb + 1e-6:
+            break
+        milp.exclude(assign)
+    if best is None:
+        # fall back on greedy allocations before declaring failure
+        for assign in greedy_allocations(cp, rng, 50):
+            if time.perf_counter() > deadline:
+                break
+            if not pref_ok(cp, assign):
+                continue
+            for ev, seqs in _sequence_variants(cp, assign, rng, 1):
+                obj = objective(cp, assign, ev.makespan)
+                if best is None or obj < best.obj:
+                    best = Solution(assign, seqs, ev, obj)
+            if best is not None:
+                break
+    if best is None:
+        return Schedule(status="unknown", makespan=None, lower_bound=float(lb),
+                        solve_seconds=time.perf_counter() - t0, problem=cp.problem.name, iterations=it,
+                        message="no schedule found: the sequencer's schedulability test rejected every "
+                                "allocation tried (windows/stations too tight?)")
+    if improve and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
+        best = tabu_search(cp, best, deadline, lower_bound=lb if plain else -math.inf, rng=rng)
+    return build_schedule(cp, best, lb, time.perf_counter() - t0, it)
+
+
+def build_schedule(cp: Compiled, sol: Solution, lb: float, secs: float, it: int) -> Schedule:
+    from .stn import flexible_windows
+    ev = sol.ev
+    win = flexible_windows(cp, sol.assign, sol.seqs, ev.makespan)
+    asg = []
+    for i in sorted(range(cp.n), key=lambda i: (ev.start[i], cp.ids[i])):
+        a = sol.assign[i]
+        es, ls = win[i] if win is not None else (None, None)
+        asg.append(Assignment(cp.ids[i], cp.members[a], round(ev.start[i], 9),
+                              round(ev.start[i] + ev.dur[i], 9), es, ls, cp.lb[i][a], cp.ub[i][a]))
+    names = cp.members + cp.resources
+    orders = {names[k]: [cp.ids[i] for i in seq] for k, seq in enumerate(sol.seqs) if seq}
+    status = "optimal" if ev.makespan <= lb + 1e-6 else "feasible"
+    return Schedule(status=status, makespan=round(ev.makespan, 9), lower_bound=float(lb), solve_seconds=secs,
+                    assignments=asg, objective=sol.obj, problem=cp.problem.name, iterations=it,
+                    orders=orders)

@@ -1,0 +1,293 @@
+"""The runtime every peer stands on: a Zenoh session opened from explicit
+settings, a liveliness token, subscriptions handed off from Zenoh's callback
+thread to the peer's own loop, the simulation clock, and a clean close of every
+declared entity on exit, SIGTERM and SIGINT."""
+from __future__ import annotations
+
+import json
+import logging
+import queue
+import signal
+import socket
+import threading
+import time
+from typing import Any, Callable, ClassVar, Literal
+
+import msgspec
+import zenoh
+
+from . import codec
+from .keys import TeamKeys, check_name
+from .messages import Body, Envelope, Rejection, Sent, Tick, TickAck
+
+log = logging.getLogger("mixteam.peer")
+
+
+class ZenohSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """How a peer joins the team's Zenoh network. Defaults: loopback, no multicast."""
+
+    mode: Literal["peer", "client", "router"] = "peer"
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    multicast_scouting: bool = False
+    # Gossip lets peers find each other and link directly; off keeps a star around
+    # the router, whose per-link FIFO order is what makes lockstep runs reproducible.
+    gossip: bool = False
+
+    def to_config(self) -> zenoh.Config:
+        conf = zenoh.Config()
+        conf.insert_json5("mode", json.dumps(self.mode))
+        conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
+        conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
+        conf.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
+        conf.insert_json5("scouting/gossip/enabled", json.dumps(self.gossip))
+        return conf
+
+
+def free_endpoint(host: str = "127.0.0.1") -> str:
+    """A TCP endpoint on a port that is free now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return f"tcp/{host}:{s.getsockname()[1]}"
+
+
+def open_session(settings: ZenohSettings) -> zenoh.Session:
+    zenoh.init_log_from_env_or("error")
+    return zenoh.open(settings.to_config())
+
+
+class PeerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """Everything a peer process is started with (the launcher writes it as JSON)."""
+
+    name: str
+    kind: str
+    team: str
+    zenoh: ZenohSettings = ZenohSettings()
+    params: dict[str, Any] = {}
+    lockstep: bool = False  # acknowledge every tick, and act only on tick boundaries
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_name(self.name, "peer name")
+        check_name(self.team, "team name")
+
+
+_STOP = object()
+
+
+class Peer:
+    """Base of every peer. Subclasses declare subscriptions in ``setup`` and act in
+    ``on_message`` / ``on_tick``; they publish with ``publish``. All of it runs on the
+    peer's own loop thread, never on Zenoh's callback thread."""
+
+    kind: ClassVar[str] = "peer"
+    settings_type: ClassVar[type | None] = None  # a msgspec Struct for ``params``
+
+    def __init__(self, settings: PeerSettings):
+        self.settings = settings
+        self.name = settings.name
+        self.keys = TeamKeys(settings.team)
+        self.params = (
+            msgspec.convert(settings.params, self.settings_type, strict=False)
+            if self.settings_type is not None else settings.params
+        )
+        self.now = 0.0
+        self.tick: Tick | None = None
+        self.session: zenoh.Session | None = None
+        self.log = logging.getLogger(f"mixteam.{settings.kind}.{settings.name}")
+        self._seq = 0
+        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self._held: list[tuple[Callable, Envelope]] = []
+        self._sent: list[Sent] = []  # published since the last tick acknowledgement (lockstep)
+        self._deferred: list[tuple] = []  # ticks that came while waiting for announced messages
+        self._patterns: list[zenoh.KeyExpr] = []  # what this peer subscribes to
+        self._entities: list[Any] = []
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._running = False
+        self.exit_code = 0
+
+    # --- for subclasses ---------------------------------------------------------
+    def setup(self) -> None:
+        """Declare subscriptions (``subscribe``) and member watches here."""
+
+    def on_tick(self, tick: Tick) -> None:
+        """Called once per clock tick, after the messages that arrived before it."""
+
+    def on_member(self, member: str, alive: bool) -> None:
+        """A member's liveliness token appeared or disappeared (see ``watch_members``)."""
+
+    def on_invalid(self, key: str, error: codec.DecodeError, payload: bytes) -> None:
+        """A payload that did not decode: logged, and the peer keeps running."""
+        self.log.warning("dropped a malformed message on %s: %s", key, error)
+
+    def teardown(self) -> None:
+        """Last words before the session closes (may still publish)."""
+
+    # --- API -----------------------------------------------------------------------
+    def subscribe(self, key: str, handler: Callable[[Envelope], None], *, raw: bool = False) -> None:
+        """Deliver every message on ``key`` to ``handler(envelope)`` on the peer loop.
+        With ``raw=True`` the handler gets ``(key, payload_bytes)`` and nothing is decoded."""
+        inbox = self._inbox
+
+        def on_sample(sample: zenoh.Sample) -> None:  # Zenoh's thread: hand off only
+            inbox.put((handler, str(sample.key_expr), sample.payload.to_bytes(), raw))
+
+        self._entities.append(self.session.declare_subscriber(key, on_sample))
+        self._patterns.append(zenoh.KeyExpr(key))
+
+    def watch_members(self) -> None:
+        """Report members' liveliness to ``on_member`` (including those already up)."""
+        inbox = self._inbox
+        keys = self.keys
+
+        def on_token(sample: zenoh.Sample) -> None:
+            member = keys.member_of(str(sample.key_expr))
+            inbox.put(("member", member, sample.kind == zenoh.SampleKind.PUT))
+
+        self._entities.append(self.session.liveliness().declare_subscriber(keys.all_alive, on_token, history=True))
+
+    def publish(self, key: str, body: Body) -> Envelope:
+        env = codec.make(self.keys.team, self.name, self._seq, self.now, body)
+        self._seq += 1
+        pub = self._publishers.get(key)
+        if pub is None:
+            pub = self._publishers[key] = self.session.declare_publisher(key)
+        pub.put(codec.encode(env))
+        if self.settings.lockstep:
+            self._sent.append(Sent(self.name, key, env.seq))
+        return env
+
+    def reject(self, env: Envelope, reason: str) -> None:
+        """Answer a message with a Rejection on its sender's command key, and log it."""
+        self.log.info("rejected %s #%d from %s: %s", env.kind, env.seq, env.sender, reason)
+        self.publish(self.keys.command(env.sender), Rejection(
+            of_sender=env.sender, of_seq=env.seq, of_kind=env.kind, reason=reason))
+
+    def stop(self, code: int = 0) -> None:
+        """Ask the loop to end after the current step."""
+        self.exit_code = code
+        self._inbox.put(_STOP)
+
+    # --- the loop --------------------------------------------------------------------
+    def _deliver(self, handler: Callable, key: str, payload: bytes, raw: bool) -> None:
+        if raw:
+            handler(key, payload)
+            return
+        env = codec.decode(payload)
+        if isinstance(env, codec.DecodeError):
+            self.on_invalid(key, env, payload)
+            return
+        if self.settings.lockstep:
+            self._held.append((handler, env))  # acted on at the next tick boundary
+        else:
+            handler(env)
+
+    def _listens_to(self, key: str) -> bool:
+        ke = zenoh.KeyExpr(key)
+        return any(p.intersects(ke) for p in self._patterns)
+
+    def _await_announced(self, tick: Tick, timeout: float = 10.0) -> None:
+        """Hold the tick until every message announced with it (on keys we listen to) is here."""
+        have = {(env.sender, env.seq) for _, env in self._held}
+        missing = {(e.sender, e.seq) for e in tick.expect
+                   if e.sender != self.name and (e.sender, e.seq) not in have and self._listens_to(e.key)}
+        end = time.monotonic() + timeout
+        while missing:
+            try:
+                item = self._inbox.get(timeout=max(0.0, end - time.monotonic()))
+            except queue.Empty:
+                self.log.warning("tick %d: %d announced messages never came: %s", tick.tick, len(missing), sorted(missing))
+                return
+            if item is _STOP or item[0] == "member" or item[3] == "clock":
+                self._deferred.append(item)
+                continue
+            before = len(self._held)
+            self._deliver(*item)
+            for _, env in self._held[before:]:
+                missing.discard((env.sender, env.seq))
+
+    def _on_clock(self, env: Envelope) -> None:
+        tick = env.body
+        if not isinstance(tick, Tick):
+            return
+        self.now = tick.time
+        self.tick = tick
+        if self.settings.lockstep:
+            # Act on what the others sent during earlier ticks (not on what this tick
+            # already brought), in a fixed order, so the run depends only on the seed.
+            self._await_announced(tick)
+            due = [he for he in self._held if he[1].time < tick.time]
+            self._held = [he for he in self._held if he[1].time >= tick.time]
+            due.sort(key=lambda he: (he[1].time, he[1].sender, he[1].seq))
+            for handler, held_env in due:
+                handler(held_env)
+        self.on_tick(tick)
+        if self.settings.lockstep:
+            sent, self._sent = tuple(self._sent), []
+            self.publish(self.keys.tick_ack(self.name), TickAck(tick=tick.tick, sent=sent))
+            self._sent.clear()  # the acknowledgement itself is not announced
+
+    def run(self) -> int:
+        """Open the session, serve until stopped, close everything. Returns the exit code."""
+        previous = {s: signal.signal(s, lambda *_: self.stop(0)) for s in (signal.SIGTERM, signal.SIGINT)} \
+            if threading.current_thread() is threading.main_thread() else {}
+        self.session = open_session(self.settings.zenoh)
+        try:
+            clock_inbox = self._inbox
+            on_clock = self._on_clock
+
+            def on_tick_sample(sample: zenoh.Sample) -> None:
+                clock_inbox.put((on_clock, str(sample.key_expr), sample.payload.to_bytes(), "clock"))
+
+            self._entities.append(self.session.declare_subscriber(self.keys.clock, on_tick_sample))
+            self.setup()
+            self._entities.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
+            self.log.info("%s %s up", self.settings.kind, self.name)
+            self._running = True
+            while True:
+                item = self._deferred.pop(0) if self._deferred else self._inbox.get()
+                if item is _STOP:
+                    break
+                if item[0] == "member":
+                    if item[1] is not None:
+                        self.on_member(item[1], item[2])
+                    continue
+                handler, key, payload, mode = item
+                if mode == "clock":
+                    env = codec.decode(payload)
+                    if isinstance(env, Envelope):
+                        handler(env)
+                    continue
+                self._deliver(handler, key, payload, mode)
+            self.teardown()
+        except Exception:
+            self.log.exception("%s %s failed", self.settings.kind, self.name)
+            self.exit_code = self.exit_code or 1
+        finally:
+            self._running = False
+            self.close()
+            for s, h in previous.items():
+                signal.signal(s, h)
+        return self.exit_code
+
+    def close(self) -> None:
+        """Undeclare every entity, then close the session (an open callback subscriber hangs exit)."""
+        for entity in reversed(self._entities + list(self._publishers.values())):
+            try:
+                entity.undeclare()
+            except Exception:  # noqa: BLE001 - already gone with a dead session
+                pass
+        self._entities.clear()
+        self._publishers.clear()
+        if self.session is not None and not self.session.is_closed():
+            self.session.close()
+        self.session = None
+
+
+def wait_for(predicate: Callable[[], bool], timeout: float, interval: float = 0.01) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(interval)
+    return predicate()
