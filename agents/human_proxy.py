@@ -101,7 +101,9 @@ class SimulatedHuman(Peer):
                 return A.make_action("H6", s)
         free = [s for s in range(1, board.size + 1) if board.state(s) is S.INITIAL and not board.activity_on(s)]
         if not free:
-            return None
+            # nothing left to place: re-check the work against the pattern sheet and take back a wrong block
+            wrong = [s for s in range(1, board.size + 1) if board.state(s) is S.MISPLACED and not board.activity_on(s)]
+            return A.make_action("H3", self.rng.choice(wrong)) if wrong else None
         given = sum(1 for s in board.states if s in (S.ASSIGNED_ROBOT_CORRECT, S.ASSIGNED_ROBOT_INCORRECT))
         if given < p.max_assigned_to_robot and self.rng.random() < p.lead:
             s = self.rng.choice(free)

@@ -59,6 +59,7 @@ class RecorderSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 class Recorder(Peer):
     kind = "recorder"
     settings_type = RecorderSettings
+    drain_on_stop = 0.5
 
     def setup(self) -> None:
         self.db = open_db(self.params.path)
@@ -83,6 +84,7 @@ class Recorder(Peer):
     def on_member(self, member: str, alive: bool) -> None:
         self._rows.append((self.now, time.time(), self.keys.alive(member), member, -1,
                            "member_up" if alive else "member_down", "{}", None))
+        self.flush()  # membership changes are rare and matter: keep them on disk at once
 
     def flush(self) -> None:
         if self._rows:

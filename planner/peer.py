@@ -66,6 +66,8 @@ class PlannerPeer(Peer):
             return self.reject(env, f"a {env.kind} is not an action; expected a Table II action or an acknowledgement")
         if body.actor != role:
             return self.reject(env, f"{env.sender} is the {role} and cannot take the {body.actor}'s action {body.code.value}")
+        if body.code is A.ActionCode.H2 and not self.robot_alive:
+            return self.reject(env, "the robot has left the team; assign nothing to it")
         self._apply(body, env)
 
     def _apply(self, action: A.TeamAction, env: Envelope | None = None) -> bool:
@@ -104,8 +106,8 @@ class PlannerPeer(Peer):
     def on_member(self, member: str, alive: bool) -> None:
         if member == self.members["robot"] and not alive and self.robot_alive:
             self.robot_alive = False
-            self.log.warning("the robot %s is gone; its action in progress is void", member)
-            self.board = st.abort(self.board, "robot")
+            self.log.warning("the robot %s is gone; its work in progress and its assignments return to the board", member)
+            self.board = st.release(self.board, "robot")
             self._publish_board()
 
     # --- deciding ------------------------------------------------------------------------------

@@ -47,6 +47,7 @@ class ScheduleParams:
     time_limit_s: float = 0.08
     heuristic_restarts: int = 100  # random priority weightings besides the fixed ones
     local_search_passes: int = 30
+    perturbation_iters: int = 150  # priority-space search steps after the list schedules
     seed: int = 0
 
 
@@ -319,12 +320,15 @@ def _heuristic(inst: _Instance, params: ScheduleParams, previous: Sequence[Seque
     rng = random.Random(params.seed)
     weights += [tuple(rng.random() for _ in range(4)) for _ in range(params.heuristic_restarts)]
     best_val, best_seqs = float("inf"), None
+    best_prio: list[float] | None = None
 
-    def consider(seqs) -> bool:
-        nonlocal best_val, best_seqs
+    def consider(seqs, prio=None) -> bool:
+        nonlocal best_val, best_seqs, best_prio
         ev = inst.evaluate(seqs)
         if ev is not None and ev[0] < best_val - EPS:
             best_val, best_seqs = ev[0], [list(x) for x in seqs]
+            if prio is not None:
+                best_prio = list(prio)
         return best_val <= inst.lb + EPS
 
     if previous is not None:
@@ -333,10 +337,26 @@ def _heuristic(inst: _Instance, params: ScheduleParams, previous: Sequence[Seque
             return best_val, best_seqs
     for w in weights:
         prio = [w[0] * f[0] + w[1] * f[1] + w[2] * f[2] + w[3] * f[3] for f in feats]
-        if consider(_list_schedule(inst, prio, earliest_first=True)):
+        if consider(_list_schedule(inst, prio, earliest_first=True), prio):
             return best_val, best_seqs
         if consider(_list_schedule(inst, prio, earliest_first=False)):
             return best_val, best_seqs
+    # search in priority space around the best earliest-first priorities: a change of one priority moves
+    # nodes of both members at once, which single-sequence swaps cannot do
+    if best_prio is not None:
+        sigma = 0.6 * (sum(d) / max(n, 1))
+        cur = best_prio
+        cur_val = inst.evaluate(_list_schedule(inst, cur, earliest_first=True))[0]
+        for _ in range(params.perturbation_iters):
+            cand = [x + rng.gauss(0.0, sigma) for x in cur]
+            seqs = _list_schedule(inst, cand, earliest_first=True)
+            ev = inst.evaluate(seqs)
+            if ev is not None and ev[0] <= cur_val + EPS:
+                if ev[0] < cur_val - EPS or rng.random() < 0.5:  # accept sideways moves half the time
+                    cur = cand
+                cur_val = min(cur_val, ev[0])
+                if consider(seqs):
+                    return best_val, best_seqs
     if best_seqs is not None:
         best_val, best_seqs = _local_search(inst, best_seqs, best_val, params.local_search_passes)
     return best_val, best_seqs

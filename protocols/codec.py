@@ -59,7 +59,7 @@ def make(team: str, sender: str, seq: int, time: float, body: Body) -> Envelope:
 def _classify(message: str) -> ErrorReason:
     if "missing required field" in message:
         return "missing_field"
-    if any(w in message for w in (">=", "<=", "> ", "< ", "Invalid enum value", "length", "match pattern")):
+    if any(w in message for w in (">=", "<=", "> ", "< ", "Invalid enum value", "length", "matching regex")):
         return "out_of_range"
     if message.startswith("Expected"):
         return "wrong_type"

@@ -75,6 +75,12 @@ class PeerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 _STOP = object()
 
 
+def _direct(callback: Callable) -> zenoh.handlers.Callback:
+    """Run ``callback`` on Zenoh's own thread (it only enqueues), sparing the extra
+    Python thread hop of zenoh-python's default indirect callbacks."""
+    return zenoh.handlers.Callback(callback, indirect=False)
+
+
 class Peer:
     """Base of every peer. Subclasses declare subscriptions in ``setup`` and act in
     ``on_message`` / ``on_tick``; they publish with ``publish``. All of it runs on the
@@ -82,6 +88,9 @@ class Peer:
 
     kind: ClassVar[str] = "peer"
     settings_type: ClassVar[type | None] = None  # a msgspec Struct for ``params``
+    # On stop, keep handling what is still arriving until this long passes in quiet
+    # (the recorder: the others have stopped, their last messages may be in flight).
+    drain_on_stop: ClassVar[float] = 0.0
 
     def __init__(self, settings: PeerSettings):
         self.settings = settings
@@ -117,8 +126,13 @@ class Peer:
         """A member's liveliness token appeared or disappeared (see ``watch_members``)."""
 
     def on_invalid(self, key: str, error: codec.DecodeError, payload: bytes) -> None:
-        """A payload that did not decode: logged, and the peer keeps running."""
+        """A payload that did not decode: logged, answered with a Rejection when the key
+        names its member (``action/<member>``), and the peer keeps running."""
         self.log.warning("dropped a malformed message on %s: %s", key, error)
+        member = self.keys.member_of(key)
+        if member is not None and key == self.keys.action(member):
+            self.publish(self.keys.command(member), Rejection(
+                of_sender=member, of_seq=-1, of_kind="invalid", reason=str(error)))
 
     def teardown(self) -> None:
         """Last words before the session closes (may still publish)."""
@@ -132,7 +146,7 @@ class Peer:
         def on_sample(sample: zenoh.Sample) -> None:  # Zenoh's thread: hand off only
             inbox.put((handler, str(sample.key_expr), sample.payload.to_bytes(), raw))
 
-        self._entities.append(self.session.declare_subscriber(key, on_sample))
+        self._entities.append(self.session.declare_subscriber(key, _direct(on_sample)))
         self._patterns.append(zenoh.KeyExpr(key))
 
     def watch_members(self) -> None:
@@ -144,7 +158,7 @@ class Peer:
             member = keys.member_of(str(sample.key_expr))
             inbox.put(("member", member, sample.kind == zenoh.SampleKind.PUT))
 
-        self._entities.append(self.session.liveliness().declare_subscriber(keys.all_alive, on_token, history=True))
+        self._entities.append(self.session.liveliness().declare_subscriber(keys.all_alive, _direct(on_token), history=True))
 
     def publish(self, key: str, body: Body) -> Envelope:
         env = codec.make(self.keys.team, self.name, self._seq, self.now, body)
@@ -239,14 +253,30 @@ class Peer:
             def on_tick_sample(sample: zenoh.Sample) -> None:
                 clock_inbox.put((on_clock, str(sample.key_expr), sample.payload.to_bytes(), "clock"))
 
-            self._entities.append(self.session.declare_subscriber(self.keys.clock, on_tick_sample))
+            self._entities.append(self.session.declare_subscriber(self.keys.clock, _direct(on_tick_sample)))
             self.setup()
             self._entities.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
             self.log.info("%s %s up", self.settings.kind, self.name)
             self._running = True
+            draining = False
             while True:
-                item = self._deferred.pop(0) if self._deferred else self._inbox.get()
+                if self._deferred:
+                    item = self._deferred.pop(0)
+                elif draining:
+                    try:
+                        if time.monotonic() > drain_until:
+                            break
+                        item = self._inbox.get(timeout=self.drain_on_stop)
+                    except queue.Empty:
+                        break
+                else:
+                    item = self._inbox.get()
                 if item is _STOP:
+                    if self.drain_on_stop > 0 and not draining:
+                        draining, drain_until = True, time.monotonic() + 3.0  # within the launcher's grace
+                        continue
+                    if draining:
+                        continue
                     break
                 if item[0] == "member":
                     if item[1] is not None:

@@ -232,6 +232,18 @@ def abort(board: TaskBoard, member: str) -> TaskBoard:
     return msgspec.structs.replace(board, busy=rest, version=board.version + 1)
 
 
+def release(board: TaskBoard, member: Role) -> TaskBoard:
+    """The member left the team: its action in progress is void and the subtasks
+    assigned to it go back to the initial state."""
+    board = abort(board, member)
+    mine = {S.ASSIGNED_HUMAN} if member == "human" else {S.ASSIGNED_ROBOT_CORRECT, S.ASSIGNED_ROBOT_INCORRECT}
+    if not any(s in mine for s in board.states):
+        return board
+    states = tuple(S.INITIAL if s in mine else s for s in board.states)
+    assigned = tuple(None if s in mine else c for s, c in zip(board.states, board.assigned_colors))
+    return msgspec.structs.replace(board, states=states, assigned_colors=assigned, version=board.version + 1)
+
+
 def feasible_actions(board: TaskBoard, actor: Role) -> list[TeamAction]:
     """Every action the actor may take now (one color per subtask where color matters: the pattern's and one wrong)."""
     from .actions import COLORS, make_action

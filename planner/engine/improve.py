@@ -32,10 +32,15 @@ def make_solution(cp: Compiled, assign, seqs):
     return Solution(assign, seqs, ev, objective(cp, assign, ev.makespan))
 
 
-def apply_move(cp: Compiled, sol: Solution, v: int, k: int, pos: int):
+def apply_move(cp: Compiled, sol: Solution, v: int, k: int, pos: int, rpos: int = -1):
     m = cp.m
     seqs = list(sol.seqs)
     assign = sol.assign
+    if rpos >= 0:  # joint move: also re-insert v in its resource's order
+        r = cp.res[v]
+        L = [x for x in seqs[r] if x != v]
+        L.insert(rpos, v)
+        seqs[r] = L
     if k < m:
         old = assign[v]
         seqs[old] = [x for x in seqs[old] if x != v]
@@ -53,7 +58,9 @@ def apply_move(cp: Compiled, sol: Solution, v: int, k: int, pos: int):
     return assign, seqs
 
 
-def neighbours(cp: Compiled, sol: Solution, rng: random.Random, max_pos: int = 1000):
+def neighbours(cp: Compiled, sol: Solution, rng: random.Random, max_pos: int = 1000, everything: bool = False,
+               joint: bool = True):
+    small = everything
     """Yield (estimate, v, machine, pos) for critical subtasks."""
     ev = sol.ev
     r, p = ev.start, ev.dur
@@ -64,7 +71,7 @@ def neighbours(cp: Compiled, sol: Solution, rng: random.Random, max_pos: int = 1
     dur = cp.dur
     release = cp.release
     out = []
-    crit = [i for i in range(cp.n) if r[i] + q[i] >= cmax - EPS]
+    crit = list(range(cp.n)) if everything else [i for i in range(cp.n) if r[i] + q[i] >= cmax - EPS]
     for v in crit:
         pre = release[v]
         for u, c in cp.ppred[v]:
@@ -117,7 +124,16 @@ def neighbours(cp: Compiled, sol: Solution, rng: random.Random, max_pos: int = 1
                     w = L[pos]
                     if q[w] > b:
                         b = q[w]
-                out.append((a + pv + b, rng.random(), v, k, pos))
+                out.append((a + pv + b, rng.random(), v, k, pos, -1))
+                if is_member and joint and cp.res[v] >= 0:
+                    # joint move: v's resource order follows its new start estimate
+                    R = [x for x in sol.seqs[cp.res[v]] if x != v]
+                    rp = 0
+                    while rp < len(R) and r[R[rp]] < a:
+                        rp += 1
+                    for rp2 in ((rp - 1, rp, rp + 1) if small else (rp,)):
+                        if 0 <= rp2 <= len(R):
+                            out.append((a + pv + b + 1e-7, rng.random(), v, k, pos, rp2))
     out.sort()
     return out
 
@@ -132,6 +148,9 @@ def tabu_search(cp: Compiled, sol: Solution, deadline: float, lower_bound: float
     since = 0
     n = cp.n
     stall = stall or max(60, 3 * n)
+    small = n <= 40
+    if small:
+        top = 10 ** 9  # small problems: evaluate the whole neighbourhood exactly
     while time.perf_counter() < deadline:
         if best.obj <= lower_bound + 1e-6:
             break
@@ -139,13 +158,13 @@ def tabu_search(cp: Compiled, sol: Solution, deadline: float, lower_bound: float
             break
         it += 1
         since += 1
-        cand = neighbours(cp, cur, rng)
+        cand = neighbours(cp, cur, rng, everything=small)
         chosen = None
         tried = 0
-        for est, _, v, k, pos in cand:
+        for est, _, v, k, pos, rpos in cand:
             if tried >= top:
                 break
-            assign, seqs = apply_move(cp, cur, v, k, pos)
+            assign, seqs = apply_move(cp, cur, v, k, pos, rpos)
             if assign is not cur.assign and not pref_ok(cp, assign):
                 continue
             L = seqs[k]

@@ -91,10 +91,11 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
     best: Solution | None = None
     it = 0
     alloc_deadline = t0 + alloc_share * time_limit
-    first_limit = max(0.05, min(0.25 * time_limit, 30.0))
+    first_limit = max(0.05, min(0.15 * time_limit, 30.0))
+    gap = 1e-4 if cp.n * cp.m <= 100 else 1e-2
     while it < iterations and time.perf_counter() < alloc_deadline:
-        limit = first_limit if it == 0 else max(0.02, min(alloc_deadline - time.perf_counter(), 0.1 * time_limit))
-        assign = milp.solve(time_limit=limit, gap=1e-4 if cp.n <= 200 else 5e-3)
+        limit = first_limit if it == 0 else max(0.02, min(alloc_deadline - time.perf_counter(), 0.05 * time_limit))
+        assign = milp.solve(time_limit=limit, gap=gap if it == 0 else max(gap, 2e-2))
         if it == 0:
             b = milp.lower_bound()
             if b == math.inf:

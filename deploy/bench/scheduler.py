@@ -1,0 +1,161 @@
+"""Benchmark of the scheduling engine (planner/engine) against OR-Tools CP-SAT, side by side in one run.
+
+CP-SAT model (benchmark only): one interval per subtask, one optional interval per capable member
+(presence = allocation), NoOverlap per member and per unary resource, precedence with lags, windows,
+deadlines, minimise the makespan. Instances: the fetch/build problem of the papers
+(deploy/problems/fetchbuild.json), seeded random fetch/build-class instances with stations and windows
+(planner.engine.generate), and Brandimarte Mk01-Mk10 (../shared/benchmarks/fjsp).
+
+    python -c "from deploy.bench.scheduler import run; print(run(quick=True))"
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+import statistics
+import time
+from pathlib import Path
+from typing import Callable
+
+from planner.engine import check, read_problem, solve
+from planner.engine.generate import fetchbuild_instance
+
+ROOT = Path(__file__).resolve().parents[2]
+FJSP = Path(os.environ.get("MIXTEAM_FJSP_DIR", ROOT.parent / "shared" / "benchmarks" / "fjsp"))
+FETCHBUILD = ROOT / "deploy" / "problems" / "fetchbuild.json"
+
+TARGETS = {
+    "fetchbuild": "proven optimal in < 0.05 s",
+    "5x50": "within 2% of CP-SAT (60 s) in <= 1 s",
+    "10x100": "within 2% of CP-SAT (60 s) in <= 1 s",
+    "10x500": "feasible in <= 10 s, makespan <= CP-SAT (120 s)",
+    "brandimarte": "mean gap to best known <= 3% at 10 s per instance",
+}
+
+
+def cpsat_solve(problem, time_limit: float = 10.0, workers: int = 2) -> dict:
+    """Reference: CP-SAT on the same problem (integer durations, expected values)."""
+    from ortools.sat.python import cp_model
+
+    subs = problem.subtasks
+    H = sum(max(round(d.expected) for d in t.durations.values()) for t in subs)
+    H += sum(round(e.min_lag) for e in problem.precedence if e.min_lag > 0) + int(max(t.release for t in subs)) + 1
+    m = cp_model.CpModel()
+    S, E = {}, {}
+    per_member = {a: [] for a in problem.members}
+    per_res: dict[str, list] = {}
+    for t in subs:
+        s = m.NewIntVar(int(math.ceil(t.release)), H, f"s_{t.id}")
+        e = m.NewIntVar(0, H, f"e_{t.id}")
+        S[t.id], E[t.id] = s, e
+        lits = []
+        for a, d in t.durations.items():
+            x = m.NewBoolVar(f"x_{t.id}_{a}")
+            per_member[a].append(m.NewOptionalIntervalVar(s, round(d.expected), e, x, f"i_{t.id}_{a}"))
+            lits.append(x)
+        m.AddExactlyOne(lits)
+        if t.resource:
+            dv = m.NewIntVar(0, H, f"d_{t.id}")
+            per_res.setdefault(t.resource, []).append(m.NewIntervalVar(s, dv, e, f"r_{t.id}"))
+    for ivs in list(per_member.values()) + list(per_res.values()):
+        m.AddNoOverlap(ivs)
+    for p in problem.precedence:
+        m.Add(S[p.after] >= E[p.before] + round(p.min_lag))
+    for w in problem.windows:
+        m.Add(E[w.to_finish] - S[w.from_start] <= int(math.floor(w.max)))
+    for d in problem.deadlines:
+        m.Add(E[d.subtask] <= int(math.floor(d.finish_by)))
+    mk = m.NewIntVar(0, H, "mk")
+    m.AddMaxEquality(mk, list(E.values()))
+    m.Minimize(mk)
+    sol = cp_model.CpSolver()
+    sol.parameters.max_time_in_seconds = float(time_limit)
+    sol.parameters.num_workers = workers
+    t0 = time.perf_counter()
+    st = sol.Solve(m)
+    secs = time.perf_counter() - t0
+    if st in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        return {"makespan": sol.ObjectiveValue(), "bound": sol.BestObjectiveBound(),
+                "status": "optimal" if st == cp_model.OPTIMAL else "feasible", "seconds": round(secs, 3)}
+    return {"makespan": None, "bound": None, "status": sol.StatusName(st), "seconds": round(secs, 3)}
+
+
+def _ours(problem, time_limit: float) -> dict:
+    s = solve(problem, time_limit=time_limit)
+    errs = check(problem, s.assignments, s.makespan) if s.makespan is not None else ["no schedule"]
+    return {"makespan": s.makespan, "lower_bound": s.lower_bound, "seconds": round(s.solve_seconds, 3),
+            "status": s.status, "checker_violations": len(errs)}
+
+
+def _ratio(a, b):
+    return None if a is None or b is None or b == 0 else round(a / b, 4)
+
+
+def run(progress: Callable[[str], None] | None = None, quick: bool = False) -> dict:
+    say = progress or (lambda msg: None)
+    out: dict = {"targets": TARGETS, "cpsat_workers": 2, "ours_threads": "1 (Python) + HiGHS default",
+                 "quick": quick}
+    # 1. fetch/build of the papers ------------------------------------------------------------
+    p = read_problem(FETCHBUILD)
+    runs = [_ours(p, 2.0) for _ in range(3)]
+    best = min(runs, key=lambda r: r["seconds"])
+    cs = cpsat_solve(p, 20.0)
+    proven = all(r["status"] == "optimal" for r in runs)
+    out["fetchbuild"] = {**{f"ours_{k}": v for k, v in best.items()},
+                         "ours_seconds_median_of_3": statistics.median(r["seconds"] for r in runs),
+                         "cpsat": cs, "ratio_to_cpsat": _ratio(best["makespan"], cs["makespan"]),
+                         "target": TARGETS["fetchbuild"],
+                         "met": proven and statistics.median(r["seconds"] for r in runs) < 0.05}
+    say(f"fetchbuild: ours {best['makespan']} (lb {best['lower_bound']}, {best['status']}) "
+        f"cpsat {cs['makespan']} ({cs['status']})")
+    # 2. random instances of the class ------------------------------------------------------------
+    cases = [("5x50", 5, 50, 1.0, 60.0), ("10x100", 10, 100, 1.0, 60.0), ("10x500", 10, 500, 10.0, 120.0)]
+    seeds = [0] if quick else [0, 1, 2]
+    for key, mm, nn, tl, tc in cases:
+        if quick:
+            tc = min(tc, 10.0)
+        rows = []
+        for seed in (seeds if key != "10x500" or quick else [0, 1]):
+            prob = fetchbuild_instance(mm, nn, seed)
+            ours = _ours(prob, tl)
+            ref = cpsat_solve(prob, tc)
+            rows.append({"seed": seed, "ours": ours, "cpsat": ref, "ratio": _ratio(ours["makespan"], ref["makespan"])})
+            say(f"{key} seed {seed}: ours {ours['makespan']} in {ours['seconds']}s, cpsat({tc:g}s) {ref['makespan']} "
+                f"-> ratio {rows[-1]['ratio']}")
+        ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
+        worst = max(ratios) if ratios else None
+        feas = all(r["ours"]["makespan"] is not None and r["ours"]["checker_violations"] == 0 for r in rows)
+        tmax = max(r["ours"]["seconds"] for r in rows)
+        if key == "10x500":
+            met = feas and tmax <= 10.5 and all(r["cpsat"]["makespan"] is None or r["ratio"] <= 1.0 for r in rows)
+        else:
+            met = feas and tmax <= 1.05 and worst is not None and worst <= 1.02
+        out[key] = {"instances": rows, "cpsat_seconds": tc, "ours_seconds": tl, "worst_ratio": worst,
+                    "mean_ratio": round(statistics.mean(ratios), 4) if ratios else None, "ours_max_seconds": tmax,
+                    "all_feasible_and_checked": feas, "target": TARGETS[key], "met": met}
+    # 3. Brandimarte ------------------------------------------------------------------------------
+    bk = {r["instance"]: float(r["best_known_makespan"]) for r in csv.DictReader(open(FJSP / "best_known.csv"))}
+    names = ["Mk01", "Mk04", "Mk06"] if quick else [f"Mk{k:02d}" for k in range(1, 11)]
+    tl = 3.0 if quick else 10.0
+    rows = []
+    for name in names:
+        prob = read_problem(FJSP / f"{name}.fjs")
+        ours = _ours(prob, tl)
+        ref = cpsat_solve(prob, tl)
+        gap = ours["makespan"] / bk[name] - 1.0
+        rows.append({"instance": name, "best_known": bk[name], "ours": ours, "cpsat": ref,
+                     "gap_to_best_known": round(gap, 4), "ratio_to_cpsat": _ratio(ours["makespan"], ref["makespan"])})
+        say(f"{name}: ours {ours['makespan']} (lb {ours['lower_bound']}) bk {bk[name]:g} gap {100 * gap:.1f}% "
+            f"cpsat({tl:g}s) {ref['makespan']}")
+    mg = statistics.mean(r["gap_to_best_known"] for r in rows)
+    out["brandimarte"] = {"instances": rows, "seconds_per_instance": tl, "mean_gap": round(mg, 4),
+                          "target": TARGETS["brandimarte"], "met": (not quick) and mg <= 0.03}
+    out["all_met"] = all(out[k]["met"] for k in ("fetchbuild", "5x50", "10x100", "10x500", "brandimarte"))
+    return out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import json
+    import sys
+    print(json.dumps(run(progress=lambda m: print(m, file=sys.stderr), quick="--quick" in sys.argv), indent=1))

@@ -1,0 +1,250 @@
+"""Tests of the scheduling engine (planner/engine)."""
+from __future__ import annotations
+
+import json
+import random
+from pathlib import Path
+
+import pytest
+
+from planner.engine import (Dispatcher, ProblemError, check, parse_fjs, problem_from_dict, read_problem,
+                            reschedule, select_schedules, solve, with_authority, with_preference_setting)
+from planner.engine.authority import utilization
+from planner.engine.generate import fetchbuild_instance
+
+ROOT = Path(__file__).resolve().parents[2]
+FB = ROOT / "deploy" / "problems" / "fetchbuild.json"
+FJSP = ROOT.parent / "shared" / "benchmarks" / "fjsp"
+
+
+def small_problem(seed: int) -> dict:
+    rng = random.Random(seed)
+    members = ["a", "b", "c"][: rng.choice([2, 3])]
+    subs = []
+    n = rng.randint(5, 7)
+    for i in range(n):
+        dur = {}
+        for m in members:
+            if rng.random() < 0.75 or not dur:
+                dur[m] = rng.randint(2, 9)
+        subs.append({"id": f"t{i}", "duration": dur, "resource": rng.choice([None, "r1", "r2"])})
+    prec, wins = [], []
+    for i in range(1, n):
+        if rng.random() < 0.4:
+            j = rng.randrange(i)
+            prec.append({"before": f"t{j}", "after": f"t{i}", "min_lag": rng.choice([0, 0, 1, 3])})
+            if rng.random() < 0.5:
+                wins.append({"from_start": f"t{j}", "to_finish": f"t{i}", "max": 40})
+    return {"members": members, "subtasks": subs, "precedence": prec, "windows": wins, "deadlines": []}
+
+
+def assert_valid(problem, sched):
+    assert sched.makespan is not None, sched.message
+    errs = check(problem, sched.assignments, sched.makespan)
+    assert not errs, errs
+    assert sched.lower_bound <= sched.makespan + 1e-6
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_small_instances_match_cpsat_optimum(seed):
+    cp_model = pytest.importorskip("ortools.sat.python.cp_model")  # noqa: F841
+    from deploy.bench.scheduler import cpsat_solve
+    p = problem_from_dict(small_problem(seed))
+    ref = cpsat_solve(p, 10.0, workers=1)
+    assert ref["status"] == "optimal"
+    s = solve(p, time_limit=1.5)
+    assert_valid(p, s)
+    assert s.makespan == pytest.approx(ref["makespan"])
+
+
+def test_fetchbuild_problem_file():
+    p = read_problem(FB)
+    assert len(p.subtasks) == 16 and p.members == ["subject", "robot", "assistant"]
+    assert all("build" not in t.id or "robot" not in t.durations for t in p.subtasks)  # robot only fetches
+    s = solve(p, time_limit=2.0)
+    assert_valid(p, s)
+    by = {a.subtask: a for a in s.assignments}
+    for k in range(1, 9):  # eq. 9: build within 10 minutes of the start of the fetch
+        assert by[f"build{k}"].finish - by[f"fetch{k}"].start <= 600 + 1e-6
+        assert by[f"build{k}"].start >= by[f"fetch{k}"].finish - 1e-6
+    assert by["fetch4"].start >= by["build3"].finish - 1e-6  # eq. 11
+    for st in ("station1", "station2"):  # eq. 10
+        iv = sorted((by[t.id].start, by[t.id].finish) for t in p.subtasks if t.resource == st)
+        assert all(b[0] >= a[1] - 1e-6 for a, b in zip(iv, iv[1:]))
+    assert s.makespan <= 845  # CP-SAT proves 825 optimal
+
+
+def test_random_class_instance_feasible_and_checked():
+    p = fetchbuild_instance(4, 30, seed=3)
+    s = solve(p, time_limit=1.0)
+    assert_valid(p, s)
+
+
+def test_deadlines_respected_and_infeasible_deadline_named():
+    d = small_problem(1)
+    d["deadlines"] = [{"subtask": "t2", "finish_by": 30}]
+    p = problem_from_dict(d)
+    s = solve(p, time_limit=0.5)
+    assert_valid(p, s)
+    d["deadlines"] = [{"subtask": "t2", "finish_by": 1}]
+    with pytest.raises(ProblemError) as e:
+        problem_from_dict(d)
+    assert "deadlines[0]" in str(e.value) and "t2" in str(e.value)
+
+
+@pytest.mark.parametrize("mutate,expect", [
+    (lambda d: d["subtasks"][0]["duration"].update({"zed": 3}), "t0"),
+    (lambda d: d["subtasks"].append(dict(d["subtasks"][0])), "t0"),
+    (lambda d: d["subtasks"][1].update(duration={"a": [5, 2]}), "t1"),
+    (lambda d: d["subtasks"][1].update(duration={}), "t1"),
+    (lambda d: d["precedence"].append({"before": "t0", "after": "nope"}), "precedence"),
+    (lambda d: d["windows"].append({"from_start": "t0", "to_finish": "t0", "max": 0.5}), "windows"),
+    (lambda d: d["precedence"].extend([{"before": "t3", "after": "t4"}, {"before": "t4", "after": "t3"}]), "t3"),
+    (lambda d: d.pop("members"), "members"),
+])
+def test_malformed_problem_names_fault(mutate, expect):
+    d = small_problem(2)
+    d["precedence"] = []
+    d["windows"] = []
+    mutate(d)
+    with pytest.raises(ProblemError) as e:
+        problem_from_dict(d)
+    assert expect in str(e.value)
+
+
+def test_contradictory_window_is_infeasible_and_named():
+    d = {"members": ["a"], "subtasks": [{"id": "x", "duration": {"a": 5}}, {"id": "y", "duration": {"a": 5}}],
+         "precedence": [{"before": "x", "after": "y", "min_lag": 10}],
+         "windows": [{"from_start": "x", "to_finish": "y", "max": 12}]}
+    with pytest.raises(ProblemError) as e:
+        problem_from_dict(d)
+    assert "windows[0]" in str(e.value) or "precedence[0]" in str(e.value)
+
+
+def test_fjs_reader_mk01():
+    p = read_problem(FJSP / "Mk01.fjs")
+    assert len(p.members) == 6 and len(p.subtasks) == 55
+    assert len(p.precedence) == 55 - 10
+    assert p.subtasks[0].id == "j1o1" and set(p.subtasks[0].durations) == {"m1", "m3"}
+    s = solve(p, time_limit=2.0)
+    assert_valid(p, s)
+    assert 36 <= s.makespan <= 44  # best known 40
+
+
+def test_fjs_malformed():
+    with pytest.raises(ProblemError):
+        parse_fjs("2 2\n1 1 3 5\n")
+
+
+def test_authority_modes():
+    p = read_problem(FB)
+    manual = {t.id: ("robot" if t.kind == "fetch" and int(t.id[-1]) % 2 else
+                     "subject" if int(t.id[-1]) <= 4 else "assistant") for t in p.subtasks}
+    pm = with_authority(p, "manual", "subject", manual)
+    s = solve(pm, time_limit=0.5)
+    assert_valid(pm, s)
+    assert {a.subtask: a.member for a in s.assignments} == manual
+    picks = ["build1", "build2", "fetch3"]
+    ps = with_authority(p, "semi", "subject", picks)
+    s = solve(ps, time_limit=0.5)
+    assert_valid(ps, s)
+    assert sorted(a.subtask for a in s.assignments if a.member == "subject") == sorted(picks)
+    pa = with_authority(p, "autonomous")
+    s2 = solve(pa, time_limit=0.5)
+    assert_valid(pa, s2)
+    with pytest.raises(ProblemError):
+        with_authority(p, "manual", "subject", {"build1": "robot"})  # robot cannot build
+
+
+@pytest.mark.parametrize("setting", ["positive", "neutral", "negative", "high", "low"])
+def test_preference_constraints(setting):
+    p = read_problem(FB)
+    builds = [t.id for t in p.subtasks if t.kind == "build"]
+    pp = with_preference_setting(p, "subject", builds, setting)
+    s = solve(pp, time_limit=0.5)
+    assert_valid(pp, s)  # the checker verifies eqs. 16-17
+    mine = [a.subtask for a in s.assignments if a.member == "subject"]
+    npref = sum(1 for t in mine if t in builds)
+    if setting == "positive":
+        assert len(mine) - npref <= 1
+    if setting == "negative":
+        assert npref <= 1
+    if setting == "high":
+        assert len(mine) == npref
+    if setting == "low":
+        assert npref == 0
+
+
+def test_preference_objective_and_utilization():
+    p = read_problem(FB)
+    fetches = [t.id for t in p.subtasks if t.kind == "fetch"]
+    base = solve(p, time_limit=0.5)
+    n0 = sum(1 for a in base.assignments if a.member == "subject" and a.subtask in fetches)
+    pp = with_preference_setting(p, "subject", fetches, "neutral")
+    from planner.engine import Preferences
+    import msgspec
+    pp = msgspec.structs.replace(p, preferences=Preferences("subject", fetches, alpha=0.2))  # eq. 15
+    s = solve(pp, time_limit=0.5)
+    assert_valid(pp, s)
+    n1 = sum(1 for a in s.assignments if a.member == "subject" and a.subtask in fetches)
+    assert n1 >= n0 and n1 >= 4
+    pu = msgspec.structs.replace(p, preferences=Preferences("subject", [], utilization_target=200.0))  # eqs. 18-19
+    s = solve(pu, time_limit=0.5)
+    assert_valid(pu, s)
+    assert abs(utilization(pu, s, "subject") - 200.0) <= 120.0
+
+
+def test_schedule_selection_eq20():
+    cands = [[(100, 0, 0), (90, 0, 0)], [(95, 0, 0), (120, 0, 0)], [(91, 0, 0), (200, 0, 0)]]
+    idx, z = select_schedules(cands)
+    assert idx == [1, 0, 0] and z == pytest.approx((95 - 90) + 95)
+
+
+def test_flexible_schedule_and_rescheduling():
+    p = read_problem(FB)
+    s = solve(p, time_limit=0.5)
+    for a in s.assignments:
+        assert a.earliest_start <= a.start + 1e-6 <= a.latest_start + 2e-6
+        assert a.min_duration <= a.finish - a.start <= a.max_duration
+    disp = Dispatcher(p, s)
+    first = s.assignments[0]
+    assert disp.record(first.subtask, "start", first.start)
+    # finishing within [lb, ub] keeps the schedule; running far past ub does not
+    assert disp.record(first.subtask, "finish", first.start + first.min_duration)
+    disp2 = Dispatcher(p, s)
+    disp2.record(first.subtask, "start", first.start)
+    assert not disp2.record(first.subtask, "finish", first.start + first.max_duration + 500)
+    started = {first.subtask: (first.member, first.start)}
+    finished = {first.subtask: first.start + first.max_duration + 500}
+    s2 = reschedule(p, started, finished, now=finished[first.subtask], time_limit=0.5)
+    assert s2.makespan is not None and s2.makespan > s.makespan
+    done = {a.subtask: a for a in s2.assignments}
+    assert done[first.subtask].member == first.member and done[first.subtask].start == pytest.approx(first.start)
+
+
+def test_cli_solve(tmp_path):
+    from click.testing import CliRunner
+    from deploy.solve_command import solve as cmd
+    out, png = tmp_path / "s.json", tmp_path / "g.png"
+    r = CliRunner().invoke(cmd, [str(FB), "--time-limit", "0.5", "--out", str(out), "--gantt", str(png)])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(out.read_text())
+    for key in ("makespan", "lower_bound", "solve_seconds", "status", "assignments"):
+        assert key in doc
+    assert {"subtask", "member", "start", "finish"} <= set(doc["assignments"][0])
+    assert png.stat().st_size > 1000
+    bad = json.loads(FB.read_text())
+    bad["subtasks"][3]["duration"] = {"robot": 10}  # build2 by the robot: fine; now make a bad member
+    bad["subtasks"][5]["duration"] = {"ghost": 10}
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(bad))
+    r = CliRunner().invoke(cmd, [str(f)])
+    assert r.exit_code != 0 and "build3" in r.output and "ghost" in r.output
+
+
+@pytest.mark.slow
+def test_brandimarte_mk01_reaches_best_known():
+    p = read_problem(FJSP / "Mk01.fjs")
+    s = solve(p, time_limit=10.0)
+    assert_valid(p, s)
+    assert s.makespan <= 41

@@ -1,0 +1,123 @@
+import random
+
+import pytest
+from kitting_checker import check_schedule
+
+from planner.belief import Belief
+from planner.kitting_planner import BoardState, Busy, PlannerParams, decide, plan
+from planner.kitting_tasks import SUBTASK_IDS
+
+PATTERN = ("green", "pink", "orange", "blue", "green") * 4
+
+
+def board(states=None, busy=None, pattern=PATTERN):
+    st = {i: "initial" for i in SUBTASK_IDS}
+    st.update(states or {})
+    return BoardState(tuple(pattern), st, busy or {})
+
+
+def check(result, b):
+    assert result.schedule is not None and result.schedule.feasible
+    mk = check_schedule(result.tau_new, result.schedule.entries, "robot" not in b.busy)
+    assert mk == pytest.approx(result.makespan)
+    remaining = {i for i in SUBTASK_IDS if b.states[i] != "placed_correct"}
+    assert set(result.allocation) == remaining
+    placed = {e.subtask for e in result.schedule.entries if e.kind == "place"}
+    assert placed == remaining
+
+
+def test_initial_board_robot_acts_now():
+    b = board()
+    res = plan(b, Belief.initial())
+    check(res, b)
+    assert res.action.code in ("R1", "R2")
+    first = min((e for e in res.schedule.entries if e.member == "robot"), key=lambda e: e.start)
+    assert first.start == pytest.approx(0.0) and first.subtask == res.action.subtask
+    assert res.timings["total_s"] > 0
+
+
+def test_misplaced_block_is_fixed_before_its_spot():
+    b = board({1: "placed_correct", 2: "misplaced"})
+    res = plan(b, Belief.initial())
+    check(res, b)
+    t = res.schedule_table()
+    assert t[("fix", 2)][0] == "robot"
+    assert t[("fix", 2)][2] <= t[("place", 2)][1] + 1e-9
+    assert t[("place", 2)][2] <= t[("place", 3)][1] + 1e-9
+
+
+def test_wrong_assignment_is_rejected_first():
+    b = board({1: "assigned_robot_incorrect"})
+    res = plan(b, Belief.initial())
+    assert res.action.code == "R6" and res.action.subtask == 1
+
+
+def test_human_assignments_get_assign_subtasks():
+    b = board({6: "assigned_human"})
+    res = plan(b, Belief.initial())
+    check(res, b)
+    kinds = {(nd.kind, nd.subtask) for nd in res.tau_new}
+    for i, m in res.allocation.items():
+        if m == "human" and i != 6:
+            assert ("assign", i) in kinds
+    assert ("assign", 6) not in kinds
+
+
+def test_busy_robot_waits_and_busy_members_start_now():
+    b = board({1: "placed_correct"}, busy={"robot": Busy(2, "place", 10.0), "human": Busy(6, "place", 2.0)})
+    res = plan(b, Belief.initial())
+    check(res, b)
+    assert res.action.code == "wait"
+    t = res.schedule_table()
+    assert t[("place", 2)] == ("robot", 0.0, 10.0)
+    assert t[("place", 6)] == ("human", 0.0, 2.0)
+
+
+def test_finished_board_has_empty_schedule():
+    b = board({i: "placed_correct" for i in SUBTASK_IDS})
+    res = plan(b, Belief.initial())
+    assert res.makespan == 0.0 and res.action.code == "wait"
+
+
+def test_leading_human_gets_fewer_subtasks_than_following_human():
+    b = board()
+    follower = Belief.initial()
+    leader = Belief.initial()
+    for _ in range(6):
+        follower = follower.observe_follow("F2")
+        leader = leader.observe_follow("F1")
+    n_h = lambda r: sum(m == "human" for m in r.allocation.values())  # noqa: E731
+    assert n_h(plan(b, follower)) > n_h(plan(b, leader))
+
+
+def test_decide_updates_belief_and_uses_previous():
+    b = board()
+    belief, first = decide(b, Belief.initial(), [("F1", None)])
+    assert belief.p_follow < Belief.initial().p_follow
+    b2 = board({1: "placed_correct"})
+    belief, second = decide(b2, belief, [("F2", "M2")], previous=first)
+    check(second, b2)
+    assert "decision_s" in second.timings
+
+
+def test_invalid_board_is_refused():
+    with pytest.raises(ValueError):
+        plan(board({3: "bogus"}), Belief.initial())
+    with pytest.raises(ValueError):
+        plan(board(busy={"robot": Busy(4, "fix")}), Belief.initial())
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_boards_give_feasible_plans(seed):
+    rng = random.Random(seed)
+    states = {}
+    for w in range(4):
+        k = rng.randint(0, 5)
+        for s in range(k):
+            states[w * 5 + s + 1] = "placed_correct"
+        if k < 5:
+            states[w * 5 + k + 1] = rng.choice(["initial", "misplaced", "assigned_human", "assigned_robot_correct"])
+    pattern = [rng.choice(["green", "pink", "orange", "blue"]) for _ in SUBTASK_IDS]
+    b = board(states, pattern=pattern)
+    res = plan(b, Belief.initial(), PlannerParams())
+    check(res, b)

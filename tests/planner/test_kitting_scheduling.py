@@ -1,0 +1,134 @@
+import itertools
+import random
+
+import pytest
+from kitting_checker import check_schedule
+
+from planner.kitting_tasks import COLORS, HUMAN, ROBOT, KittingTiming, ScheduledTask, build_tau_new, make_subtasks
+from planner.scheduling import ScheduleParams, jackson_preemptive_bound, solve_schedule
+
+
+def semi_active(nodes, seqs):
+    """Earliest starts for given member sequences, or None if they contradict precedence."""
+    prev = {}
+    for seq in seqs.values():
+        for a, b in zip(seq, seq[1:]):
+            prev[b] = a
+    start, done = {}, set()
+    while len(done) < len(nodes):
+        progress = False
+        for i, nd in enumerate(nodes):
+            if i in done:
+                continue
+            deps = list(nd.preds) + ([prev[i]] if i in prev else [])
+            if all(p in done for p in deps):
+                start[i] = max([0.0] + [start[p] + nodes[p].duration for p in deps])
+                done.add(i)
+                progress = True
+        if not progress:
+            return None
+    return start
+
+
+def brute_force(nodes, robot_must_start):
+    mem = {m: [i for i, nd in enumerate(nodes) if nd.member == m] for m in (HUMAN, ROBOT)}
+    v = [i for i in mem[ROBOT] if not nodes[i].preds]
+    best = float("inf")
+    for ph in itertools.permutations(mem[HUMAN]):
+        for pr in itertools.permutations(mem[ROBOT]):
+            if robot_must_start and v and pr[0] not in v:
+                continue
+            st = semi_active(nodes, {HUMAN: ph, ROBOT: pr})
+            if st is not None:
+                best = min(best, max(st[i] + nodes[i].duration for i in st))
+    return best
+
+
+def random_nodes(rng, n_spots):
+    """tau_new of a random small board: a few spots spread over workspaces, random allocation and fixes."""
+    timing = KittingTiming()
+    subtasks = make_subtasks([rng.choice(COLORS) for _ in range(20)], timing)
+    spots = sorted(rng.sample(range(1, 21), n_spots))
+    alloc = {i: rng.choice([HUMAN, ROBOT]) for i in spots}
+    misplaced = {i for i in spots if rng.random() < 0.2}
+    needs = {i: alloc[i] == HUMAN and rng.random() < 0.6 for i in spots}
+    return build_tau_new(spots, alloc, subtasks, timing, needs_assign=needs, misplaced=misplaced)
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_schedule_matches_brute_force_on_small_instances(seed):
+    rng = random.Random(seed)
+    nodes = random_nodes(rng, rng.randint(2, 5))
+    if sum(nd.member == ROBOT for nd in nodes) > 6 or sum(nd.member == HUMAN for nd in nodes) > 6:
+        pytest.skip("too big for brute force")
+    must = rng.random() < 0.7
+    res = solve_schedule(nodes, robot_must_start=must, params=ScheduleParams(time_limit_s=2.0))
+    assert res.feasible and res.proven_optimal
+    mk = check_schedule(nodes, res.entries, must)
+    assert mk == pytest.approx(res.makespan)
+    assert res.makespan == pytest.approx(brute_force(nodes, must), abs=1e-6)
+    assert res.lower_bound <= res.makespan + 1e-9
+
+
+def test_in_progress_subtasks_start_now_and_block_their_member():
+    nodes = (
+        ScheduledTask("place", 1, ROBOT, 10.0, (), True),
+        ScheduledTask("place", 2, ROBOT, 25.0, (0,)),
+        ScheduledTask("place", 6, ROBOT, 25.0, ()),
+        ScheduledTask("place", 11, HUMAN, 3.0, (), True),
+        ScheduledTask("place", 12, HUMAN, 5.0, (3,)),
+    )
+    res = solve_schedule(nodes, robot_must_start=True)
+    check_schedule(nodes, res.entries, True)
+    assert res.makespan == pytest.approx(60.0)
+    assert res.proven_optimal
+
+
+def test_jackson_bound():
+    # one machine, jobs (release, duration, tail): preemptive optimum by hand
+    assert jackson_preemptive_bound([0, 1], [4, 1], [0, 10]) == pytest.approx(12.0)
+    assert jackson_preemptive_bound([0, 0, 0], [1, 2, 3], [0, 0, 0]) == pytest.approx(6.0)
+
+
+def cpsat_makespan(nodes, must):
+    cp_model = pytest.importorskip("ortools.sat.python.cp_model")
+    scale = 1000
+    m = cp_model.CpModel()
+    d = [int(round(nd.duration * scale)) for nd in nodes]
+    hor = sum(d) + 1
+    s = [m.NewIntVar(0, hor, "") for _ in nodes]
+    ivs = {HUMAN: [], ROBOT: []}
+    for i, nd in enumerate(nodes):
+        ivs[nd.member].append(m.NewIntervalVar(s[i], d[i], s[i] + d[i], ""))
+        for p in nd.preds:
+            m.Add(s[i] >= s[p] + d[p])
+    for v in ivs.values():
+        m.AddNoOverlap(v)
+    v = [i for i, nd in enumerate(nodes) if nd.member == ROBOT and not nd.preds]
+    if must and v:
+        lits = [m.NewBoolVar("") for _ in v]
+        for lit, i in zip(lits, v):
+            m.Add(s[i] == 0).OnlyEnforceIf(lit)
+        m.AddBoolOr(lits)
+    z = m.NewIntVar(0, hor, "")
+    for i in range(len(nodes)):
+        m.Add(z >= s[i] + d[i])
+    m.Minimize(z)
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = 10
+    solver.parameters.num_workers = 1
+    assert solver.Solve(m) == cp_model.OPTIMAL
+    return solver.ObjectiveValue() / scale
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_schedule_matches_cpsat_on_kitting_sized_instances(seed):
+    rng = random.Random(100 + seed)
+    nodes = random_nodes(rng, rng.randint(8, 14))
+    res = solve_schedule(nodes, robot_must_start=True, params=ScheduleParams(time_limit_s=5.0))
+    check_schedule(nodes, res.entries, True)
+    ref = cpsat_makespan(nodes, True)
+    # durations are rounded to 1 ms for CP-SAT
+    tol = 1e-3 * len(nodes)
+    assert res.proven_optimal
+    assert res.makespan == pytest.approx(ref, abs=tol)

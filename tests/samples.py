@@ -1,0 +1,39 @@
+"""One sample of every message kind (shared by the codec tests)."""
+from __future__ import annotations
+
+from protocols import actions as A
+from protocols.messages import (
+    AckFinish, AckStart, Belief, Command, Dispatch, EmergencyStop, Fault, Probe, Rejection, Schedule,
+    ScheduledSubtask, Sent, SessionEnd, Tick, TickAck,
+)
+from protocols.subtask import TaskBoard, start
+
+PATTERN = ("pink", "orange", "green", "blue", "green") * 4
+
+
+def sample_bodies() -> list:
+    board = start(TaskBoard.new(PATTERN), A.make_action("H1", 1, color="pink"), 2.5)
+    grid = tuple(i / 10 for i in range(11))
+    return [
+        A.SelectTask(actor="human", subtask=1, color="pink", block="p-03"),
+        A.AssignTask(actor="robot", subtask=2, color="orange"),
+        A.ReturnBlock(actor="robot", subtask=3, block="g-1"),
+        A.PerformAssigned(actor="human", subtask=4, color="blue"),
+        A.CancelAssignment(actor="human", subtask=5),
+        A.RejectAssignment(actor="robot", subtask=6),
+        board,
+        Command(member="fetch", action=A.make_action("R1", 1, color="pink")),
+        Rejection(of_sender="participant", of_seq=4, of_kind="select_task", reason="spot order"),
+        Dispatch(member="pr2", subtask="fetch_A", earliest_start=10.0, latest_start=20.0, expected_finish=35.0),
+        AckStart(member="pr2", subtask="fetch_A"),
+        AckFinish(member="fetch", subtask=7, ok=False, detail="gripper"),
+        Schedule(entries=(ScheduledSubtask(subtask=1, member="fetch", start=0.0, finish=18.0, label="W1-1"),),
+                 makespan=18.0, proven_optimal=True, solve_ms=3.2),
+        Belief(grid=grid, following=(1 / 11,) * 11, error=(1 / 11,) * 11, mean_following=0.5, mean_error=0.5),
+        Tick(tick=3, time=1.5, dt=0.5, mode="lockstep", expect=(Sent("planner", "mixteam/t/board", 9),)),
+        TickAck(tick=3, sent=(Sent("planner", "mixteam/t/board", 10),)),
+        SessionEnd(reason="done", figures={"makespan": 170.0}),
+        Fault(member="fetch", fault="fail_task", detail="drop the block"),
+        EmergencyStop(engaged=True, reason="button"),
+        Probe(n=1, action=A.AssignTask(actor="human", subtask=7, color="pink")),
+    ]

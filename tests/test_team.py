@@ -1,0 +1,159 @@
+"""Launched teams: real peer processes over real Zenoh on 127.0.0.1."""
+from __future__ import annotations
+
+import json
+import signal
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+
+from protocols.peer import free_endpoint
+
+from .conftest import DEMO, REPO, messages, pid_alive, run_team
+
+
+def test_demo_team_runs_records_everything_and_leaves_no_process(tmp_path, write_team):
+    out = tmp_path / "run"
+    result = run_team(write_team(DEMO), out)
+    assert result.outcome == "completed", result.reason
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["team"] == "demo" and summary["seed"] == 7 and summary["clock"]["mode"] == "lockstep"
+    assert summary["figures"]["placed_by_human"] + summary["figures"]["placed_by_robot"] >= 20
+    assert 0 < summary["figures"]["makespan"] <= summary["sim_duration"]
+    names = {p["name"] for p in summary["peers"]}
+    assert names == {"recorder", "planner", "participant", "fetch"}
+
+    # every message each peer published is in the recording: sequence numbers without a gap
+    rows = messages(out, "seq >= 0")
+    by_sender: dict[str, list[int]] = {}
+    for _, sender, seq, *_ in rows:
+        by_sender.setdefault(sender, []).append(seq)
+    assert set(by_sender) >= {"clock", "planner", "participant", "fetch"}
+    for sender, seqs in by_sender.items():
+        assert sorted(seqs) == list(range(len(seqs))), f"{sender} has gaps or repeats"
+    kinds = {r[3] for r in rows}
+    assert {"task_board", "select_task", "command", "ack_start", "ack_finish", "tick", "tick_ack",
+            "session_end"} <= kinds
+
+    con = sqlite3.connect(out / "session.sqlite")
+    peers = con.execute("SELECT name, pid, exit_code FROM peers").fetchall()
+    con.close()
+    assert {p[0] for p in peers} == names and all(p[2] == 0 for p in peers)
+    for _, pid, _ in peers:
+        assert not pid_alive(pid)
+    assert all((out / "logs" / f"{n}.log").exists() for n in names)
+
+
+def _canonical(out):
+    end = messages(out, "kind = 'session_end'")[0][0]
+    return [r[:5] for r in messages(out, f"kind NOT IN ('member_up', 'member_down') AND time <= {end}")]
+
+
+def test_lockstep_is_reproducible_from_the_seed(tmp_path, write_team):
+    team = write_team(DEMO)
+    run_team(team, tmp_path / "a")
+    run_team(team, tmp_path / "b")
+    a, b = _canonical(tmp_path / "a"), _canonical(tmp_path / "b")
+    assert len(a) > 500
+    assert a == b
+    run_team(team, tmp_path / "c", seed=8)
+    assert _canonical(tmp_path / "c") != a  # the seed matters
+
+
+def test_peer_that_fails_to_start_is_reported(tmp_path, write_team):
+    bad = DEMO.replace("lead = 0.3", "lead = 2.0")
+    result = run_team(write_team(bad), tmp_path / "run")
+    assert result.outcome == "failed" and result.exit_code == 1
+    assert "'participant' failed to start" in result.reason and "lead must be within [0, 1]" in result.reason
+    for p in result.summary["peers"]:
+        assert p["exit_code"] is not None and not pid_alive(p["pid"])
+
+
+def test_peer_that_dies_is_reported_with_name_code_and_log(tmp_path, write_team):
+    team = write_team(DEMO.replace('mode = "lockstep"', 'mode = "realtime"'))
+    from deploy.launcher import Launcher
+    from deploy.teamfile import load_team
+    import io
+    from rich.console import Console
+
+    launcher = Launcher(load_team(team), tmp_path / "run", console=Console(file=io.StringIO()), progress=False)
+    box = {}
+    thread = threading.Thread(target=lambda: box.setdefault("r", launcher.run()))
+    thread.start()
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and "fetch" not in launcher.alive:
+        time.sleep(0.05)
+    time.sleep(1.0)
+    launcher.procs["fetch"].proc.send_signal(signal.SIGKILL)
+    thread.join(60)
+    result = box["r"]
+    assert result.outcome == "failed"
+    assert "'fetch' (fetch) died unexpectedly with exit code -9" in result.reason
+    assert "fetch up" in result.reason  # the tail of its log
+    assert all(not pid_alive(p["pid"]) for p in result.summary["peers"])
+
+
+def test_fault_plan_kill_robot_and_the_human_finishes(tmp_path, write_team):
+    text = DEMO + '\n[[faults]]\nat = 30.0\nmember = "fetch"\nfault = "kill"\n'
+    out = tmp_path / "run"
+    result = run_team(write_team(text), out)
+    assert result.outcome == "completed", result.reason
+    fetch = next(p for p in result.summary["peers"] if p["name"] == "fetch")
+    assert fetch["exit_code"] == -signal.SIGKILL
+    late = messages(out, "sender = 'fetch' AND seq >= 0 AND time > 31")
+    assert late == []
+    assert messages(out, "kind = 'member_down' AND sender = 'fetch'")
+
+
+def test_sigkilled_peer_is_seen_gone_within_a_second(tmp_path):
+    """Three peer processes; one is SIGKILLed; the recorder peer records its DELETE."""
+    import msgspec
+    import zenoh
+
+    from protocols.peer import PeerSettings, ZenohSettings, open_session
+
+    endpoint = free_endpoint()
+    procs = {}
+    with open_session(ZenohSettings(mode="router", listen=(endpoint,))) as router:
+        gone: dict[str, float] = {}
+        up: set[str] = set()
+
+        def on_token(sample):
+            name = str(sample.key_expr).rsplit("/", 1)[-1]
+            (up.add(name) if sample.kind == zenoh.SampleKind.PUT else gone.setdefault(name, time.monotonic()))
+
+        sub = router.liveliness().declare_subscriber("mixteam/live/alive/*", on_token, history=True)
+        try:
+            for name, kind, params in [("recorder", "recorder", {"path": str(tmp_path / "s.sqlite")}),
+                                       ("a", "echo", {}), ("b", "echo", {})]:
+                spec = tmp_path / f"{name}.json"
+                spec.write_bytes(msgspec.json.encode(PeerSettings(
+                    name=name, kind=kind, team="live", params=params,
+                    zenoh=ZenohSettings(mode="client", connect=(endpoint,)))))
+                procs[name] = subprocess.Popen([sys.executable, "-m", "deploy.peer_main", str(spec)], cwd=REPO,
+                                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            deadline = time.monotonic() + 30
+            while up < {"recorder", "a", "b"} and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert up >= {"recorder", "a", "b"}
+            time.sleep(0.3)
+            killed_at, wall_killed = time.monotonic(), time.time()
+            procs["a"].send_signal(signal.SIGKILL)
+            while "a" not in gone and time.monotonic() < killed_at + 5:
+                time.sleep(0.001)
+            assert gone["a"] - killed_at < 1.0
+            assert "b" not in gone
+        finally:
+            for p in procs.values():
+                if p.poll() is None:
+                    p.terminate()
+            for p in procs.values():
+                p.wait(10)
+            sub.undeclare()
+    con = sqlite3.connect(tmp_path / "s.sqlite")
+    (wall,) = con.execute("SELECT wall FROM messages WHERE kind = 'member_down' AND sender = 'a'").fetchone()
+    con.close()
+    assert wall - wall_killed < 1.0  # the recorder, another peer, saw it go too
+    assert all(p.returncode is not None for p in procs.values())
