@@ -13,6 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)  ## run the main job: a full simulated team session
+	rm -rf runs/demo
 	$(VENV)/bin/mixteam run deploy/demo.toml --out runs/demo
 
 test: $(STAMP)  ## run the test suite (slow studies excluded)

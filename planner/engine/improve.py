@@ -150,7 +150,7 @@ def tabu_search(cp: Compiled, sol: Solution, deadline: float, lower_bound: float
     stall = stall or max(60, 3 * n)
     small = n <= 40
     if small:
-        top = 10 ** 9  # small problems: evaluate the whole neighbourhood exactly
+        top = 12  # small problems: the whole neighbourhood is ranked, the best 12 evaluated exactly
     while time.perf_counter() < deadline:
         if best.obj <= lower_bound + 1e-6:
             break

@@ -135,10 +135,11 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
                                 "allocation tried (windows/stations too tight?)")
     if improve and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
         best = tabu_search(cp, best, deadline, lower_bound=lb if plain else -math.inf, rng=rng)
-    return build_schedule(cp, best, lb, time.perf_counter() - t0, it)
+    return build_schedule(cp, best, lb, time.perf_counter() - t0, it, plain)
 
 
-def build_schedule(cp: Compiled, sol: Solution, lb: float, secs: float, it: int) -> Schedule:
+def build_schedule(cp: Compiled, sol: Solution, lb: float, secs: float, it: int, plain: bool = True) -> Schedule:
+    """lower_bound bounds the makespan; with an objective term (eqs. 15, 18-19) it bounds the objective."""
     from .stn import flexible_windows
     ev = sol.ev
     win = flexible_windows(cp, sol.assign, sol.seqs, ev.makespan)
@@ -150,7 +151,7 @@ def build_schedule(cp: Compiled, sol: Solution, lb: float, secs: float, it: int)
                               round(ev.start[i] + ev.dur[i], 9), es, ls, cp.lb[i][a], cp.ub[i][a]))
     names = cp.members + cp.resources
     orders = {names[k]: [cp.ids[i] for i in seq] for k, seq in enumerate(sol.seqs) if seq}
-    status = "optimal" if ev.makespan <= lb + 1e-6 else "feasible"
+    status = "optimal" if (ev.makespan if plain else sol.obj) <= lb + 1e-6 else "feasible"
     return Schedule(status=status, makespan=round(ev.makespan, 9), lower_bound=float(lb), solve_seconds=secs,
                     assignments=asg, objective=sol.obj, problem=cp.problem.name, iterations=it,
                     orders=orders)

@@ -1,0 +1,42 @@
+"""``mixteam replay``: publish a recording again, on its keys, at any speed."""
+from __future__ import annotations
+
+import sqlite3
+import time
+from pathlib import Path
+
+from protocols.peer import ZenohSettings, open_session
+
+
+def replay_run(rundir: str | Path, *, speed: float = 1.0, connect: tuple[str, ...] = (),
+               listen: tuple[str, ...] = (), on_start=None) -> int:
+    """Publish every recorded payload in recorded order, paced by its simulation time
+    divided by ``speed`` (``speed=0``: as fast as possible). Returns the number published."""
+    db = Path(rundir) / "session.sqlite"
+    if not db.exists():
+        raise FileNotFoundError(f"{db} not found: give a run folder made by `mixteam run`")
+    if speed < 0:
+        raise ValueError("--speed must be >= 0")
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    rows = con.execute("SELECT time, key, payload FROM messages WHERE payload IS NOT NULL ORDER BY id").fetchall()
+    con.close()
+    if not connect and not listen:
+        listen = ("tcp/127.0.0.1:7447",)
+    n = 0
+    with open_session(ZenohSettings(mode="peer", connect=connect, listen=listen)) as session:
+        publishers = {}
+        if on_start:
+            on_start()
+        t0_wall = time.monotonic()
+        t0_sim = rows[0][0] if rows else 0.0
+        for sim, key, payload in rows:
+            if speed > 0:
+                pause = t0_wall + (sim - t0_sim) / speed - time.monotonic()
+                if pause > 0:
+                    time.sleep(pause)
+            pub = publishers.get(key) or publishers.setdefault(key, session.declare_publisher(key))
+            pub.put(payload)
+            n += 1
+        for pub in publishers.values():
+            pub.undeclare()
+    return n
