@@ -1,6 +1,6 @@
 """The Fetch member: carries out the planner's commands (R1-R6) and reports start
 and finish. Until the world peer serves its skills, each physical action takes
-its nominal time from ``RobotTiming``."""
+its nominal time from the scenario's ``KittingTiming``."""
 from __future__ import annotations
 
 import msgspec
@@ -9,12 +9,12 @@ from protocols import actions as A
 from protocols.messages import AckFinish, AckStart, Command, Envelope, Fault, Tick
 from protocols.peer import Peer
 
-from .timing import RobotTiming
+from planner.kitting_tasks import KittingTiming
 
 
 class FetchSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     planner: str = "planner"
-    timing: RobotTiming = RobotTiming()
+    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # until the world supplies motions
 
 
 class FetchMember(Peer):
@@ -40,7 +40,7 @@ class FetchMember(Peer):
             return
         t = self.params.timing
         self.current = action
-        self.done_at = self.now + (t.return_block if action.code is A.ActionCode.R3 else t.place(action.color))
+        self.done_at = self.now + (t.fix_s if action.code is A.ActionCode.R3 else t.robot_duration(action.color))
         self.publish(self.keys.action(self.name), AckStart(member=self.name, subtask=action.subtask))
 
     def on_fault(self, env: Envelope) -> None:

@@ -13,7 +13,7 @@ from protocols import subtask as st
 from protocols.messages import AckFinish, Envelope, Rejection, Tick
 from protocols.peer import Peer
 
-from .timing import HumanTiming
+from planner.kitting_tasks import KittingTiming
 
 
 class PersonaSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -22,8 +22,9 @@ class PersonaSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     error: float = 0.1  # chance to pick a wrong color
     think: float = 1.0  # s between decisions
     max_assigned_to_robot: int = 2  # outstanding H2 assignments before taking spots oneself
+    verdict_timeout: float = 30.0  # s without an answer to an action before deciding again
     planner: str = "planner"
-    timing: HumanTiming = HumanTiming()
+    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # the scenario's durations
 
     def __post_init__(self) -> None:
         for name in ("lead", "follow", "error"):
@@ -40,7 +41,9 @@ class SimulatedHuman(Peer):
         self.board: st.TaskBoard | None = None
         self.pending: A.TeamAction | None = None  # sent, verdict not seen yet
         self.pending_version = -1
-        self.working: A.TeamAction | None = None
+        self.sent_at = 0.0
+        self.working: st.Activity | None = None  # the physical action the board says I am doing
+        self.finished: st.Activity | None = None  # the last one I reported done
         self.done_at = 0.0
         self.next_decision = 0.0
         self.subscribe(self.keys.board, self.on_board)
@@ -51,15 +54,15 @@ class SimulatedHuman(Peer):
         if not isinstance(board, st.TaskBoard) or (self.board and board.version < self.board.version):
             return
         self.board = board
+        mine = board.activity_of("human")
+        if mine is not None and mine != self.working and mine != self.finished:
+            # the board is the truth: the planner accepted this as my action, so I am doing it
+            t = self.params.timing
+            took = t.human_handling_s if mine.code is A.ActionCode.H3 else t.human_duration(mine.color)
+            self.working, self.done_at = mine, mine.started + took
         if self.pending is not None and board.version > self.pending_version:
-            mine = board.activity_of("human")
-            if self.pending.physical and mine is not None and mine.subtask == self.pending.subtask:
-                self.working = self.pending
-                t = self.params.timing
-                self.done_at = self.now + (t.remove() if self.pending.code is A.ActionCode.H3 else t.place(self.pending.color))
-                self.pending = None
-            elif not self.pending.physical:  # applied at once (or a Rejection follows)
-                self.pending = None
+            if not self.pending.physical or (mine is not None and mine.subtask == self.pending.subtask):
+                self.pending = None  # applied (a rejection comes on the command key otherwise)
 
     def on_command(self, env: Envelope) -> None:
         if isinstance(env.body, Rejection):
@@ -70,14 +73,18 @@ class SimulatedHuman(Peer):
     def on_tick(self, tick: Tick) -> None:
         if self.working is not None and self.now >= self.done_at:
             self.publish(self.keys.action(self.name), AckFinish(member=self.name, subtask=self.working.subtask))
-            self.working = None
+            self.working, self.finished = None, self.working
             self.next_decision = self.now + self.params.think
             return
+        if self.pending is not None and self.now - self.sent_at > self.params.verdict_timeout:
+            self.log.info("no answer to my %s for %.0f s: deciding again", self.pending.code.value,
+                          self.params.verdict_timeout)
+            self.pending = None
         if self.working or self.pending or self.board is None or self.now < self.next_decision:
             return
         action = self.choose(self.board)
         if action is not None:
-            self.pending, self.pending_version = action, self.board.version
+            self.pending, self.pending_version, self.sent_at = action, self.board.version, self.now
             self.publish(self.keys.action(self.name), action)
         self.next_decision = self.now + self.params.think
 

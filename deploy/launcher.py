@@ -48,6 +48,7 @@ class PeerProcess:
     ended: float | None = None
     exit_code: int | None = None
     expected_exit: bool = False  # ended by the fault plan or by the launcher
+    instance: int = 0  # 0 for the first process of a member, n for its n-th restart
 
     @property
     def pid(self) -> int | None:
@@ -89,12 +90,13 @@ class Launcher:
         self.keys = TeamKeys(team.team)
         self.procs: dict[str, PeerProcess] = {}
         self.alive: set[str] = set()
-        self.gone: set[str] = set()
         self.session_end: SessionEnd | None = None
         self.end_sender = ""
         self._lock = threading.Lock()
         self._seq = 0
         self.session: zenoh.Session | None = None
+        self.endpoint = ""
+        self.retired: list[PeerProcess] = []  # earlier processes of restarted members
         for p in self.team.peers:  # fail early on a kind nobody implements
             if not p.external:
                 peer_class(p.kind)
@@ -107,7 +109,6 @@ class Launcher:
                 self.alive.add(member)
             else:
                 self.alive.discard(member)
-                self.gone.add(member)
 
     def _on_session(self, sample: zenoh.Sample) -> None:
         env = codec.decode(sample.payload.to_bytes())
@@ -116,7 +117,7 @@ class Launcher:
             self.session_end = env.body
 
     # --- processes ---------------------------------------------------------------------
-    def _spawn(self, entry: PeerEntry, endpoint: str) -> PeerProcess:
+    def _spawn(self, entry: PeerEntry, endpoint: str, instance: int = 0) -> PeerProcess:
         params = dict(entry.params)
         if entry.kind == "recorder":
             params.setdefault("path", str(self.out / "session.sqlite"))
@@ -126,27 +127,41 @@ class Launcher:
                              listen=(free_endpoint(),) if mesh else (), gossip=mesh,
                              multicast_scouting=net.multicast_scouting)
         settings = PeerSettings(name=entry.name, kind=entry.kind, team=self.team.team, zenoh=zset, params=params,
-                                lockstep=entry.lockstep and self.clock_settings.mode == "lockstep", seed=self.seed)
+                                lockstep=entry.lockstep and self.clock_settings.mode == "lockstep", seed=self.seed,
+                                recording=str((self.out / "session.sqlite").resolve()), restarted=instance)
         spec = self.out / "peers" / f"{entry.name}.json"
         spec.write_bytes(msgspec.json.encode(settings))
-        pp = PeerProcess(entry, self.out / "logs" / f"{entry.name}.log")
-        log = open(pp.log_path, "wb")
+        pp = PeerProcess(entry, self.out / "logs" / f"{entry.name}.log", instance=instance)
+        log = open(pp.log_path, "ab")
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         pp.proc = subprocess.Popen([sys.executable, "-m", "deploy.peer_main", str(spec)], stdout=log,
                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env, start_new_session=True)
         log.close()
         pp.started = time.time()
+        if entry.name in self.procs:
+            self.retired.append(self.procs[entry.name])
         self.procs[entry.name] = pp
         return pp
 
-    def _poll(self) -> PeerProcess | None:
-        """Reap finished processes; return one that died unexpectedly, if any."""
-        dead = None
+    def _reap(self) -> list[PeerProcess]:
+        """Processes that ended since the last look."""
+        ended = []
         for pp in self.procs.values():
             if pp.proc and pp.exit_code is None and (rc := pp.proc.poll()) is not None:
                 pp.exit_code, pp.ended = rc, time.time()
-                if not pp.expected_exit and dead is None:
-                    dead = pp
+                ended.append(pp)
+        return ended
+
+    def _poll(self) -> PeerProcess | None:
+        """Reap ended processes, restart those whose policy says so; return one that died unexpectedly."""
+        dead = None
+        for pp in self._reap():
+            entry = pp.entry
+            if entry.restart == "on-failure" and pp.instance < entry.max_restarts and self.endpoint:
+                self.console.print(f"restarting {entry.name} (exit code {pp.exit_code}), restart {pp.instance + 1}")
+                self._spawn(entry, self.endpoint, pp.instance + 1)
+            elif not pp.expected_exit and dead is None:
+                dead = pp
         return dead
 
     def _died_message(self, pp: PeerProcess) -> str:
@@ -177,6 +192,7 @@ class Launcher:
 
     def _stop_all(self) -> None:
         """SIGTERM every peer (the recorder last, so it sees the others go), SIGKILL after a grace period."""
+        self.endpoint = ""  # no restarts from here on
         order = [pp for pp in self.procs.values() if pp.entry.kind != "recorder"]
         last = [pp for pp in self.procs.values() if pp.entry.kind == "recorder"]
         for group in (order, last):
@@ -199,7 +215,7 @@ class Launcher:
         db = self.out / "session.sqlite"
         if db.exists():
             raise LaunchError(f"{db} exists already: give another --out folder, or remove the old run first")
-        endpoint = self.team.zenoh.router or free_endpoint()
+        endpoint = self.endpoint = self.team.zenoh.router or free_endpoint()
         wall0 = time.time()
         session = open_session(ZenohSettings(mode="router", listen=(endpoint,), gossip=self.team.zenoh.mode == "peer",
                                              multicast_scouting=self.team.zenoh.multicast_scouting))
@@ -222,9 +238,9 @@ class Launcher:
             if externals:
                 self.console.print(f"waiting for external members to join at {endpoint}: {', '.join(externals)}")
             self._wait_up([p.name for p in self.team.peers], START_TIMEOUT + (300 if externals else 0))
-            lockstep_members = {p.name for p in self.team.peers if p.lockstep and p.kind != "recorder"}
+            self.lockstep_members = {p.name for p in self.team.peers if p.lockstep and p.kind != "recorder"}
             cs = self.clock_settings
-            clock = ClockSource(session, self.keys, cs.mode, cs.dt, cs.speed, lockstep_members)
+            clock = ClockSource(session, self.keys, cs.mode, cs.dt, cs.speed, set(self.lockstep_members))
             outcome, reason, sim_time = self._drive(clock)
         except LaunchError as e:
             outcome, reason = "failed", str(e)
@@ -264,10 +280,18 @@ class Launcher:
                     return "failed", self._died_message(dead), clock.time
                 if self.session_end is not None:
                     return "completed", f"{self.end_sender}: {self.session_end.reason}", clock.time
-                for name in [n for n in self.gone if n in clock.waiting_for]:
-                    clock.forget(name)
+                with self._lock:
+                    alive = set(self.alive)
+                for name in self.lockstep_members:  # a member that left is not waited for; one back is
+                    if name not in alive and name in clock.waiting_for:
+                        clock.forget(name)
+                    elif name in alive and name not in clock.waiting_for:
+                        clock.rejoin(name)
                 while faults and faults[0].at <= clock.time:
                     self._inject(faults.pop(0), clock)
+                if self._restarting(alive):
+                    time.sleep(0.01)  # lockstep holds time still while a member restarts
+                    continue
                 if clock.time >= cs.max_time:
                     return "max_time", f"the session did not end within max_time = {cs.max_time:g} s", clock.time
                 clock.step(lambda: self.session_end is not None or self._any_unexpected_exit())
@@ -278,6 +302,19 @@ class Launcher:
             if progress:
                 progress.stop()
 
+    def _restarting(self, alive: set[str]) -> bool:
+        """A restarted lockstep member is not back yet (it fails the run if it never comes)."""
+        if self.clock_settings.mode != "lockstep":
+            return False
+        waiting = [pp for pp in self.procs.values()
+                   if pp.instance > 0 and pp.entry.name in self.lockstep_members and pp.entry.name not in alive
+                   and pp.exit_code is None]
+        for pp in waiting:
+            if time.time() - pp.started > START_TIMEOUT:
+                raise LaunchError(f"restarted peer {pp.entry.name!r} did not come back within {START_TIMEOUT:.0f} s; "
+                                  f"last lines of {pp.log_path}:\n{pp.log_tail()}")
+        return bool(waiting)
+
     def _any_unexpected_exit(self) -> bool:
         return any(pp.proc and pp.proc.poll() is not None and not pp.expected_exit for pp in self.procs.values())
 
@@ -286,6 +323,10 @@ class Launcher:
         self.console.print(f"fault at t={clock.time:.1f} s: {fault.fault} {fault.member}")
         if fault.fault in ("kill", "terminate") and pp is not None:
             self._stop(pp, signal.SIGKILL if fault.fault == "kill" else signal.SIGTERM)
+            try:  # gone before time moves on, so the fault lands on the same tick in every run
+                pp.proc.wait(GRACE_SECONDS)
+            except subprocess.TimeoutExpired:
+                pp.proc.kill()
             clock.forget(fault.member)
         else:  # a fault the member acts out itself
             body = Fault(member=fault.member, fault=fault.fault, detail=fault.detail)
@@ -305,16 +346,17 @@ class Launcher:
             "real_time_factor": round(sim_time / wall, 3) if wall > 0 else None,
             "router": endpoint,
             "peers": [{"name": pp.entry.name, "kind": pp.entry.kind, "pid": pp.pid, "exit_code": pp.exit_code,
-                       "started": pp.started, "ended": pp.ended} for pp in self.procs.values()],
+                       "started": pp.started, "ended": pp.ended, "instance": pp.instance}
+                      for pp in self.retired + list(self.procs.values())],
             "figures": dict(self.session_end.figures) if self.session_end else {},
         }
 
     def _write_peers(self, db: Path) -> None:
         con = open_db(db)
         with con:
-            con.executemany("INSERT OR REPLACE INTO peers(name, kind, pid, started, ended, exit_code) VALUES (?,?,?,?,?,?)",
-                            [(pp.entry.name, pp.entry.kind, pp.pid, pp.started, pp.ended, pp.exit_code)
-                             for pp in self.procs.values()])
+            con.executemany("INSERT INTO peers(name, kind, pid, started, ended, exit_code, instance) VALUES (?,?,?,?,?,?,?)",
+                            [(pp.entry.name, pp.entry.kind, pp.pid, pp.started, pp.ended, pp.exit_code, pp.instance)
+                             for pp in self.retired + list(self.procs.values())])
         con.close()
 
     def _print(self, s: dict) -> None:

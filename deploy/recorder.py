@@ -16,8 +16,9 @@ Schema (what users analyse, e.g. ``pd.read_sql("select * from messages", con)``)
   indexes on time and on kind. ``ORDER BY time, sender, seq`` is the canonical order of a
   lockstep run (arrival order between senders within one tick is not deterministic).
 
-``peers``: one row per peer the launcher started
-    name, kind, pid, started (Unix time), ended (Unix time), exit_code
+``peers``: one row per process the launcher started
+    name, kind, pid, started (Unix time), ended (Unix time), exit_code,
+    instance (0, or n for the n-th restart of a member)
 """
 from __future__ import annotations
 
@@ -39,7 +40,8 @@ CREATE TABLE IF NOT EXISTS messages (
 CREATE INDEX IF NOT EXISTS messages_time ON messages(time);
 CREATE INDEX IF NOT EXISTS messages_kind ON messages(kind);
 CREATE TABLE IF NOT EXISTS peers (
-    name TEXT PRIMARY KEY, kind TEXT NOT NULL, pid INTEGER, started REAL, ended REAL, exit_code INTEGER
+    name TEXT NOT NULL, kind TEXT NOT NULL, pid INTEGER, started REAL, ended REAL, exit_code INTEGER,
+    instance INTEGER NOT NULL DEFAULT 0
 );
 """
 
@@ -80,6 +82,9 @@ class Recorder(Peer):
         self._rows.append(row)
         if time.monotonic() - self._last_commit >= self.params.commit_every:
             self.flush()
+
+    def on_idle(self) -> None:
+        self.flush()  # no backlog: make what came durable now (batches form only under load)
 
     def on_member(self, member: str, alive: bool) -> None:
         self._rows.append((self.now, time.time(), self.keys.alive(member), member, -1,

@@ -50,6 +50,8 @@ class PeerEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     params: dict[str, Any] = {}
     lockstep: bool = True  # a simulated member that acknowledges ticks
     external: bool = False  # a real device joins as this member; the launcher starts nothing
+    restart: Literal["never", "on-failure"] = "never"  # start it again when it dies (and it recovers)
+    max_restarts: int = 3
 
     def __post_init__(self) -> None:
         check_name(self.name, "peer name")

@@ -44,6 +44,7 @@ class AllocationParams:
     c_v: float = 5.0
     tie_break: float = 1e-3
     time_limit_s: float = 0.05
+    node_limit: int | None = None  # set for reproducible runs (lockstep): stop on work, not on time
     symmetry_breaking: bool = True
 
 
@@ -140,6 +141,7 @@ def solve_allocation(
         z = max(human_fixed_load + float(q @ ch), robot_fixed_load + float((1 - q) @ cr))
         warm = np.append(q, z)
     res = solve_milp(cost, col_lo, col_hi, integer, *rows.arrays(), time_limit_s=params.time_limit_s,
+                     node_limit=params.node_limit,
                      warm_start=warm)
     if res.x is None:
         return AllocationResult({}, float("inf"), float("inf"), float("inf"), False, res.status,

@@ -75,6 +75,7 @@ def solve_milp(
     mip_rel_gap: float = 1e-6,
     mip_abs_gap: float = 1e-6,
     objective_bound: float | None = None,
+    node_limit: int | None = None,
 ) -> MilpResult:
     """Minimise cost @ x subject to row_lo <= A x <= row_hi, col_lo <= x <= col_hi, x[integer] integral.
 
@@ -108,6 +109,8 @@ def solve_milp(
     if status != highspy.HighsStatus.kOk:
         raise RuntimeError(f"HiGHS rejected the model: {status}")
     h.setOptionValue("time_limit", float(max(time_limit_s, 1e-3)))
+    if node_limit is not None:  # a work limit, not a time limit: the same answer on any machine
+        h.setOptionValue("mip_max_nodes", int(node_limit))
     h.setOptionValue("mip_rel_gap", float(mip_rel_gap))
     h.setOptionValue("mip_abs_gap", float(mip_abs_gap))
     if objective_bound is not None:

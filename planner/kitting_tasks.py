@@ -21,8 +21,9 @@ a wrong block on the conveyor) before the correct placement of each misplaced sp
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
 from typing import Mapping, Sequence
+
+from protocols.subtask import SubtaskState  # the Fig. 6 states: one definition for the whole project
 
 N_WORKSPACES = 4
 SPOTS_PER_WORKSPACE = 5
@@ -44,17 +45,6 @@ TABLE_OF_COLOR: Mapping[str, Mapping[str, str]] = {
     HUMAN: {"orange": NEAR, "green": NEAR, "pink": FAR, "blue": FAR},
     ROBOT: {"pink": NEAR, "green": NEAR, "orange": FAR, "blue": FAR},
 }
-
-
-class SubtaskState(str, Enum):
-    """The six states of one subtask (Fig. 6). The values match protocols/subtask.py's enum."""
-
-    INITIAL = "initial"
-    ASSIGNED_ROBOT_CORRECT = "assigned_robot_correct"
-    ASSIGNED_ROBOT_INCORRECT = "assigned_robot_incorrect"
-    MISPLACED = "misplaced"
-    ASSIGNED_HUMAN = "assigned_human"
-    PLACED_CORRECT = "placed_correct"
 
 
 STATE_VALUES = frozenset(s.value for s in SubtaskState)
@@ -204,8 +194,8 @@ def build_tau_new(
     - ``remaining``: ids of subtasks whose correct placement is still to be done (in progress included).
     - ``allocation[i]``: member placing subtask i.
     - ``needs_assign[i]``: True if subtask i is allocated to the human and the robot still has to tell them
-      (adds an ASSIGN node before it; its predecessors are those of the placement, so the robot can only assign
-      a subtask that the human could start, as in Fig. 9's tau_7^a).
+      (adds an ASSIGN node before it; its predecessors are those of the placement, the spot's FIX included, so
+      the robot can only assign a subtask that the human could start, as in Fig. 9's tau_7^a).
     - ``misplaced``: spots holding a wrong block: a FIX node (robot) precedes the spot's placement.
     - ``in_progress``: {(kind, subtask): remaining seconds} for nodes a member is executing now.
     Precedence: the chain spot k -> spot k+1 among remaining placements (completed spots impose nothing).
@@ -235,7 +225,9 @@ def build_tau_new(
                 add(ScheduledTask(FIX, i, ROBOT, in_progress.get(fix_key, timing.fix_s), (), prog))
             )
         if member == HUMAN and needs_assign.get(i, False):
-            assign_preds = tuple(p for p in place_preds if nodes[p].kind == PLACE)
+            # the robot assigns a spot once the human could start it, and a wrong block is off it first:
+            # R2 needs the spot in the initial state (Fig. 6), so the fix precedes the assignment
+            assign_preds = tuple(place_preds)
             place_preds.append(add(ScheduledTask(ASSIGN, i, ROBOT, timing.assign_s, assign_preds)))
         key = (PLACE, i)
         prog = key in in_progress

@@ -1,20 +1,27 @@
-"""The planner peer: the only writer of the task board. It validates every
-incoming action with the Fig. 6 transition table (an infeasible or malformed one
-is rejected with a reason and changes nothing), publishes the board after every
-change, and sends the robot member its next command."""
+"""The planner peer: the robot's mind and the only writer of the task board.
+
+It validates every incoming action with the Fig. 6 transition table (an infeasible
+or malformed one is rejected with a reason and changes nothing), runs Algorithm 1
+(``planner.loop``), publishes board, belief and schedule after every change, and
+sends the robot member its next command. Restarted, it rebuilds its state from the
+team's recording (``planner.recovery``)."""
 from __future__ import annotations
 
+import dataclasses
 import random
-from collections import Counter
+from pathlib import Path
 
 import msgspec
 
 from protocols import actions as A
-from protocols import subtask as st
-from protocols.messages import AckFinish, AckStart, Command, Envelope, SessionEnd, Tick
+from protocols.messages import AckFinish, AckStart, Belief, Command, Envelope, Schedule, ScheduledSubtask, SessionEnd, Tick
 from protocols.peer import Peer
 
-from .baseline import next_robot_action
+from .belief import GRID
+from .kitting_planner import PlannerParams
+from .kitting_tasks import KittingTiming
+from .loop import KittingLoop
+from .recovery import rebuild
 
 
 def random_pattern(rng: random.Random, workspaces: int = 4, spots: int = 5) -> tuple[str, ...]:
@@ -29,8 +36,8 @@ class PlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     human: str = "human"
     robot: str = "robot"
     pattern: tuple[A.Color, ...] | None = None  # default: random from the seed, five of each color
-    workspaces: int = 4
-    spots: int = 5
+    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # the scenario's nominal durations
+    lockstep_nodes: int = 300  # branch-and-bound nodes per MILP in lockstep (a deterministic budget)
 
 
 class PlannerPeer(Peer):
@@ -39,104 +46,111 @@ class PlannerPeer(Peer):
 
     def setup(self) -> None:
         p = self.params
-        rng = random.Random(f"{self.settings.seed}:pattern")
-        pattern = p.pattern or random_pattern(rng, p.workspaces, p.spots)
-        self.board = st.TaskBoard.new(pattern, p.workspaces, p.spots)
+        pattern = p.pattern or random_pattern(random.Random(f"{self.settings.seed}:pattern"))
+        self.loop = KittingLoop(tuple(pattern), self._planner_params())
         self.roles = {p.human: "human", p.robot: "robot"}
-        self.members = {"human": p.human, "robot": p.robot}
-        self.robot_alive = True
-        self.human_started = False  # Remark of IV.D: the robot waits for the human's first own task
-        self.counts: Counter[str] = Counter()
-        self.rejected = 0
-        self.misplaced = 0
         self.ended = False
-        for member in self.roles:
+        self._belief_sent = None
+        self._replayed: set[tuple[str, int]] = set()
+        for member in self.roles:  # first: what comes during recovery waits in the inbox
             self.subscribe(self.keys.action(member), self.on_action)
         self.watch_members()
+        if self.settings.restarted and self.settings.recording and Path(self.settings.recording).exists():
+            self._recover()
 
-    # --- incoming -------------------------------------------------------------------------
+    def _planner_params(self) -> PlannerParams:
+        params = dataclasses.replace(PlannerParams(), timing=self.params.timing)
+        if not self.settings.lockstep:
+            return params
+        # Lockstep runs must not depend on the machine's speed: bound the MILPs by nodes, not seconds.
+        return dataclasses.replace(
+            params,
+            allocation=dataclasses.replace(params.allocation, time_limit_s=30.0, node_limit=self.params.lockstep_nodes),
+            schedule=dataclasses.replace(params.schedule, time_limit_s=30.0, node_limit=self.params.lockstep_nodes))
+
+    def _recover(self) -> None:
+        p = self.params
+        r = rebuild(self.loop, self.settings.recording, self.keys, self.name, p.human, p.robot)
+        self._seq = r.next_seq
+        self._replayed = r.seen
+        self.now = r.last_time
+        self.log.info("recovered from %s: %d events replayed, board %s the last one published",
+                      self.settings.recording, r.replayed, "matches" if r.matches else "DIFFERS from")
+        if r.last_board is not None:  # keep version numbers rising for listeners
+            self.loop.board = msgspec.structs.replace(self.loop.board, version=r.last_board.version + 1)
+
+    # --- incoming ------------------------------------------------------------------------------
     def on_action(self, env: Envelope) -> None:
+        if (env.sender, env.seq) in self._replayed:
+            return  # already applied from the recording
         role = self.roles.get(env.sender)
         body = env.body
         if role is None:
             return self.reject(env, f"{env.sender!r} is not a member of this team")
-        if isinstance(body, AckFinish | AckStart):
-            return self._on_ack(env, role)
-        if not isinstance(body, A.ACTION_TYPES):
-            return self.reject(env, f"a {env.kind} is not an action; expected a Table II action or an acknowledgement")
-        if body.actor != role:
-            return self.reject(env, f"{env.sender} is the {role} and cannot take the {body.actor}'s action {body.code.value}")
-        if body.code is A.ActionCode.H2 and not self.robot_alive:
-            return self.reject(env, "the robot has left the team; assign nothing to it")
-        self._apply(body, env)
-
-    def _apply(self, action: A.TeamAction, env: Envelope | None = None) -> bool:
-        verdict = st.check(self.board, action)
-        if not verdict.feasible:
-            if env is not None:
-                self.rejected += 1
-                self.reject(env, verdict.reason)
-            else:
-                self.log.warning("own action %s infeasible: %s", action.code.value, verdict.reason)
-            return False
-        self.board = st.start(self.board, action, self.now)
-        self.counts[action.code.value] += 1
-        if action.code in (A.ActionCode.H1, A.ActionCode.H4):
-            self.human_started = True
-        self._publish_board()
-        return True
-
-    def _on_ack(self, env: Envelope, role: str) -> None:
-        body = env.body
         if isinstance(body, AckStart):
             return
-        activity = self.board.activity_of(role)
-        if activity is None or activity.subtask != body.subtask:
-            return self.reject(env, f"the {role} has no action in progress on subtask {body.subtask}")
-        if not body.ok:
-            self.log.info("%s could not finish %s: %s", role, activity.code.value, body.detail)
-            self.board = st.abort(self.board, role)
-        else:
-            before = self.board.state(activity.subtask)
-            self.board = st.finish(self.board, role)
-            if self.board.state(activity.subtask) is st.SubtaskState.MISPLACED and before is not st.SubtaskState.MISPLACED:
-                self.misplaced += 1
-        self._publish_board()
+        if isinstance(body, AckFinish):
+            problem = self.loop.finished(role, body.subtask, body.ok)
+            return self.reject(env, problem) if problem else self._publish_state()
+        if not isinstance(body, A.ACTION_TYPES):
+            return self.reject(env, f"a {env.kind} is not an action; expected a Table II action or an acknowledgement")
+        if role != "human" or body.actor != "human":
+            return self.reject(env, f"{env.sender} is the {role} and cannot take the {body.actor}'s action "
+                                    f"{body.code.value}" if body.actor != role else
+                               "the robot's actions are decided by the planner; send acknowledgements only")
+        verdict = self.loop.human_action(body, env.time)  # the human started when they said so
+        if not verdict.feasible:
+            return self.reject(env, verdict.reason)
+        self._publish_state()
 
     def on_member(self, member: str, alive: bool) -> None:
-        if member == self.members["robot"] and not alive and self.robot_alive:
-            self.robot_alive = False
-            self.log.warning("the robot %s is gone; its work in progress and its assignments return to the board", member)
-            self.board = st.release(self.board, "robot")
-            self._publish_board()
+        if self.roles.get(member) == "robot" and not alive and self.loop.robot_available:
+            self.log.warning("the robot %s is gone; its work and assignments return to the board", member)
+            self.loop.robot_gone()
+            self._publish_state()
 
-    # --- deciding ------------------------------------------------------------------------------
+    # --- deciding --------------------------------------------------------------------------------
     def on_tick(self, tick: Tick) -> None:
         if self.ended:
             return
-        if self.board.done:
+        if self.loop.board.done:
             self.ended = True
-            self.publish(self.keys.session, SessionEnd(reason="every subtask placed correctly", figures=self.figures()))
+            self.publish(self.keys.session, SessionEnd(reason="every subtask placed correctly",
+                                                       figures=self.loop.figures(self.now)))
             return
-        if tick.tick == 0:
-            self._publish_board()
-        if self.robot_alive and self.human_started and self.board.activity_of("robot") is None:
-            action = next_robot_action(self.board)
-            if action is not None and self._apply(action):
-                self.publish(self.keys.command(self.members["robot"]), Command(member=self.members["robot"], action=action))
+        if tick.tick == 0 or self.settings.restarted and self._belief_sent is None:
+            self._publish_state()
+        planned = self.loop.plan
+        actions = self.loop.decide(self.now)
+        if self.loop.plan is not planned:
+            self._publish_schedule()
+        robot = self.params.robot
+        for action in actions:
+            self.publish(self.keys.command(robot), Command(member=robot, action=action))
+        if actions:
+            self._publish_state()
 
-    def figures(self) -> dict[str, float]:
-        c = self.counts
-        return {
-            "makespan": self.now,
-            "placed_by_human": float(c["H1"] + c["H4"]),
-            "placed_by_robot": float(c["R1"] + c["R4"]),
-            "assigned_to_robot": float(c["H2"]),
-            "assigned_to_human": float(c["R2"]),
-            "misplaced": float(self.misplaced),
-            "returned_by_robot": float(c["R3"]),
-            "rejected_actions": float(self.rejected),
-        }
+    # --- publishing --------------------------------------------------------------------------------
+    def _publish_state(self) -> None:
+        self.publish(self.keys.board, self.loop.board)
+        b = self.loop.belief
+        belief = Belief(grid=tuple(float(g) for g in GRID), following=tuple(float(x) for x in b.follow),
+                        error=tuple(float(x) for x in b.error), mean_following=min(1.0, max(0.0, b.p_follow)),
+                        mean_error=min(1.0, max(0.0, b.p_error)))
+        if belief != self._belief_sent:
+            self.publish(self.keys.belief, belief)
+            self._belief_sent = belief
 
-    def _publish_board(self) -> None:
-        self.publish(self.keys.board, self.board)
+    def _publish_schedule(self) -> None:
+        result = self.loop.plan
+        if result is None or result.schedule is None:
+            return
+        names = {"human": self.params.human, "robot": self.params.robot}
+        board = self.loop.board
+        entries = tuple(
+            ScheduledSubtask(subtask=e.subtask, member=names[e.member], start=self.now + e.start,
+                             finish=self.now + e.finish, label=f"{e.kind} {board.label(e.subtask)}")
+            for e in sorted(result.schedule.entries, key=lambda e: (e.start, e.member)))
+        self.publish(self.keys.schedule, Schedule(
+            entries=entries, makespan=self.now + result.makespan, proven_optimal=result.proven_optimal,
+            solve_ms=result.timings.get("total_s", 0.0) * 1000.0))

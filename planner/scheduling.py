@@ -45,6 +45,7 @@ class ScheduleParams:
     """Solver settings (all *chosen* here; the paper only says "a time limit" and "warm start")."""
 
     time_limit_s: float = 0.08
+    node_limit: int | None = None  # set for reproducible runs (lockstep): stop on work, not on time
     heuristic_restarts: int = 100  # random priority weightings besides the fixed ones
     local_search_passes: int = 30
     perturbation_iters: int = 150  # priority-space search steps after the list schedules
@@ -516,7 +517,8 @@ def _solve_milp(inst: _Instance, ub: float, seqs: list[list[int]], params: Sched
             warm[oi0 + k] = 1.0 if pos[i] < pos[j] else 0.0
         for k, i in enumerate(inst.V if use_v else []):
             warm[bi0 + k] = 0.0 if warm_start_vals[i] <= EPS else 1.0
-    res = solve_milp(cost, lo, hi, integer, *rows.arrays(), time_limit_s=t_left, warm_start=warm)
+    res = solve_milp(cost, lo, hi, integer, *rows.arrays(), time_limit_s=t_left, warm_start=warm,
+                     node_limit=params.node_limit)
     return res, n_o
 
 

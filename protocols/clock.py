@@ -61,6 +61,12 @@ class ClockSource:
             self.waiting_for.discard(member)
             self._cond.notify_all()
 
+    def rejoin(self, member: str) -> None:
+        """A (restarted) member is back: wait for it again from the next tick on."""
+        with self._cond:
+            self._acked[member] = max(self._acked.get(member, -1), self.tick)
+            self.waiting_for.add(member)
+
     def lagging(self) -> list[str]:
         with self._cond:
             return sorted(m for m in self.waiting_for if self._acked.get(m, -1) < self.tick)
@@ -86,7 +92,7 @@ class ClockSource:
                     time.sleep(min(pause, 0.05))
         self.tick += 1
         with self._cond:
-            expect, self._sent = tuple(self._sent), []
+            expect, self._sent = tuple(sorted(self._sent, key=lambda m: (m.sender, m.seq))), []
         body = Tick(tick=self.tick, time=round(self.tick * self.dt, 9), dt=self.dt, mode=self.mode,
                     expect=expect if self.mode == "lockstep" else ())
         self._pub.put(codec.encode(codec.make(self.keys.team, self.sender, self._seq, body.time, body)))

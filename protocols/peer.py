@@ -66,6 +66,8 @@ class PeerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     params: dict[str, Any] = {}
     lockstep: bool = False  # acknowledge every tick, and act only on tick boundaries
     seed: int = 0
+    recording: str = ""  # the team's session.sqlite (a restarted peer may rebuild its state from it)
+    restarted: int = 0  # how many times the launcher has restarted this member
 
     def __post_init__(self) -> None:
         check_name(self.name, "peer name")
@@ -108,6 +110,7 @@ class Peer:
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._held: list[tuple[Callable, Envelope]] = []
         self._sent: list[Sent] = []  # published since the last tick acknowledgement (lockstep)
+        self._acked_tick = -1
         self._deferred: list[tuple] = []  # ticks that came while waiting for announced messages
         self._patterns: list[zenoh.KeyExpr] = []  # what this peer subscribes to
         self._entities: list[Any] = []
@@ -133,6 +136,9 @@ class Peer:
         if member is not None and key == self.keys.action(member):
             self.publish(self.keys.command(member), Rejection(
                 of_sender=member, of_seq=-1, of_kind="invalid", reason=str(error)))
+
+    def on_idle(self) -> None:
+        """Called when nothing is waiting, before the loop blocks for the next message."""
 
     def teardown(self) -> None:
         """Last words before the session closes (may still publish)."""
@@ -201,7 +207,10 @@ class Peer:
         return any(p.intersects(ke) for p in self._patterns)
 
     def _await_announced(self, tick: Tick, timeout: float = 10.0) -> None:
-        """Hold the tick until every message announced with it (on keys we listen to) is here."""
+        """Hold the tick until every message announced with it (on keys we listen to) is here.
+        Only a peer that acknowledged the tick before was surely listening when they were sent."""
+        if self._acked_tick != tick.tick - 1:
+            return
         have = {(env.sender, env.seq) for _, env in self._held}
         missing = {(e.sender, e.seq) for e in tick.expect
                    if e.sender != self.name and (e.sender, e.seq) not in have and self._listens_to(e.key)}
@@ -239,6 +248,7 @@ class Peer:
         if self.settings.lockstep:
             sent, self._sent = tuple(self._sent), []
             self.publish(self.keys.tick_ack(self.name), TickAck(tick=tick.tick, sent=sent))
+            self._acked_tick = tick.tick
             self._sent.clear()  # the acknowledgement itself is not announced
 
     def run(self) -> int:
@@ -270,6 +280,8 @@ class Peer:
                     except queue.Empty:
                         break
                 else:
+                    if self._inbox.empty():
+                        self.on_idle()
                     item = self._inbox.get()
                 if item is _STOP:
                     if self.drain_on_stop > 0 and not draining:

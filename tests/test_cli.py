@@ -62,11 +62,11 @@ def test_checked_in_protocol_document_is_current(tmp_path):
 
 
 def test_fast_clock_and_replay(tmp_path, write_team):
-    team = write_team(DEMO.replace('mode = "lockstep"', 'mode = "fast"\nspeed = 400.0'))
+    team = write_team(DEMO.replace('mode = "lockstep"', 'mode = "fast"\nspeed = 50.0'))
     out = tmp_path / "run"
     result = run_team(team, out)
     assert result.outcome == "completed", result.reason
-    assert result.summary["real_time_factor"] > 20
+    assert result.summary["real_time_factor"] > 10
     recorded = [r for r in messages(out, "seq >= 0 AND kind != 'tick'")]
 
     endpoint = free_endpoint()

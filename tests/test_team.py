@@ -46,9 +46,21 @@ def test_demo_team_runs_records_everything_and_leaves_no_process(tmp_path, write
     assert all((out / "logs" / f"{n}.log").exists() for n in names)
 
 
+WALL_CLOCK_FIELDS = ("solve_ms", "decision_p95_ms")  # measured seconds of the machine, not of the simulation
+
+
+def _without_wall_clock(body: str) -> dict:
+    data = json.loads(body)
+    for key in WALL_CLOCK_FIELDS:
+        data.pop(key, None)
+        data.get("figures", {}).pop(key, None)
+    return data
+
+
 def _canonical(out):
     end = messages(out, "kind = 'session_end'")[0][0]
-    return [r[:5] for r in messages(out, f"kind NOT IN ('member_up', 'member_down') AND time <= {end}")]
+    rows = messages(out, f"kind NOT IN ('member_up', 'member_down') AND time <= {end}")
+    return [(t, sender, seq, kind, _without_wall_clock(body)) for t, sender, seq, kind, body, _ in rows]
 
 
 def test_lockstep_is_reproducible_from_the_seed(tmp_path, write_team):
@@ -157,3 +169,24 @@ def test_sigkilled_peer_is_seen_gone_within_a_second(tmp_path):
     con.close()
     assert wall - wall_killed < 1.0  # the recorder, another peer, saw it go too
     assert all(p.returncode is not None for p in procs.values())
+
+
+def test_planner_killed_mid_session_restarts_and_rebuilds_its_state(tmp_path, write_team):
+    text = DEMO.replace('kind = "planner"', 'kind = "planner"\nrestart = "on-failure"') + \
+        '\n[[faults]]\nat = 40.0\nmember = "planner"\nfault = "kill"\n'
+    out = tmp_path / "run"
+    result = run_team(write_team(text), out)
+    assert result.outcome == "completed", result.reason
+    planners = [p for p in result.summary["peers"] if p["name"] == "planner"]
+    assert [(p["instance"], p["exit_code"]) for p in planners] == [(0, -signal.SIGKILL), (1, 0)]
+    assert "board matches the last one published" in (out / "logs" / "planner.log").read_text()
+
+    boards = messages(out, "kind = 'task_board' AND sender = 'planner'")
+    first_instance = [b for b in boards if b[0] <= 40.0]
+    after = [b for b in boards if b[0] > 40.0]
+    last_before = json.loads(first_instance[-1][4])
+    first_after = json.loads(after[0][4])
+    assert first_after["states"] == last_before["states"] or first_after["version"] > last_before["version"]
+    assert first_after["version"] > last_before["version"]
+    seqs = sorted(r[2] for r in messages(out, "sender = 'planner' AND seq >= 0"))
+    assert seqs == list(range(len(seqs)))  # the restarted planner continued its own numbering

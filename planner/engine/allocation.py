@@ -21,6 +21,8 @@ next-best allocations of section 5).
 from __future__ import annotations
 
 import math
+import os
+import sys
 
 import highspy
 import numpy as np
@@ -28,6 +30,31 @@ import numpy as np
 from .model import INF, Compiled
 
 TIE = 1e-4  # weight of the total-work tie-break, per unit of work / (n * max duration)
+
+
+_BANNER_DONE = False
+
+
+def new_highs() -> highspy.Highs:
+    """A silent Highs(); the banner HiGHS prints on the first one in a process goes to /dev/null, so
+    that `mixteam solve` can print clean JSON on stdout."""
+    global _BANNER_DONE
+    if _BANNER_DONE:
+        h = highspy.Highs()
+    else:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 1)
+        try:
+            h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+            os.close(null)
+            _BANNER_DONE = True
+    h.setOptionValue("output_flag", False)
+    return h
 
 
 def static_heads_tails(cp: Compiled) -> tuple[list[float], list[float]]:
@@ -60,8 +87,7 @@ class AllocationMILP:
     def __init__(self, cp: Compiled, horizon: float | None = None, ht: bool | None = None):
         self.cp = cp
         n, m = cp.n, cp.m
-        h = highspy.Highs()
-        h.setOptionValue("output_flag", False)
+        h = new_highs()
         self.h = h
         cols: list[tuple[int, int]] = []
         self.col = {}

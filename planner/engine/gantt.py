@@ -32,10 +32,9 @@ def plot_gantt(problem, schedule, path: str | Path, title: str | None = None) ->
     ax.set_xlabel("time")
     ax.set_title(title or f"{problem.name}: makespan {schedule.makespan:g} "
                  f"(lower bound {schedule.lower_bound:g}, {schedule.status})")
-    for r in res:
-        ax.barh([], [], color=colour[r], label=r)
     if res:
-        ax.legend(loc="lower right", fontsize=7)
+        from matplotlib.patches import Patch
+        ax.legend(handles=[Patch(color=colour[r], label=r) for r in res], loc="lower right", fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

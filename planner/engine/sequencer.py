@@ -13,6 +13,7 @@ its fetch would have to move after itself); the sequencer then evaluates the nex
 from __future__ import annotations
 
 import random
+import time
 
 from .graph import EPS, Eval, evaluate
 from .model import INF, Compiled
@@ -41,8 +42,10 @@ def assigned_tails(cp: Compiled, assign: list[int]) -> list[float]:
 
 
 def sequence(cp: Compiled, assign: list[int], rng: random.Random | None = None,
-             greed: float = 0.0, tail_weight: float = 0.0) -> tuple[Eval | None, list[list[int]] | None]:
-    """Returns (evaluation, machine orders) or (None, None) when no schedulable order was found."""
+             greed: float = 0.0, tail_weight: float = 0.0,
+             deadline: float | None = None) -> tuple[Eval | None, list[list[int]] | None]:
+    """Returns (evaluation, machine orders) or (None, None) when no schedulable order was found (or the
+    `deadline`, a perf_counter time, passed)."""
     n, m = cp.n, cp.m
     p = [cp.dur[i][assign[i]] for i in range(n)]
     if any(x is None for x in p):
@@ -95,6 +98,8 @@ def sequence(cp: Compiled, assign: list[int], rng: random.Random | None = None,
 
     for _step in range(n):
         if not eligible:
+            return None, None
+        if deadline is not None and time.perf_counter() > deadline:
             return None, None
         if rng is None:
             cand = sorted(eligible, key=lambda i: (s[i] - tail_weight * q[i], -q[i], i))

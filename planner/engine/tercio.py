@@ -52,14 +52,14 @@ def static_lower_bound(cp: Compiled) -> float:
     return max(head[i] + tail[i] for i in range(cp.n))
 
 
-def _sequence_variants(cp, assign, rng, k_random: int):
+def _sequence_variants(cp, assign, rng, k_random: int, deadline: float | None = None):
     out = []
     for tw in (0.0, 0.5):
-        ev, seqs = sequence(cp, assign, tail_weight=tw)
+        ev, seqs = sequence(cp, assign, tail_weight=tw, deadline=deadline)
         if ev is not None:
             out.append((ev, seqs))
     for _ in range(k_random):
-        ev, seqs = sequence(cp, assign, rng=rng, greed=0.5, tail_weight=rng.random() * 0.5)
+        ev, seqs = sequence(cp, assign, rng=rng, greed=0.5, tail_weight=rng.random() * 0.5, deadline=deadline)
         if ev is not None:
             out.append((ev, seqs))
     return out
@@ -108,7 +108,8 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
         if assign is None:
             break
         it += 1
-        for ev, seqs in _sequence_variants(cp, assign, rng, 2 if cp.n <= 200 else 0):
+        for ev, seqs in _sequence_variants(cp, assign, rng, 2 if cp.n <= 200 else 0,
+                                           deadline if best is not None else None):
             obj = objective(cp, assign, ev.makespan)
             if best is None or obj < best.obj - 1e-9:
                 best = Solution(assign, seqs, ev, obj)
@@ -122,7 +123,7 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
                 break
             if not pref_ok(cp, assign):
                 continue
-            for ev, seqs in _sequence_variants(cp, assign, rng, 1):
+            for ev, seqs in _sequence_variants(cp, assign, rng, 1, deadline):
                 obj = objective(cp, assign, ev.makespan)
                 if best is None or obj < best.obj:
                     best = Solution(assign, seqs, ev, obj)

@@ -1,0 +1,179 @@
+"""Algorithm 1 of 000_e3b834a61fe2d239.txt around the protocol's task board.
+
+    monitor the human's actions, detect errors, update the board   (lines 3-5)  human_action / finished
+    update the belief                                              (line 6)     _observe
+    if a new schedule is needed: allocate, build tau_new, schedule (lines 7-11) decide -> kitting_planner.plan
+    the robot's next action                                        (lines 12-13)
+
+A new schedule is needed when the board changed (an action accepted or finished, a member
+gone) or when the robot is idle and the time the last schedule gave for its next subtask
+has come. The robot starts only once the human has taken a task for themself (Remark of
+IV.D). Pure code: the planner peer feeds it messages, a test feeds it scripts."""
+from __future__ import annotations
+
+import time
+from collections import Counter
+
+from protocols import actions as A
+from protocols import subtask as st
+
+from .belief import Belief, ErrorObs, FollowObs
+from .kitting_planner import Busy, BoardState, PlannerParams, PlanResult, RobotAction, plan
+from .kitting_tasks import FIX, HUMAN, PLACE, ROBOT
+
+C = A.ActionCode
+PLACING = (C.H1, C.H4, C.R1, C.R4)
+
+
+class KittingLoop:
+    def __init__(self, pattern: tuple[str, ...], params: PlannerParams | None = None):
+        self.params = params or PlannerParams()
+        self.board = st.TaskBoard.new(pattern)
+        self.belief = Belief.initial(self.params.belief)
+        self.plan: PlanResult | None = None
+        self.plan_time = 0.0
+        self.wake_at: float | None = None  # the robot's next subtask is due then (last plan said wait)
+        self.needs_plan = True
+        self.human_started = False
+        self.robot_available = True
+        self.counts: Counter[str] = Counter()
+        self.rejected = 0
+        self.misplaced = 0
+        self.decision_ms: list[float] = []
+        self.infeasible_plans = 0  # planned robot actions the transition table refused (should stay 0)
+
+    # --- lines 3-5: monitor, detect errors, update the board ---------------------------------
+    def human_action(self, action: A.TeamAction, now: float) -> st.Verdict:
+        """Validate and apply one human action; an infeasible one changes nothing."""
+        if action.actor != "human":
+            return st.Verdict(False, f"{action.code.value} is a robot action")
+        if action.code is C.H2 and not self.robot_available:
+            return self._refuse("the robot has left the team; assign nothing to it")
+        verdict = st.check(self.board, action)
+        if not verdict.feasible:
+            return self._refuse(verdict.reason)
+        self.board = st.start(self.board, action, now)
+        self.counts[action.code.value] += 1
+        if action.code in (C.H1, C.H4):
+            self.human_started = True
+        if action.code is C.H2:  # F1; a wrong color is an error (M1), a right one a correct own action (M2)
+            right = action.color == self.board.pattern[action.subtask - 1]
+            self._observe(FollowObs.ASSIGN_TO_ROBOT, ErrorObs.CORRECT if right else ErrorObs.ERROR)
+        elif action.code is C.H4:
+            self._observe(FollowObs.PERFORM_ROBOT_ASSIGNMENT, None)
+        elif action.code is C.H6:
+            self._observe(FollowObs.REFRAIN_ROBOT_ASSIGNMENT, None)
+        self.needs_plan = True
+        return verdict
+
+    def _refuse(self, reason: str) -> st.Verdict:
+        self.rejected += 1
+        return st.Verdict(False, reason)
+
+    def finished(self, role: str, subtask: int, ok: bool = True) -> str | None:
+        """A member reports its physical action done (or failed). Returns an error text if it had none."""
+        activity = self.board.activity_of(role)
+        if activity is None or activity.subtask != subtask:
+            return f"the {role} has no action in progress on subtask {subtask}"
+        if not ok:
+            self.board = st.abort(self.board, role)
+        else:
+            self.board = st.finish(self.board, role)
+            wrong = self.board.state(subtask) is st.SubtaskState.MISPLACED
+            if activity.code in PLACING and wrong:
+                self.misplaced += 1
+            if activity.code is C.H1:  # a block the human chose to place: M1 if wrong, M2 if right
+                self._observe(None, ErrorObs.ERROR if wrong else ErrorObs.CORRECT)
+            elif activity.code is C.H4 and wrong:  # following the robot, but with the wrong block
+                self._observe(None, ErrorObs.ERROR)
+        self.needs_plan = True
+        return None
+
+    def robot_gone(self) -> None:
+        self.robot_available = False
+        self.board = st.release(self.board, "robot")
+        self.needs_plan = True
+
+    # --- line 6: the belief ------------------------------------------------------------------
+    def _observe(self, follow: FollowObs | None, error: ErrorObs | None) -> None:
+        self.belief = self.belief.observe(follow, error, self.params.belief)
+
+    # --- lines 7-13: plan when needed, act -----------------------------------------------------
+    def apply_robot(self, action: A.TeamAction, now: float) -> bool:
+        """Apply one of the robot's own actions (decided here, or replayed from a recording)."""
+        if not st.check(self.board, action).feasible:
+            return False
+        self.board = st.start(self.board, action, now)
+        self.counts[action.code.value] += 1
+        return True
+
+    def decide(self, now: float) -> list[A.TeamAction]:
+        """The robot's actions for now (zero-time rejections and cancellations first), already applied."""
+        if self.board.done or not self.robot_available or not self.human_started:
+            return []
+        robot_idle = self.board.activity_of("robot") is None
+        due = robot_idle and self.wake_at is not None and now >= self.wake_at
+        if not (self.needs_plan or due):
+            return []
+        t0 = time.perf_counter()
+        self.plan = plan(self._board_state(now), self.belief, self.params, self.plan)
+        self.decision_ms.append((time.perf_counter() - t0) * 1000.0)
+        self.plan_time, self.needs_plan, self.wake_at = now, False, None
+        done: list[A.TeamAction] = []
+        for ra in self.plan.zero_time_actions + (self.plan.action,):
+            if ra.code == "wait":
+                mine = [e.start for e in (self.plan.schedule.entries if self.plan.schedule else ()) if e.member == ROBOT]
+                if robot_idle and mine:
+                    self.wake_at = now + max(min(mine), 1e-3)
+                continue
+            action = self._to_protocol(ra)
+            if action.physical and self.board.activity_of("robot") is not None:
+                continue
+            if action in done:
+                continue
+            if self.apply_robot(action, now):
+                done.append(action)
+            else:  # the model and the board disagree: count it, and wait for the next event
+                self.infeasible_plans += 1
+        if done:
+            self.needs_plan = True  # the board moved: the next step plans from it
+        return done
+
+    def _to_protocol(self, ra: RobotAction) -> A.TeamAction:
+        color = self.board.pattern[ra.subtask - 1]
+        return A.make_action(ra.code, ra.subtask, **({"color": color} if ra.code in ("R1", "R2", "R4") else {}))
+
+    def _board_state(self, now: float) -> BoardState:
+        timing = self.params.timing
+        busy: dict[str, Busy] = {}
+        for a in self.board.busy:
+            member = HUMAN if a.member == "human" else ROBOT
+            if a.code in PLACING:
+                nominal = timing.duration(member, self.board.pattern[a.subtask - 1])
+                busy[member] = Busy(a.subtask, PLACE, max(0.0, nominal - (now - a.started)))
+            elif self.board.state(a.subtask) is st.SubtaskState.MISPLACED:
+                busy[member] = Busy(a.subtask, FIX, max(0.0, timing.fix_s - (now - a.started)))
+        states = {i: self.board.state(i) for i in range(1, self.board.size + 1)}
+        return BoardState(self.board.pattern, states, busy)
+
+    # --- figures -------------------------------------------------------------------------------
+    def figures(self, now: float) -> dict[str, float]:
+        c = self.counts
+        ms = sorted(self.decision_ms)
+        return {
+            "makespan": now,
+            "placed_by_human": float(c["H1"] + c["H4"]),
+            "placed_by_robot": float(c["R1"] + c["R4"]),
+            "assigned_to_robot": float(c["H2"]),
+            "assigned_to_human": float(c["R2"]),
+            "rejected_by_human": float(c["H6"]),
+            "rejected_by_robot": float(c["R6"]),
+            "misplaced": float(self.misplaced),
+            "returned_by_robot": float(c["R3"]),
+            "rejected_actions": float(self.rejected),
+            "mean_following": round(self.belief.p_follow, 4),
+            "mean_error": round(self.belief.p_error, 4),
+            "decisions": float(len(ms)),
+            "infeasible_plans": float(self.infeasible_plans),
+            "decision_p95_ms": round(ms[min(len(ms) - 1, int(0.95 * len(ms)))], 2) if ms else 0.0,
+        }
