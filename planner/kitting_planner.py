@@ -82,6 +82,13 @@ class PlannerParams:
     schedule: ScheduleParams = field(default_factory=ScheduleParams)
     max_allocation_attempts: int = 5
 
+    def with_work_limit(self, nodes: int = 300, safety_s: float = 30.0) -> "PlannerParams":
+        """The same planner bounded by branch-and-bound nodes instead of seconds: its answers then do not
+        depend on the machine's speed or load (lockstep runs, tests)."""
+        from dataclasses import replace
+        return replace(self, allocation=replace(self.allocation, time_limit_s=safety_s, node_limit=nodes),
+                       schedule=replace(self.schedule, time_limit_s=safety_s, node_limit=nodes))
+
 
 @dataclass(frozen=True)
 class RobotAction:
@@ -166,10 +173,16 @@ def plan(
         if i not in fix_member:
             fixed_load[ROBOT] += timing.fix_s  # the robot returns wrong blocks (R3)
 
+    # Eq. 4, a problem-dependent constraint: a correct assignment from the human is honoured (R4), not
+    # handed back; without it a leading human and the robot can trade one spot back and forth (H2 / R6).
+    honoured = {i for i in remaining if state[i] is S.ASSIGNED_ROBOT_CORRECT and i not in busy_place}
+    for i in honoured:
+        fixed_load[ROBOT] += by_id[i].t_robot
+
     prev_alloc = previous.allocation if previous is not None else {}
     items = []
     for i in remaining:
-        if i in busy_place:
+        if i in busy_place or i in honoured:
             continue
         pred = chain_predecessor(i)
         can_start = i not in misplaced and (pred is None or state[pred] is S.PLACED_CORRECT)
@@ -199,6 +212,7 @@ def plan(
             break
         allocation = dict(alloc_res.allocation)
         allocation.update(busy_place)
+        allocation.update({i: ROBOT for i in honoured})
         needs_assign = {
             i: allocation[i] == HUMAN and state[i] is not S.ASSIGNED_HUMAN and i not in busy_place for i in remaining
         }
@@ -211,6 +225,7 @@ def plan(
         sched = None
     allocation = dict(alloc_res.allocation) if alloc_res is not None and alloc_res.feasible else {}
     allocation.update(busy_place)
+    allocation.update({i: ROBOT for i in honoured})
 
     zero_time = _zero_time_actions(state, allocation)
     action = _next_action(board, state, sched, zero_time)

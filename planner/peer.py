@@ -60,13 +60,8 @@ class PlannerPeer(Peer):
 
     def _planner_params(self) -> PlannerParams:
         params = dataclasses.replace(PlannerParams(), timing=self.params.timing)
-        if not self.settings.lockstep:
-            return params
-        # Lockstep runs must not depend on the machine's speed: bound the MILPs by nodes, not seconds.
-        return dataclasses.replace(
-            params,
-            allocation=dataclasses.replace(params.allocation, time_limit_s=30.0, node_limit=self.params.lockstep_nodes),
-            schedule=dataclasses.replace(params.schedule, time_limit_s=30.0, node_limit=self.params.lockstep_nodes))
+        # lockstep runs must not depend on the machine's speed: bound the MILPs by work, not seconds
+        return params.with_work_limit(self.params.lockstep_nodes) if self.settings.lockstep else params
 
     def _recover(self) -> None:
         p = self.params

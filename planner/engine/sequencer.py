@@ -85,10 +85,10 @@ def sequence(cp: Compiled, assign: list[int], rng: random.Random | None = None,
                     y = nxt[x][slot]
                     if y >= 0:
                         outs.append((y, fx))
-                    elif last[k] == x:
-                        outs += [(y, fx) for y in unplaced_on[k]]
             for y, t in outs:
                 if t > s[y] + EPS:
+                    if y == v:  # the new order edges close a positive cycle (all cycles pass through v)
+                        return False
                     trail.append((y, s[y]))
                     s[y] = t
                     if t + p[y] > dl[y] + EPS or t > horizon:
@@ -96,20 +96,36 @@ def sequence(cp: Compiled, assign: list[int], rng: random.Random | None = None,
                     stack.append(y)
         return True
 
+    def est(i: int) -> float:
+        t = s[i]
+        for k in (assign[i], res[i]):
+            if k >= 0 and last[k] >= 0:
+                x = s[last[k]] + p[last[k]]
+                if x > t:
+                    t = x
+        return t
+
     for _step in range(n):
         if not eligible:
             return None, None
         if deadline is not None and time.perf_counter() > deadline:
             return None, None
         if rng is None:
-            cand = sorted(eligible, key=lambda i: (s[i] - tail_weight * q[i], -q[i], i))
+            cand = sorted(eligible, key=lambda i: (est(i) - tail_weight * q[i], -q[i], i))
         else:
             noise = greed
-            cand = sorted(eligible, key=lambda i: (s[i] - tail_weight * q[i] + noise * rng.random() * p[i], -q[i]))
+            cand = sorted(eligible, key=lambda i: (est(i) - tail_weight * q[i] + noise * rng.random() * p[i], -q[i]))
         done = False
         for v in cand:
             trail: list = []
             km, kr = assign[v], res[v]
+            t_v = est(v)
+            if t_v > s[v] + EPS:
+                trail.append((v, s[v]))
+                s[v] = t_v
+                if t_v + p[v] > dl[v] + EPS:
+                    s[v] = trail.pop()[1]
+                    continue
             # commit v: append to its member's and resource's orders
             saved = (last[km], last[kr] if kr >= 0 else -1)
             placed[v] = True

@@ -188,7 +188,7 @@ def test_preference_objective_and_utilization():
     assert_valid(pp, s)
     n1 = sum(1 for a in s.assignments if a.member == "subject" and a.subtask in fetches)
     assert n1 >= n0 and n1 >= 4
-    pu = msgspec.structs.replace(p, preferences=Preferences("subject", [], utilization_target=200.0))  # eqs. 18-19
+    pu = msgspec.structs.replace(p, preferences=Preferences("subject", [], utilization_target=200.0, utilization_weight=5.0))  # eqs. 18-19
     s = solve(pu, time_limit=0.5)
     assert_valid(pu, s)
     assert abs(utilization(pu, s, "subject") - 200.0) <= 120.0

@@ -1,7 +1,7 @@
 import random
 
 import pytest
-from kitting_checker import check_schedule
+from .kitting_checker import check_schedule
 
 from planner.belief import Belief
 from planner.kitting_planner import BoardState, Busy, PlannerParams, decide, plan

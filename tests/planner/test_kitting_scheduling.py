@@ -2,7 +2,7 @@ import itertools
 import random
 
 import pytest
-from kitting_checker import check_schedule
+from .kitting_checker import check_schedule
 
 from planner.kitting_tasks import COLORS, HUMAN, ROBOT, KittingTiming, ScheduledTask, build_tau_new, make_subtasks
 from planner.scheduling import ScheduleParams, jackson_preemptive_bound, solve_schedule
