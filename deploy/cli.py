@@ -105,15 +105,9 @@ def bench(name: str, out: Path | None, quick: bool) -> None:
         raise click.ClickException(str(e)) from None
 
 
-def _register_optional() -> None:
-    try:
-        from .solve_command import solve
-    except ImportError:
-        return
-    main.add_command(solve)
+from .solve_command import solve  # noqa: E402 - the engine's command lives beside its module
 
-
-_register_optional()
+main.add_command(solve)
 
 if __name__ == "__main__":
     main()

@@ -175,8 +175,9 @@ def _simulate_event(rng: random.Random, board: BoardState, result, p_err: float)
     return BoardState(board.pattern, states, busy), obs
 
 
-def run(progress: Callable[[int, int], None] | None = None, *, episodes: int = 40, steps_per_episode: int = 15,
-        seed: int = 20240501, reference: bool = True) -> dict:
+def run(progress: Callable[[str], None] | None = None, quick: bool = False, *, episodes: int | None = None,
+        steps_per_episode: int = 15, seed: int = 20240501, reference: bool = True) -> dict:
+    episodes = episodes if episodes is not None else (5 if quick else 40)
     rng = random.Random(seed)
     params = PlannerParams()
     lat_ms: list[float] = []
@@ -208,8 +209,8 @@ def run(progress: Callable[[int, int], None] | None = None, *, episodes: int = 4
             previous = result
             board, pending_obs = _simulate_event(rng, board, result, p_err)
             done += 1
-            if progress is not None:
-                progress(done, total)
+            if progress is not None and done % 50 == 0:
+                progress(f"{done}/{total} decision steps, p95 so far {np.percentile(lat_ms, 95):.1f} ms")
     lat = np.array(lat_ms)
     return {
         "steps": int(lat.size),
@@ -220,9 +221,9 @@ def run(progress: Callable[[int, int], None] | None = None, *, episodes: int = 4
         "max_gap_vs_reference": float(max(gaps)) if gaps else None,
         "steps_needing_milp": milp_steps,
         "reference_unproven": ref_unproven,
-        "target_p95_ms": TARGET_P95_MS,
-        "target_proven_optimal_share": TARGET_PROVEN_SHARE,
         "seed": seed,
+        "targets": {"p95_ms": f"<= {TARGET_P95_MS:g}", "proven_optimal_share": f">= {TARGET_PROVEN_SHARE:g}",
+                    "max_gap_vs_reference": "<= 0.01"},
     }
 
 
