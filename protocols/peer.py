@@ -280,9 +280,7 @@ class Peer:
                     except queue.Empty:
                         break
                 else:
-                    if self._inbox.empty():
-                        self.on_idle()
-                    item = self._inbox.get()
+                    item = self._next_item()
                 if item is _STOP:
                     if self.drain_on_stop > 0 and not draining:
                         draining, drain_until = True, time.monotonic() + 3.0  # within the launcher's grace
@@ -311,6 +309,11 @@ class Peer:
             for s, h in previous.items():
                 signal.signal(s, h)
         return self.exit_code
+
+    def _next_item(self):
+        if self._inbox.empty():
+            self.on_idle()
+        return self._inbox.get()
 
     def close(self) -> None:
         """Undeclare every entity, then close the session (an open callback subscriber hangs exit)."""
