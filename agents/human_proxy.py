@@ -1,42 +1,47 @@
-"""The human member as a simulated persona: it reads the board, chooses Table II
-actions with its own leading/following tendency and error rate, takes the time
-the walk takes, and reports when a block is placed. A real tablet speaks the same
-keys in its place."""
+"""The human member as a simulated participant. A persona (agents.personas) decides
+over H1-H6 from the board it last saw, with its own following preference, the
+memory of the pattern the study gives (the partially known sheet: two colors on
+some spots, recall imperfect there), fatigue and late performance drops; it takes
+the time the walk takes and reports when a block is placed. A real tablet speaks
+the same keys in its place."""
 from __future__ import annotations
 
 import random
+from typing import Any
 
 import msgspec
 
+from planner.kitting_tasks import KittingTiming
+from planner.patterns import Pattern, pattern
 from protocols import actions as A
 from protocols import subtask as st
 from protocols.messages import AckFinish, Envelope, Rejection, Tick
 from protocols.peer import Peer
 
-from planner.kitting_tasks import KittingTiming
+from .personas import PRESETS_FILE, Persona, persona
+
+S = st.SubtaskState
 
 
-class PersonaSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    lead: float = 0.3  # chance to assign a free spot to the robot rather than take it
-    follow: float = 0.8  # chance to perform a spot the robot assigned (else reject it, H6)
-    error: float = 0.1  # chance to pick a wrong color
+class HumanSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    persona: str = "collaborative-follow"  # a preset of deploy/personas.toml (or of ``personas``)
+    overrides: dict[str, Any] = {}  # persona fields to change, e.g. {"follow": 0.3}
+    personas: str = str(PRESETS_FILE)  # a file of one's own presets
+    pattern: str | None = None  # default: the scenario's pattern
     think: float = 1.0  # s between decisions
     max_assigned_to_robot: int = 2  # outstanding H2 assignments before taking spots oneself
     verdict_timeout: float = 30.0  # s without an answer to an action before deciding again
-    planner: str = "planner"
     timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # the scenario's durations
-
-    def __post_init__(self) -> None:
-        for name in ("lead", "follow", "error"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"persona {name} must be within [0, 1]")
 
 
 class SimulatedHuman(Peer):
     kind = "human"
-    settings_type = PersonaSettings
+    settings_type = HumanSettings
 
     def setup(self) -> None:
+        p = self.params
+        self.persona: Persona = persona(p.persona, p.overrides, p.personas)
+        self.sheet: Pattern = pattern(p.pattern or self.settings.scenario.get("pattern", "A"))
         self.rng = random.Random(f"{self.settings.seed}:{self.name}")
         self.board: st.TaskBoard | None = None
         self.pending: A.TeamAction | None = None  # sent, verdict not seen yet
@@ -48,7 +53,9 @@ class SimulatedHuman(Peer):
         self.next_decision = 0.0
         self.subscribe(self.keys.board, self.on_board)
         self.subscribe(self.keys.command(self.name), self.on_command)
+        self.log.info("persona %s on pattern %s", self.persona.name, self.sheet.name)
 
+    # --- what I hear ----------------------------------------------------------------------------
     def on_board(self, env: Envelope) -> None:
         board = env.body
         if not isinstance(board, st.TaskBoard) or (self.board and board.version < self.board.version):
@@ -70,6 +77,7 @@ class SimulatedHuman(Peer):
             self.pending = None
             self.next_decision = self.now + self.params.think
 
+    # --- what I do ------------------------------------------------------------------------------
     def on_tick(self, tick: Tick) -> None:
         if self.working is not None and self.now >= self.done_at:
             self.publish(self.keys.action(self.name), AckFinish(member=self.name, subtask=self.working.subtask))
@@ -88,35 +96,41 @@ class SimulatedHuman(Peer):
             self.publish(self.keys.action(self.name), action)
         self.next_decision = self.now + self.params.think
 
-    def _color(self, board: st.TaskBoard, s: int) -> str:
+    def recalled_color(self, board: st.TaskBoard, s: int) -> str:
+        """The color I believe spot ``s`` needs: the sheet's only color, or my recall of two."""
         right = board.pattern[s - 1]
-        if self.rng.random() < self.params.error:
+        placed_share = board.count(S.PLACED_CORRECT) / board.size
+        if s in self.sheet.decoys:
+            return right if self.rng.random() < self.persona.recall_now(placed_share) else self.sheet.decoys[s]
+        if self.rng.random() < self.persona.slip:
             return self.rng.choice([c for c in A.COLORS if c != right])
         return right
 
     def choose(self, board: st.TaskBoard) -> A.TeamAction | None:
         """The persona's next action on the board it last saw (possibly stale: the planner judges)."""
-        S = st.SubtaskState
-        p = self.params
+        minutes = self.now / 60.0
+        p = self.persona
         mine = [s for s in range(1, board.size + 1) if board.state(s) is S.ASSIGNED_HUMAN and not board.activity_on(s)]
         for s in mine:
-            if self.rng.random() < p.follow:
-                a = A.make_action("H4", s, color=self._color(board, s))
+            if self.rng.random() < p.following(minutes):
+                a = A.make_action("H4", s, color=self.recalled_color(board, s))
                 if st.check(board, a).feasible:
                     return a
             else:
                 return A.make_action("H6", s)
         free = [s for s in range(1, board.size + 1) if board.state(s) is S.INITIAL and not board.activity_on(s)]
         if not free:
-            # nothing left to place: re-check the work against the pattern sheet and take back a wrong block
+            # nothing left to place: re-check the work against the sheet and take back a wrong block
             wrong = [s for s in range(1, board.size + 1) if board.state(s) is S.MISPLACED and not board.activity_on(s)]
             return A.make_action("H3", self.rng.choice(wrong)) if wrong else None
+        if board.count(S.PLACED_CORRECT) + board.count(S.MISPLACED) > 0 and self.rng.random() < p.waiting(minutes):
+            return None  # wait for the robot to say what to do (after a first own task: Remark of IV.D)
         given = sum(1 for s in board.states if s in (S.ASSIGNED_ROBOT_CORRECT, S.ASSIGNED_ROBOT_INCORRECT))
-        if given < p.max_assigned_to_robot and self.rng.random() < p.lead:
+        if given < self.params.max_assigned_to_robot and self.rng.random() < p.assign:
             s = self.rng.choice(free)
-            return A.make_action("H2", s, color=self._color(board, s))
+            return A.make_action("H2", s, color=self.recalled_color(board, s))
         placeable = [s for s in free if st.check(board, A.make_action("H1", s, color=board.pattern[s - 1])).feasible]
         if not placeable:
             return None
         s = self.rng.choice(placeable)
-        return A.make_action("H1", s, color=self._color(board, s))
+        return A.make_action("H1", s, color=self.recalled_color(board, s))

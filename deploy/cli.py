@@ -27,8 +27,12 @@ def main() -> None:
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Run folder for session.sqlite, summary.json and one log per peer "
                    "(default: runs/<team>-<date>-<time>).")
+@click.option("--persona", default=None, help="Persona preset of the simulated participant(s) (deploy/personas.toml: "
+                                               "lead, collaborative-lead, collaborative-follow, follow, ...).")
+@click.option("--pattern", type=click.Choice(["A", "B", "C", "D"]), default=None,
+              help="The study's color pattern (A-D: 9, 12, 6, 9 partially known spots).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def run(teamfile: Path, seed, clock_mode, speed, max_time, out, quiet) -> None:
+def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern, quiet) -> None:
     """Run a team session: every peer of TEAMFILE as its own process.
 
     Waits until every member's liveliness token is up, runs the clock until a peer
@@ -41,13 +45,14 @@ def run(teamfile: Path, seed, clock_mode, speed, max_time, out, quiet) -> None:
     import msgspec
 
     from .launcher import LaunchError, Launcher
-    from .teamfile import TeamFileError, load_team
+    from .teamfile import TeamFileError, load_team, with_choices
 
     try:
         team = load_team(teamfile)
         clock = team.clock
         changes = {k: v for k, v in (("mode", clock_mode), ("speed", speed), ("max_time", max_time)) if v is not None}
         clock = msgspec.structs.replace(clock, **changes) if changes else clock
+        team = with_choices(team, persona=persona, pattern=pattern)
         out = out or Path("runs") / f"{team.team}-{time.strftime('%Y%m%d-%H%M%S')}"
         result = Launcher(team, out, seed=seed, clock=clock, progress=not quiet).run()
     except (TeamFileError, LaunchError, ValueError) as e:

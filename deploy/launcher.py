@@ -128,7 +128,8 @@ class Launcher:
                              multicast_scouting=net.multicast_scouting)
         settings = PeerSettings(name=entry.name, kind=entry.kind, team=self.team.team, zenoh=zset, params=params,
                                 lockstep=entry.lockstep and self.clock_settings.mode == "lockstep", seed=self.seed,
-                                recording=str((self.out / "session.sqlite").resolve()), restarted=instance)
+                                recording=str((self.out / "session.sqlite").resolve()), restarted=instance,
+                                scenario=dict(self.team.scenario_params))
         spec = self.out / "peers" / f"{entry.name}.json"
         spec.write_bytes(msgspec.json.encode(settings))
         pp = PeerProcess(entry, self.out / "logs" / f"{entry.name}.log", instance=instance)

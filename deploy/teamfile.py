@@ -166,3 +166,21 @@ def _expected_fields(json_path: str) -> str:
     parts = [p for p in re.findall(r"\.([A-Za-z0-9_\-]+)", json_path)][:-1]
     struct = _SECTIONS.get(parts[-1] if parts else "")
     return ", ".join(f.name for f in msgspec.structs.fields(struct)) if struct else ""
+
+
+def with_choices(team: TeamFile, *, persona: str | None = None, pattern: str | None = None) -> TeamFile:
+    """The team with a persona for its simulated participants and a pattern for its scenario."""
+    if persona is not None:
+        from agents.personas import load_personas
+
+        if persona not in load_personas():
+            raise ValueError(f"unknown persona {persona!r}; presets: {', '.join(load_personas())}")
+        humans = [p for p in team.peers if p.kind == "human" and not p.external]
+        if not humans:
+            raise ValueError("--persona: this team has no simulated participant (a peer of kind 'human')")
+        peers = tuple(msgspec.structs.replace(p, params={**p.params, "persona": persona}) if p in humans else p
+                      for p in team.peers)
+        team = msgspec.structs.replace(team, peers=peers)
+    if pattern is not None:
+        team = msgspec.structs.replace(team, scenario_params={**team.scenario_params, "pattern": pattern})
+    return team

@@ -21,6 +21,7 @@ from .belief import GRID
 from .kitting_planner import PlannerParams
 from .kitting_tasks import KittingTiming
 from .loop import KittingLoop
+from .patterns import pattern as study_pattern
 from .recovery import rebuild
 
 
@@ -35,7 +36,7 @@ def random_pattern(rng: random.Random, workspaces: int = 4, spots: int = 5) -> t
 class PlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     human: str = "human"
     robot: str = "robot"
-    pattern: tuple[A.Color, ...] | None = None  # default: random from the seed, five of each color
+    pattern: tuple[A.Color, ...] | None = None  # default: the scenario's pattern (A-D), else random from the seed
     timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # the scenario's nominal durations
     lockstep_nodes: int = 300  # branch-and-bound nodes per MILP in lockstep (a deterministic budget)
 
@@ -46,7 +47,9 @@ class PlannerPeer(Peer):
 
     def setup(self) -> None:
         p = self.params
-        pattern = p.pattern or random_pattern(random.Random(f"{self.settings.seed}:pattern"))
+        scenario_pattern = self.settings.scenario.get("pattern")
+        pattern = p.pattern or (study_pattern(scenario_pattern).colors if scenario_pattern else
+                                random_pattern(random.Random(f"{self.settings.seed}:pattern")))
         self.loop = KittingLoop(tuple(pattern), self._planner_params())
         self.roles = {p.human: "human", p.robot: "robot"}
         self.ended = False

@@ -66,6 +66,7 @@ class PeerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     params: dict[str, Any] = {}
     lockstep: bool = False  # acknowledge every tick, and act only on tick boundaries
     seed: int = 0
+    scenario: dict[str, Any] = {}  # the team file's scenario_params, shared by every peer (e.g. the pattern)
     recording: str = ""  # the team's session.sqlite (a restarted peer may rebuild its state from it)
     restarted: int = 0  # how many times the launcher has restarted this member
 

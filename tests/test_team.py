@@ -75,10 +75,10 @@ def test_lockstep_is_reproducible_from_the_seed(tmp_path, write_team):
 
 
 def test_peer_that_fails_to_start_is_reported(tmp_path, write_team):
-    bad = DEMO.replace("lead = 0.3", "lead = 2.0")
+    bad = DEMO.replace('persona = "collaborative-follow"', 'persona = "collaborative-follow"\noverrides = { follow = 2.0 }')
     result = run_team(write_team(bad), tmp_path / "run")
     assert result.outcome == "failed" and result.exit_code == 1
-    assert "'participant' failed to start" in result.reason and "lead must be within [0, 1]" in result.reason
+    assert "'participant' failed to start" in result.reason and "follow must be within [0, 1]" in result.reason
     for p in result.summary["peers"]:
         assert p["exit_code"] is not None and not pid_alive(p["pid"])
 
