@@ -345,12 +345,25 @@ class Launcher:
             "outcome": outcome, "reason": reason,
             "sim_duration": round(sim_time, 6), "wall_duration": round(wall, 3),
             "real_time_factor": round(sim_time / wall, 3) if wall > 0 else None,
+            "realtime_factor": round(sim_time / wall, 3) if wall > 0 else None,
             "router": endpoint,
             "peers": [{"name": pp.entry.name, "kind": pp.entry.kind, "pid": pp.pid, "exit_code": pp.exit_code,
                        "started": pp.started, "ended": pp.ended, "instance": pp.instance}
                       for pp in self.retired + list(self.procs.values())],
             "figures": dict(self.session_end.figures) if self.session_end else {},
+            **self._scenario_outcome(),
         }
+
+    def _scenario_outcome(self) -> dict:
+        """The scenario's own outcome keys (a kitting session: persona, pattern, who placed what...)."""
+        out = dict(self.session_end.details) if self.session_end else {}
+        humans = [p for p in self.team.peers if p.kind == "human"]
+        if humans:
+            out.setdefault("persona", humans[0].params.get("persona", "collaborative-follow") if not humans[0].external
+                           else "external")
+        if "pattern" in self.team.scenario_params:
+            out.setdefault("pattern", self.team.scenario_params["pattern"])
+        return out
 
     def _write_peers(self, db: Path) -> None:
         con = open_db(db)

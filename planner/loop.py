@@ -41,6 +41,8 @@ class KittingLoop:
         self.misplaced = 0
         self.decision_ms: list[float] = []
         self.infeasible_plans = 0  # planned robot actions the transition table refused (should stay 0)
+        self.placements: list[tuple[str, int, str | None, bool]] = []  # (role, subtask, color, right)
+        self.misplacements: list[dict] = []  # every wrong block, and who took it away how
 
     # --- lines 3-5: monitor, detect errors, update the board ---------------------------------
     def human_action(self, action: A.TeamAction, now: float) -> st.Verdict:
@@ -80,8 +82,19 @@ class KittingLoop:
         else:
             self.board = st.finish(self.board, role)
             wrong = self.board.state(subtask) is st.SubtaskState.MISPLACED
-            if activity.code in PLACING and wrong:
-                self.misplaced += 1
+            if activity.code in PLACING:
+                self.placements.append((role, subtask, activity.color, not wrong))
+                if wrong:
+                    self.misplaced += 1
+                    self.misplacements.append({"spot": self.board.label(subtask), "subtask": subtask,
+                                               "color": activity.color, "placed_by": role, "fixed_by": None})
+            elif activity.code in (C.H3, C.R3):
+                open_ = next((m for m in reversed(self.misplacements)
+                              if m["subtask"] == subtask and m["fixed_by"] is None), None)
+                if open_ is not None:
+                    open_["fixed_by"] = role
+                    open_["how"] = ("returned by the robot on the conveyor (R3)" if activity.code is C.R3
+                                    else "taken back by the human (H3)")
             if activity.code is C.H1:  # a block the human chose to place: M1 if wrong, M2 if right
                 self._observe(None, ErrorObs.ERROR if wrong else ErrorObs.CORRECT)
             elif activity.code is C.H4 and wrong:  # following the robot, but with the wrong block
@@ -157,6 +170,26 @@ class KittingLoop:
         return BoardState(self.board.pattern, states, busy)
 
     # --- figures -------------------------------------------------------------------------------
+    def outcome(self, now: float, names: dict[str, str]) -> dict:
+        """The session's outcome by member name (the keys of a kitting summary)."""
+        c = self.counts
+        placed_by = {names[r]: sum(1 for p in self.placements if p[0] == r and p[3]) for r in ("human", "robot")}
+        by_color: dict[str, dict[str, int]] = {names[r]: {} for r in ("human", "robot")}
+        for role, _, color, right in self.placements:
+            if right:
+                by_color[names[role]][color] = by_color[names[role]].get(color, 0) + 1
+        return {
+            "makespan": now,
+            "all_placed_correctly": self.board.done,
+            "placed_by": placed_by,
+            "assigned_by": {names["human"]: c["H2"], names["robot"]: c["R2"]},
+            "placed_by_color": by_color,
+            "misplaced": [{**m, "placed_by": names[m["placed_by"]],
+                           "fixed_by": names.get(m["fixed_by"]) if m["fixed_by"] else None}
+                          for m in self.misplacements],
+            "belief": {"alpha_f": round(self.belief.p_follow, 4), "alpha_e": round(self.belief.p_error, 4)},
+        }
+
     def figures(self, now: float) -> dict[str, float]:
         c = self.counts
         ms = sorted(self.decision_ms)

@@ -113,8 +113,10 @@ class PlannerPeer(Peer):
             return
         if self.loop.board.done:
             self.ended = True
+            names = {"human": self.params.human, "robot": self.params.robot}
             self.publish(self.keys.session, SessionEnd(reason="every subtask placed correctly",
-                                                       figures=self.loop.figures(self.now)))
+                                                       figures=self.loop.figures(self.now),
+                                                       details=self.loop.outcome(self.now, names)))
             return
         if tick.tick == 0 or self.settings.restarted and self._belief_sent is None:
             self._publish_state()

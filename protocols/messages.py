@@ -6,7 +6,7 @@ time. The schema is what ``mixteam protocol schema`` writes out.
 """
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import msgspec
 
@@ -138,6 +138,7 @@ class SessionEnd(_Body, frozen=True, tag="session_end"):
 
     reason: str
     figures: dict[str, float] = {}
+    details: dict[str, Any] = {}  # the scenario's outcome beyond numbers (who placed what, each mistake)
 
 
 class Fault(_Body, frozen=True, tag="fault"):
