@@ -79,6 +79,20 @@ def replay(rundir: Path, speed: float, connect, listen) -> None:
     click.echo(f"replayed {n} messages")
 
 
+@main.command()
+@click.argument("rundir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+def report(rundir: Path) -> None:
+    """Draw a session's Gantt chart (planned and actual), belief traces and board timeline
+    into RUNDIR (PNG files and report.html)."""
+    from .report import make_report
+
+    try:
+        for path in make_report(rundir):
+            click.echo(f"wrote {path}")
+    except (FileNotFoundError, ValueError) as e:
+        raise click.ClickException(str(e)) from None
+
+
 @main.group()
 def protocol() -> None:
     """The wire protocol: schema and documentation for other languages."""

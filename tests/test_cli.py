@@ -69,6 +69,12 @@ def test_fast_clock_and_replay(tmp_path, write_team):
     assert result.summary["real_time_factor"] > 10
     recorded = [r for r in messages(out, "seq >= 0 AND kind != 'tick'")]
 
+    r = mixteam("report", str(out))
+    assert r.returncode == 0, r.stderr
+    for name in ("gantt.png", "belief.png", "board.png", "report.html"):
+        assert (out / name).stat().st_size > 1000
+    assert "gantt.png" in (out / "report.html").read_text()
+
     endpoint = free_endpoint()
     got = []
     with open_session(ZenohSettings(mode="peer", listen=(endpoint,))) as s:
