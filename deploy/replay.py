@@ -8,6 +8,20 @@ from pathlib import Path
 from protocols.peer import ZenohSettings, open_session
 
 
+LINK_TIMEOUT = 10.0
+SETTLE = 0.5  # s for the far side's subscriptions to reach us once linked
+
+
+def _wait_for_link(session, timeout: float) -> None:
+    """Publishing before the listeners' subscriptions arrive would drop the first messages."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if list(session.info.peers_zid()) or list(session.info.routers_zid()):
+            time.sleep(SETTLE)
+            return
+        time.sleep(0.01)
+
+
 def replay_run(rundir: str | Path, *, speed: float = 1.0, connect: tuple[str, ...] = (),
                listen: tuple[str, ...] = (), on_start=None) -> int:
     """Publish every recorded payload in recorded order, paced by its simulation time
@@ -25,6 +39,7 @@ def replay_run(rundir: str | Path, *, speed: float = 1.0, connect: tuple[str, ..
     n = 0
     with open_session(ZenohSettings(mode="peer", connect=connect, listen=listen)) as session:
         publishers = {}
+        _wait_for_link(session, LINK_TIMEOUT if connect else 0.0)
         if on_start:
             on_start()
         t0_wall = time.monotonic()
