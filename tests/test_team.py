@@ -190,3 +190,26 @@ def test_planner_killed_mid_session_restarts_and_rebuilds_its_state(tmp_path, wr
     assert first_after["version"] > last_before["version"]
     seqs = sorted(r[2] for r in messages(out, "sender = 'planner' AND seq >= 0"))
     assert seqs == list(range(len(seqs)))  # the restarted planner continued its own numbering
+
+
+def test_peer_closes_cleanly_on_sigterm_and_sigint(tmp_path):
+    """Every declared entity and the session are closed: the process exits 0 and promptly."""
+    import msgspec
+
+    from protocols.peer import PeerSettings, ZenohSettings, open_session
+
+    endpoint = free_endpoint()
+    with open_session(ZenohSettings(mode="router", listen=(endpoint,))) as router:
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            spec = tmp_path / f"echo-{sig}.json"
+            spec.write_bytes(msgspec.json.encode(PeerSettings(
+                name="e", kind="echo", team="sig", zenoh=ZenohSettings(mode="client", connect=(endpoint,)))))
+            proc = subprocess.Popen([sys.executable, "-m", "deploy.peer_main", str(spec)], cwd=REPO,
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            deadline = time.monotonic() + 20
+            while time.monotonic() < deadline and not list(router.liveliness().get("mixteam/sig/alive/e", timeout=0.5)):
+                time.sleep(0.05)
+            proc.send_signal(sig)
+            out, _ = proc.communicate(timeout=10)
+            assert proc.returncode == 0, out
+            assert "Traceback" not in out
