@@ -99,6 +99,55 @@ class Belief(_Body, frozen=True, tag="belief"):
     mean_error: Share
 
 
+# --- the world: skills and physical facts ---------------------------------------------
+SkillName = Literal["pick_and_place", "return_block", "place", "remove", "navigate"]
+
+
+class SkillRequest(_Body, frozen=True, tag="skill_request"):
+    """A member asks its embodiment (the world's simulated body, or a real robot's driver) to act.
+    Sent as a query on ``skill/<member>``; the reply is a SkillReply, the end a WorldEvent."""
+
+    member: Name
+    skill: SkillName
+    subtask: SubtaskRef | None = None  # the spot, for place / pick_and_place / return_block / remove
+    color: str | None = None  # the block color to fetch
+    target: str | None = None  # a named place, for navigate
+
+
+class SkillReply(_Body, frozen=True, tag="skill_reply"):
+    accepted: bool
+    reason: str = ""
+    expected_duration: Seconds = 0.0
+
+
+class WorldEvent(_Body, frozen=True, tag="world_event"):
+    """A physical fact: block_picked, block_placed, block_removed, block_on_conveyor, block_delivered,
+    light_on, light_off, skill_done, skill_failed, zone_check, zone_violation."""
+
+    event: str
+    member: str = ""
+    subtask: SubtaskRef | None = None
+    color: str | None = None
+    block: str | None = None
+    detail: str = ""
+    value: float = 0.0
+
+
+class Pose(msgspec.Struct, frozen=True, array_like=True):
+    name: str
+    x: float
+    y: float
+    z: float
+    yaw: float = 0.0
+
+
+class WorldState(_Body, frozen=True, tag="world_state"):
+    """Poses of the bodies that move (robot base, avatar, carried and placed blocks) and the light."""
+
+    poses: tuple[Pose, ...]
+    light: bool = False
+
+
 # --- time --------------------------------------------------------------------
 ClockMode = Literal["realtime", "fast", "lockstep"]
 
@@ -164,7 +213,7 @@ class Probe(_Body, frozen=True, tag="probe"):
 Body = (
     SelectTask | AssignTask | ReturnBlock | PerformAssigned | CancelAssignment | RejectAssignment
     | TaskBoard | Command | Rejection | Dispatch | AckStart | AckFinish | Schedule | Belief
-    | Tick | TickAck | SessionEnd | Fault | EmergencyStop | Probe
+    | Tick | TickAck | SessionEnd | Fault | EmergencyStop | Probe | SkillRequest | SkillReply | WorldEvent | WorldState
 )
 BODY_TYPES: tuple[type, ...] = Body.__args__  # type: ignore[attr-defined]
 KINDS: dict[str, type] = {msgspec.inspect.type_info(t).tag: t for t in BODY_TYPES}
@@ -188,5 +237,6 @@ class Envelope(msgspec.Struct, frozen=True):
 __all__ = [
     "SCHEMA_VERSION", "Envelope", "Body", "BODY_TYPES", "KINDS", "Command", "Rejection", "Dispatch",
     "AckStart", "AckFinish", "ScheduledSubtask", "Schedule", "Belief", "Tick", "TickAck", "SessionEnd",
-    "Fault", "EmergencyStop", "Probe", "Sent", "TaskBoard", "TeamAction", "Role", "ClockMode",
+    "Fault", "EmergencyStop", "Probe", "Sent", "SkillRequest", "SkillReply", "WorldEvent",
+    "WorldState", "Pose", "TaskBoard", "TeamAction", "Role", "ClockMode",
 ]

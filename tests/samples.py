@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from protocols import actions as A
 from protocols.messages import (
-    AckFinish, AckStart, Belief, Command, Dispatch, EmergencyStop, Fault, Probe, Rejection, Schedule,
-    ScheduledSubtask, Sent, SessionEnd, Tick, TickAck,
+    AckFinish, AckStart, Belief, Command, Dispatch, EmergencyStop, Fault, Pose, Probe, Rejection, Schedule,
+    ScheduledSubtask, Sent, SessionEnd, SkillReply, SkillRequest, Tick, TickAck, WorldEvent, WorldState,
 )
 from protocols.subtask import TaskBoard, start
 
@@ -32,8 +32,12 @@ def sample_bodies() -> list:
         Belief(grid=grid, following=(1 / 11,) * 11, error=(1 / 11,) * 11, mean_following=0.5, mean_error=0.5),
         Tick(tick=3, time=1.5, dt=0.5, mode="lockstep", expect=(Sent("planner", "mixteam/t/board", 9),)),
         TickAck(tick=3, sent=(Sent("planner", "mixteam/t/board", 10),)),
-        SessionEnd(reason="done", figures={"makespan": 170.0}),
+        SessionEnd(reason="done", figures={"makespan": 170.0}, details={"placed_by": {"fetch": 6}}),
         Fault(member="fetch", fault="fail_task", detail="drop the block"),
         EmergencyStop(engaged=True, reason="button"),
         Probe(n=1, action=A.AssignTask(actor="human", subtask=7, color="pink")),
+        SkillRequest(member="fetch", skill="pick_and_place", subtask=3, color="green"),
+        SkillReply(accepted=False, reason="no green block left on the robot's tables"),
+        WorldEvent(event="block_placed", member="fetch", subtask=3, color="green", block="green-r02"),
+        WorldState(poses=(Pose("fetch", 1.0, 2.0, 0.0, 1.57),), light=True),
     ]
