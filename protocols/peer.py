@@ -156,6 +156,44 @@ class Peer:
         self._entities.append(self.session.declare_subscriber(key, _direct(on_sample)))
         self._patterns.append(zenoh.KeyExpr(key))
 
+    def serve(self, key: str, handler: Callable[[Envelope], Body]) -> None:
+        """Answer queries on ``key`` (a member's skill interface, say): ``handler(envelope)``
+        runs on the peer loop and returns the reply body. A request that does not decode is
+        answered with a Rejection."""
+        inbox = self._inbox
+
+        def on_query(query: zenoh.Query) -> None:  # Zenoh's thread: hand off only
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            inbox.put((handler, str(query.key_expr), payload, ("query", query)))
+
+        self._entities.append(self.session.declare_queryable(key, _direct(on_query)))
+
+    def request(self, key: str, body: Body, timeout: float = 5.0) -> Envelope | None:
+        """Query ``key`` and return the first valid reply, or None if none came (a queryable
+        that dies mid-query returns no reply and no error: treat None as a failure)."""
+        env = codec.make(self.keys.team, self.name, self._seq, self.now, body)
+        self._seq += 1
+        for reply in self.session.get(key, payload=codec.encode(env), timeout=timeout):
+            if reply.ok is not None:
+                answer = codec.decode(reply.ok.payload.to_bytes())
+                if isinstance(answer, Envelope):
+                    return answer
+        return None
+
+    def _answer(self, handler: Callable, key: str, payload: bytes, query: zenoh.Query) -> None:
+        env = codec.decode(payload)
+        if isinstance(env, codec.DecodeError):
+            self.log.warning("refused a malformed request on %s: %s", key, env)
+            body = Rejection(of_sender=self.keys.member_of(key) or "", of_seq=-1, of_kind="invalid", reason=str(env))
+        else:
+            body = handler(env)
+        answer = codec.make(self.keys.team, self.name, self._seq, self.now, body)
+        self._seq += 1
+        try:
+            query.reply(key, codec.encode(answer))
+        finally:
+            query.drop()  # tells the asker no more replies come (else it waits for its timeout)
+
     def watch_members(self) -> None:
         """Report members' liveliness to ``on_member`` (including those already up)."""
         inbox = self._inbox
@@ -224,6 +262,9 @@ class Peer:
                 return
             if item is _STOP or item[0] == "member" or item[3] == "clock":
                 self._deferred.append(item)
+                continue
+            if isinstance(item[3], tuple):  # a query: answer now, the asker is waiting
+                self._answer(item[0], item[1], item[2], item[3][1])
                 continue
             before = len(self._held)
             self._deliver(*item)
@@ -294,6 +335,9 @@ class Peer:
                         self.on_member(item[1], item[2])
                     continue
                 handler, key, payload, mode = item
+                if isinstance(mode, tuple):
+                    self._answer(handler, key, payload, mode[1])
+                    continue
                 if mode == "clock":
                     env = codec.decode(payload)
                     if isinstance(env, Envelope):
