@@ -21,55 +21,21 @@ next-best allocations of section 5).
 from __future__ import annotations
 
 import math
-import os
-import sys
 
 import highspy
 import numpy as np
 
-from .model import INF, Compiled
+from ..highs_milp import new_highs  # one silenced HiGHS factory for the project
+from .model import INF, Compiled, precedence_order
 
 TIE = 1e-4  # weight of the total-work tie-break, per unit of work / (n * max duration)
-
-
-_BANNER_DONE = False
-
-
-def new_highs() -> highspy.Highs:
-    """A silent Highs(); the banner HiGHS prints on the first one in a process goes to /dev/null, so
-    that `mixteam solve` can print clean JSON on stdout."""
-    global _BANNER_DONE
-    if _BANNER_DONE:
-        h = highspy.Highs()
-    else:
-        sys.stdout.flush()
-        saved = os.dup(1)
-        null = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(null, 1)
-        try:
-            h = highspy.Highs()
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-            os.close(null)
-            _BANNER_DONE = True
-    h.setOptionValue("output_flag", False)
-    return h
 
 
 def static_heads_tails(cp: Compiled) -> tuple[list[float], list[float]]:
     """Earliest start / tail (incl. own duration) along precedence with shortest capable durations."""
     n = cp.n
     d = cp.mind
-    indeg = [len(cp.ppred[i]) for i in range(n)]
-    order = [i for i in range(n) if indeg[i] == 0]
-    k = 0
-    while k < len(order):
-        u = order[k]; k += 1
-        for v, _ in cp.psucc[u]:
-            indeg[v] -= 1
-            if indeg[v] == 0:
-                order.append(v)
+    order = precedence_order(cp)
     head = list(cp.release)
     for u in order:
         for v, c in cp.psucc[u]:

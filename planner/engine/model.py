@@ -183,3 +183,18 @@ class Compiled:
 
 def compile_problem(problem: Problem) -> Compiled:
     return Compiled(problem)
+
+
+def precedence_order(cp: "Compiled") -> list[int]:
+    """The subtasks in a topological order of the precedence graph (Kahn's algorithm)."""
+    indeg = [len(cp.ppred[i]) for i in range(cp.n)]
+    order = [i for i in range(cp.n) if indeg[i] == 0]
+    k = 0
+    while k < len(order):
+        u = order[k]
+        k += 1
+        for v, _ in cp.psucc[u]:
+            indeg[v] -= 1
+            if indeg[v] == 0:
+                order.append(v)
+    return order

@@ -16,21 +16,13 @@ import random
 import time
 
 from .graph import EPS, Eval, evaluate
-from .model import INF, Compiled
+from .model import INF, Compiled, precedence_order
 
 
 def assigned_tails(cp: Compiled, assign: list[int]) -> list[float]:
     n = cp.n
     p = [cp.dur[i][assign[i]] for i in range(n)]
-    indeg = [len(cp.ppred[i]) for i in range(n)]
-    order = [i for i in range(n) if indeg[i] == 0]
-    k = 0
-    while k < len(order):
-        u = order[k]; k += 1
-        for v, _ in cp.psucc[u]:
-            indeg[v] -= 1
-            if indeg[v] == 0:
-                order.append(v)
+    order = precedence_order(cp)
     q = [0.0] * n
     for u in reversed(order):
         t = 0.0

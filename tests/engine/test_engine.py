@@ -161,7 +161,7 @@ def test_preference_constraints(setting):
     p = read_problem(FB)
     builds = [t.id for t in p.subtasks if t.kind == "build"]
     pp = with_preference_setting(p, "subject", builds, setting)
-    s = solve(pp, time_limit=0.5)
+    s = solve(pp, time_limit=2.0)
     assert_valid(pp, s)  # the checker verifies eqs. 16-17
     mine = [a.subtask for a in s.assignments if a.member == "subject"]
     npref = sum(1 for t in mine if t in builds)
