@@ -1,0 +1,392 @@
+"""Ruckig trajectories for the Fetch within its limits, and the durations of the robot's kitting skills.
+
+Every motion is a ``Segment``: one Ruckig trajectory (offline, time-synchronised, from rest to rest) sampled at
+the physics rate. A skill is a list of segments, and its duration is the sum of the segments' durations; the
+gripper segments last at least the stated fixed closing / opening time (``lab.robot.close_s`` / ``open_s``)
+and a release is followed by a fixed settle wait (``settle_s``).
+
+- The base moves along the straight line to its goal while it turns: a two-DoF Ruckig problem (distance along
+  the line, yaw), so the base's speed never exceeds 1.0 m/s nor its acceleration 0.35 m/s^2 in any direction.
+- The torso and the arm move in joint space. Arm poses come from a closed-form IK for a gripper pointing
+  straight down with shoulder pan, upper-arm roll and forearm roll at zero (the base aligns the arm's plane
+  with the target): shoulder lift, elbow flex and wrist flex then form a planar three-link chain.
+
+Ruckig's community edition does not enforce position limits: every sampled segment is checked against the
+joint limits and for finite values here, before anything reaches a drive (a NaN target poisons the
+articulation).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+from world.fetch import Fetch
+from world.lab import N_SPOTS, Lab, Pose2
+
+RATE_HZ = 250.0
+BASE = (0, 1, 2)
+TORSO = 3
+ARM = tuple(range(4, 11))
+FINGERS = (11, 12)
+UPPER = (TORSO,) + ARM + FINGERS  # everything but the base
+
+FINGER_OPEN = 0.035  # each finger, m: 7 cm between the pads, clears neighbouring blocks 9 cm apart
+FINGER_HOLD_CLEARANCE = 0.0005  # pads stop this far outside a held block's faces
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One Ruckig trajectory sampled every 1/rate s: ``q[k]``, ``qd[k]`` at time ``min(k / rate, duration)``."""
+
+    name: str
+    duration: float
+    q: np.ndarray  # (n + 1, dof); q[0] = start, q[-1] = goal
+    qd: np.ndarray
+    indices: tuple[int, ...]  # joints that move
+    action: str | None = None  # what happens at the end: "attach" / "release" (world executor)
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.q[0]
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.q[-1]
+
+    @property
+    def steps(self) -> int:
+        return len(self.q) - 1
+
+    def max_speed(self, indices) -> float:
+        """Largest sampled speed over ``indices`` taken together (Euclidean), e.g. the base's (0, 1)."""
+        return float(np.max(np.linalg.norm(self.qd[:, list(indices)], axis=1)))
+
+
+def total_duration(segments) -> float:
+    return float(sum(s.duration for s in segments))
+
+
+def wrap_angle(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class ArmIK:
+    """Closed-form IK: TCP at (forward, z) in the base frame, gripper pointing down, given torso height."""
+
+    def __init__(self, spec=Fetch):
+        torso = spec.joint("torso_lift_joint").origin
+        pan = spec.joint("shoulder_pan_joint").origin
+        lift = spec.joint("shoulder_lift_joint").origin
+        self.shoulder_x = torso[0] + pan[0] + lift[0]
+        self.shoulder_z0 = torso[2] + pan[2] + lift[2]
+        self.l1 = spec.joint("upperarm_roll_joint").origin[0] + spec.joint("elbow_flex_joint").origin[0]
+        self.l2 = spec.joint("forearm_roll_joint").origin[0] + spec.joint("wrist_flex_joint").origin[0]
+        self.l3 = spec.joint("wrist_roll_joint").origin[0] + spec.joint("gripper_axis").origin[0]
+        lo, hi, *_ = spec.limits()
+        self.lo, self.hi = lo, hi
+
+    def solve(self, forward: float, z: float, torso: float, roll: float = 0.0) -> np.ndarray:
+        """The seven arm joint values; raises ValueError when out of reach or out of the joint limits."""
+        wx = forward - self.shoulder_x
+        wz = z + self.l3 - (self.shoulder_z0 + torso)
+        d2 = wx * wx + wz * wz
+        c = (d2 - self.l1 ** 2 - self.l2 ** 2) / (2 * self.l1 * self.l2)
+        if not -1.0 <= c <= 1.0:
+            raise ValueError(f"TCP ({forward:.3f}, {z:.3f}) out of reach at torso {torso:.3f}")
+        phi = math.acos(c)  # elbow flex, > 0: elbow up (positive pitch is downward)
+        alpha = math.atan2(-wz, wx)
+        th1 = alpha - math.atan2(self.l2 * math.sin(phi), self.l1 + self.l2 * math.cos(phi))
+        arm = np.array([0.0, th1, 0.0, phi, 0.0, math.pi / 2 - th1 - phi, roll])
+        lo, hi = self.lo[4:11], self.hi[4:11]
+        if np.any(arm < lo - 1e-9) or np.any(arm > hi + 1e-9):
+            raise ValueError(f"IK solution {np.round(arm, 3)} outside the joint limits")
+        return arm
+
+
+def tcp_offset_in_base(offset_tcp, roll: float) -> np.ndarray:
+    """A vector given in the TCP frame (gripper pointing down, wrist roll ``roll``) in the base frame
+    (forward, left, up)."""
+    ox, oy, oz = offset_tcp
+    s, c = math.sin(roll), math.cos(roll)
+    return np.array([oy * s + oz * c, oy * c - oz * s, -ox])
+
+
+class MotionPlanner:
+    """Plans the Fetch's motions in the lab: navigation, arm poses, pick and place sequences."""
+
+    def __init__(self, lab: Lab, spec=Fetch, rate: float = RATE_HZ, sample: bool = True):
+        """``sample=False`` plans durations only: segments then hold just their start and goal."""
+        self.lab = lab
+        self.sample = sample
+        self.spec = spec
+        self.rate = rate
+        self.ik = ArmIK(spec)
+        self.lo, self.hi, self.vmax, self.amax, self.jmax = spec.limits()
+        self.r = lab.robot
+        self._otg = {}
+
+    # ---- primitives ---------------------------------------------------------------------------------
+    def _ruckig(self, dofs: int) -> Ruckig:
+        if dofs not in self._otg:
+            self._otg[dofs] = Ruckig(dofs)
+        return self._otg[dofs]
+
+    def _solve(self, start, goal, vmax, amax, jmax, min_duration=0.0) -> Trajectory:
+        n = len(start)
+        inp = InputParameter(n)
+        inp.current_position = list(map(float, start))
+        inp.target_position = list(map(float, goal))
+        inp.current_velocity = [0.0] * n
+        inp.current_acceleration = [0.0] * n
+        inp.target_velocity = [0.0] * n
+        inp.target_acceleration = [0.0] * n
+        inp.max_velocity = list(map(float, vmax))
+        inp.max_acceleration = list(map(float, amax))
+        inp.max_jerk = list(map(float, jmax))
+        if min_duration > 0:
+            inp.minimum_duration = float(min_duration)
+        traj = Trajectory(n)
+        res = self._ruckig(n).calculate(inp, traj)
+        if res not in (Result.Working, Result.Finished):
+            raise ValueError(f"Ruckig failed: {res}")
+        return traj
+
+    def _times(self, duration: float) -> np.ndarray:
+        if not self.sample:
+            return np.array([0.0, duration])
+        n = max(1, math.ceil(duration * self.rate - 1e-9))
+        return np.minimum(np.arange(n + 1) / self.rate, duration)
+
+    def _finish(self, name, duration, q, qd, indices, action=None) -> Segment:
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise ValueError(f"segment {name}: non-finite samples")
+        tol = 1e-6
+        if np.any(q < self.lo - tol) or np.any(q > self.hi + tol):
+            bad = np.nonzero(np.any(q < self.lo - tol, axis=0) | np.any(q > self.hi + tol, axis=0))[0]
+            raise ValueError(f"segment {name}: joints {[self.spec.joint_names[i] for i in bad]} leave their limits")
+        q.setflags(write=False)
+        qd.setflags(write=False)
+        return Segment(name, float(duration), q, qd, tuple(indices), action)
+
+    def hold(self, q, seconds: float, name: str = "wait", action: str | None = None) -> Segment:
+        """Stand still for ``seconds`` (a fixed time, e.g. settling after a release)."""
+        q = np.asarray(q, float)
+        ts = self._times(seconds)
+        return self._finish(name, seconds, np.repeat(q[None], len(ts), 0), np.zeros((len(ts), len(q))), (), action)
+
+    def joints(self, q, goal, name: str, min_duration: float = 0.0, action: str | None = None) -> Segment:
+        """Torso / arm / gripper in joint space from ``q`` to ``goal`` (full vectors; the base must not move)."""
+        q = np.asarray(q, float)
+        goal = np.asarray(goal, float)
+        if np.any(np.abs(goal[list(BASE)] - q[list(BASE)]) > 1e-9):
+            raise ValueError("joints(): the base moves only through base()")
+        idx = [i for i in UPPER if abs(goal[i] - q[i]) > 1e-9]
+        if not idx:
+            return self.hold(q, min_duration, name, action)
+        traj = self._solve(q[idx], goal[idx], self.vmax[idx], self.amax[idx], self.jmax[idx], min_duration)
+        ts = self._times(traj.duration)
+        Q = np.repeat(q[None], len(ts), 0)
+        QD = np.zeros_like(Q)
+        for k in range(1, len(ts) - 1):
+            p, v, _ = traj.at_time(float(ts[k]))
+            Q[k, idx] = p
+            QD[k, idx] = v
+        Q[-1, idx] = goal[idx]
+        QD[-1, idx] = 0.0
+        return self._finish(name, traj.duration, Q, QD, idx, action)
+
+    def base(self, q, goal: Pose2, name: str = "navigate") -> Segment:
+        """The base along the straight line to ``goal``, turning on the way (shortest way round)."""
+        q = np.asarray(q, float)
+        x0, y0, yaw0 = q[0], q[1], q[2]
+        dx, dy = goal.x - x0, goal.y - y0
+        dist = math.hypot(dx, dy)
+        dyaw = wrap_angle(goal.yaw - yaw0)
+        if dist < 1e-6 and abs(dyaw) < 1e-6:
+            return self.hold(q, 0.0, name)
+        ux, uy = (dx / dist, dy / dist) if dist > 1e-9 else (0.0, 0.0)
+        lin = (self.vmax[0], self.amax[0], self.jmax[0])
+        ang = (self.vmax[2], self.amax[2], self.jmax[2])
+        traj = self._solve([0.0, 0.0], [dist, dyaw], [lin[0], ang[0]], [lin[1], ang[1]], [lin[2], ang[2]])
+        ts = self._times(traj.duration)
+        Q = np.repeat(q[None], len(ts), 0)
+        QD = np.zeros_like(Q)
+        for k in range(1, len(ts) - 1):
+            (s, a), (sd, ad), _ = traj.at_time(float(ts[k]))
+            Q[k, 0], Q[k, 1], Q[k, 2] = x0 + s * ux, y0 + s * uy, yaw0 + a
+            QD[k, 0], QD[k, 1], QD[k, 2] = sd * ux, sd * uy, ad
+        Q[-1, 0], Q[-1, 1], Q[-1, 2] = goal.x, goal.y, yaw0 + dyaw
+        QD[-1, :3] = 0.0
+        return self._finish(name, traj.duration, Q, QD, BASE)
+
+    # ---- poses ----------------------------------------------------------------------------------------
+    def arm_pose(self, q, forward: float, z: float, roll: float = 0.0, fingers: float | None = None) -> np.ndarray:
+        """``q`` with the torso at the work height and the TCP at (forward, z) in the base frame, pointing down."""
+        out = np.array(q, float)
+        out[TORSO] = self.r.work_torso
+        out[4:11] = self.ik.solve(forward, z, self.r.work_torso, roll)
+        if fingers is not None:
+            out[11] = out[12] = fingers
+        return out
+
+    def carry_pose(self, q, roll: float = 0.0) -> np.ndarray:
+        return self.arm_pose(q, self.r.carry_forward, self.r.carry_height, roll)
+
+    def ready_q(self, base: Pose2) -> np.ndarray:
+        """The robot at ``base`` with the arm in the carry pose and the gripper open."""
+        q = np.zeros(len(self.spec.joint_names))
+        q[0], q[1], q[2] = base.x, base.y, base.yaw
+        return self.arm_pose(q, self.r.carry_forward, self.r.carry_height, 0.0, FINGER_OPEN)
+
+    @staticmethod
+    def aligned(standoff: Pose2, target_xy) -> tuple[Pose2, float]:
+        """The base pose on the stand-off line (through ``standoff``, across its heading) with ``target_xy``
+        straight ahead, and the target's forward distance from it."""
+        fx, fy = standoff.forward()
+        lx, ly = standoff.lateral()
+        ddx, ddy = target_xy[0] - standoff.x, target_xy[1] - standoff.y
+        lat = ddx * lx + ddy * ly
+        fwd = ddx * fx + ddy * fy
+        return Pose2(standoff.x + lat * lx, standoff.y + lat * ly, standoff.yaw), fwd
+
+    # ---- skills -----------------------------------------------------------------------------------------
+    def pick(self, q, standoff: Pose2, block_center, roll: float = 0.0) -> list[Segment]:
+        """Align on the stand-off line, pre-grasp, grasp, close (attach), lift, carry."""
+        half = self.lab.block_size / 2
+        base, fwd = self.aligned(standoff, block_center[:2])
+        segs = [self.base(q, base, "align")]
+        qa = segs[-1].goal
+        z_grasp = block_center[2] + self.r.grasp_offset
+        pre = self.arm_pose(qa, fwd, z_grasp + self.r.approach_height, roll, FINGER_OPEN)
+        segs.append(self.joints(qa, pre, "pre_grasp"))
+        grasp = self.arm_pose(pre, fwd, z_grasp, roll)
+        segs.append(self.joints(pre, grasp, "grasp"))
+        closed = grasp.copy()
+        closed[11] = closed[12] = half + FINGER_HOLD_CLEARANCE
+        segs.append(self.joints(grasp, closed, "close", min_duration=self.r.close_s, action="attach"))
+        lift = self.arm_pose(closed, fwd, z_grasp + self.r.approach_height, roll)
+        segs.append(self.joints(closed, lift, "lift"))
+        segs.append(self.joints(lift, self.carry_pose(lift, 0.0), "carry"))
+        return segs
+
+    def place(self, q, standoff: Pose2, block_target, offset_tcp=None, roll: float = 0.0) -> list[Segment]:
+        """Align, pre-place, place, open (release), settle, retreat, carry. ``block_target`` is where the
+        block's centre should be when released; ``offset_tcp`` the held block's centre in the TCP frame."""
+        if offset_tcp is None:
+            offset_tcp = (self.r.grasp_offset, 0.0, 0.0)
+        off = tcp_offset_in_base(offset_tcp, roll)  # forward, left, up
+        # The TCP target in the world: block target minus the offset turned by the base's final yaw.
+        c, s = math.cos(standoff.yaw), math.sin(standoff.yaw)
+        tcp_xy = (block_target[0] - (off[0] * c - off[1] * s), block_target[1] - (off[0] * s + off[1] * c))
+        tcp_z = block_target[2] - off[2]
+        base, fwd = self.aligned(standoff, tcp_xy)
+        segs = [self.base(q, base, "align")]
+        qa = segs[-1].goal
+        pre = self.arm_pose(qa, fwd, tcp_z + self.r.approach_height, roll)
+        segs.append(self.joints(qa, pre, "pre_place"))
+        down = self.arm_pose(pre, fwd, tcp_z, roll)
+        segs.append(self.joints(pre, down, "place"))
+        opened = down.copy()
+        opened[11] = opened[12] = FINGER_OPEN
+        segs.append(self.joints(down, opened, "open", min_duration=self.r.open_s, action="release"))
+        segs.append(self.hold(opened, self.r.settle_s, "settle"))
+        up = self.arm_pose(opened, fwd, tcp_z + self.r.approach_height, roll)
+        segs.append(self.joints(opened, up, "retreat"))
+        segs.append(self.joints(up, self.carry_pose(up, 0.0), "carry"))
+        return segs
+
+    def navigate(self, q, goal: Pose2) -> list[Segment]:
+        return [self.base(q, goal, "navigate")]
+
+    # ---- the lab's places --------------------------------------------------------------------------------
+    def block_rest_center(self, xy, surface_z: float) -> tuple[float, float, float]:
+        return (xy[0], xy[1], surface_z + self.lab.block_size / 2)
+
+    def spot_target(self, spot: int) -> tuple[float, float, float]:
+        x, y, z = self.lab.spot_position(spot)
+        return (x, y, z + self.lab.block_size / 2 + self.r.place_drop)
+
+    def conveyor_target(self) -> tuple[float, float, float]:
+        cv = self.lab.conveyor
+        return (cv.drop_point[0], cv.drop_point[1], cv.height + self.lab.block_size / 2 + self.r.place_drop)
+
+    def conveyor_roll(self) -> float:
+        """Wrist roll at the belt: the fingers close along the belt's normal in the plane, so the block
+        rides out between the pads instead of into one."""
+        cv = self.lab.conveyor
+        dyaw = wrap_angle(cv.yaw() - cv.robot_standoff[2])
+        return 0.0 if abs(math.sin(dyaw)) < 0.5 else math.pi / 2
+
+    def pick_and_place(self, q, table_name: str, block_center, spot: int) -> list[list[Segment]]:
+        """Phases of a robot placement: navigate to the table, pick, navigate to the shared table, place."""
+        table = self.lab.table(table_name)
+        so = table.standoff()
+        phases = []
+        pick_base, _ = self.aligned(so, block_center[:2])
+        phases.append(self.navigate(q, pick_base))
+        phases.append(self.pick(phases[-1][-1].goal, so, block_center))
+        shared = self.lab.shared_table.robot_standoff()
+        target = self.spot_target(spot)
+        place_base, _ = self.aligned(shared, target[:2])
+        phases.append(self.navigate(phases[-1][-1].goal, place_base))
+        phases.append(self.place(phases[-1][-1].goal, shared, target))
+        return phases
+
+    def return_to_conveyor(self, q, spot: int) -> list[list[Segment]]:
+        """Phases of a return: navigate to the spot, pick it, navigate to the belt, set it down there."""
+        shared = self.lab.shared_table.robot_standoff()
+        x, y, z = self.lab.spot_position(spot)
+        center = self.block_rest_center((x, y), z)
+        pick_base, _ = self.aligned(shared, (x, y))
+        phases = [self.navigate(q, pick_base)]
+        phases.append(self.pick(phases[-1][-1].goal, shared, center))
+        cv_pose = self.lab.conveyor.robot_pose()
+        tgt = self.conveyor_target()
+        drop_base, _ = self.aligned(cv_pose, tgt[:2])
+        phases.append(self.navigate(phases[-1][-1].goal, drop_base))
+        phases.append(self.place(phases[-1][-1].goal, cv_pose, tgt, roll=self.conveyor_roll()))
+        return phases
+
+
+def _phase_total(phases) -> float:
+    return float(sum(total_duration(p) for p in phases))
+
+
+@lru_cache(maxsize=8)
+def _durations_cached(lab: Lab) -> dict:
+    mp = MotionPlanner(lab, sample=False)
+    home = mp.ready_q(lab.shared_table.robot_standoff())
+    out: dict = {}
+    for prox in ("near", "far"):
+        table = next(t for t in lab.tables_of("robot") if t.proximity == prox)
+        times = []
+        for _color, _k, (x, y, z) in table.slots():
+            center = mp.block_rest_center((x, y), z)
+            for spot in range(1, N_SPOTS + 1):
+                times.append(_phase_total(mp.pick_and_place(home, table.name, center, spot)))
+        out[f"pick_place_{prox}_s"] = float(np.mean(times))
+        out[f"pick_place_{prox}_min_s"] = float(np.min(times))
+        out[f"pick_place_{prox}_max_s"] = float(np.max(times))
+    rets = [_phase_total(mp.return_to_conveyor(home, s)) for s in range(1, N_SPOTS + 1)]
+    out["return_s"] = float(np.mean(rets))
+    out["return_min_s"] = float(np.min(rets))
+    out["return_max_s"] = float(np.max(rets))
+    out["conveyor_ride_s"] = float(lab.conveyor.ride_time(lab.block_size))
+    return out
+
+
+def robot_task_durations(lab: Lab) -> dict:
+    """The robot's nominal task durations (s) from its motions, averaged over blocks and spots.
+
+    Convention: every task starts with the robot at the shared table's stand-off (centre), arm in the carry
+    pose. ``pick_place_near_s`` / ``pick_place_far_s``: navigate to the block on the near / far table, pick,
+    navigate to the spot, place (ends at the shared table). ``return_s``: navigate to the spot, pick the block,
+    navigate to the conveyor, set it down on the belt (ends at the belt); ``conveyor_ride_s`` is the belt's
+    time to carry it to the human's side. Also ``*_min_s`` / ``*_max_s`` over blocks and spots.
+    """
+    return dict(_durations_cached(lab))
