@@ -12,9 +12,10 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test,bench]'
 	touch $(STAMP)
 
-demo: $(STAMP)  ## run the main job: a full simulated team session
-	rm -rf runs/demo
-	$(VENV)/bin/mixteam run deploy/demo.toml --out runs/demo
+demo: $(STAMP)  ## run the main job: a full kitting session in SAPIEN physics
+	rm -rf runs/kitting
+	$(VENV)/bin/mixteam run deploy/kitting.toml --out runs/kitting
+	$(VENV)/bin/mixteam report runs/kitting
 
 test: $(STAMP)  ## run the test suite (slow studies excluded)
 	$(PY) -m pytest -q

@@ -1,20 +1,24 @@
-"""The Fetch member: carries out the planner's commands (R1-R6) and reports start
-and finish. Until the world peer serves its skills, each physical action takes
-its nominal time from the scenario's ``KittingTiming``."""
+"""The Fetch member: carries out the planner's commands (R1-R6) and reports start and
+finish. Its body is the world's simulated Fetch, reached through the skill interface
+(``skill/<member>``: the same keys a real Fetch's driver would serve), or, without a
+world, a stand-in that takes the scenario's nominal time."""
 from __future__ import annotations
+
+from typing import Literal
 
 import msgspec
 
-from protocols import actions as A
-from protocols.messages import AckFinish, AckStart, Command, Envelope, Fault, Tick
-from protocols.peer import Peer
-
 from planner.kitting_tasks import KittingTiming
+from protocols import actions as A
+from protocols.messages import AckFinish, AckStart, Command, Envelope, Fault, SkillRequest, Tick, WorldEvent
+from protocols.peer import Peer
 
 
 class FetchSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     planner: str = "planner"
-    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # until the world supplies motions
+    body: Literal["world", "nominal"] = "nominal"  # the world's physics, or nominal durations
+    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # for the nominal body
+    skill_timeout: float = 10.0  # wall seconds to wait for the body to answer a request
 
 
 class FetchMember(Peer):
@@ -23,10 +27,12 @@ class FetchMember(Peer):
 
     def setup(self) -> None:
         self.current: A.TeamAction | None = None
-        self.done_at = 0.0
+        self.done_at: float | None = None  # nominal body: when the current action ends
         self.fail_next = False
         self.subscribe(self.keys.command(self.name), self.on_command)
         self.subscribe(self.keys.fault(self.name), self.on_fault)
+        if self.params.body == "world":
+            self.subscribe(self.keys.world_event, self.on_world)
 
     def on_command(self, env: Envelope) -> None:
         if not isinstance(env.body, Command):
@@ -38,19 +44,39 @@ class FetchMember(Peer):
         if self.current is not None:
             self.log.warning("command %s while busy with %s: ignored", action.code.value, self.current.code.value)
             return
-        t = self.params.timing
+        if self.params.body == "world":
+            skill = "return_block" if action.code is A.ActionCode.R3 else "pick_and_place"
+            reply = self.request(self.keys.skill(self.name), SkillRequest(
+                member=self.name, skill=skill, subtask=action.subtask, color=getattr(action, "color", None)),
+                timeout=self.params.skill_timeout)
+            if reply is None or not getattr(reply.body, "accepted", False):
+                why = "no answer from the body" if reply is None else getattr(reply.body, "reason", reply.kind)
+                self.publish(self.keys.action(self.name), AckFinish(member=self.name, subtask=action.subtask,
+                                                                    ok=False, detail=why))
+                return
+        else:
+            t = self.params.timing
+            self.done_at = self.now + (t.fix_s if action.code is A.ActionCode.R3 else t.robot_duration(action.color))
         self.current = action
-        self.done_at = self.now + (t.fix_s if action.code is A.ActionCode.R3 else t.robot_duration(action.color))
         self.publish(self.keys.action(self.name), AckStart(member=self.name, subtask=action.subtask))
+
+    def on_world(self, env: Envelope) -> None:
+        ev = env.body
+        if (isinstance(ev, WorldEvent) and ev.member == self.name and self.current is not None
+                and ev.event in ("skill_done", "skill_failed")):
+            self._finish(ev.event == "skill_done", ev.detail if ev.event == "skill_failed" else "")
 
     def on_fault(self, env: Envelope) -> None:
         if isinstance(env.body, Fault) and env.body.fault == "fail_task":
             self.fail_next = True
 
     def on_tick(self, tick: Tick) -> None:
-        if self.current is not None and self.now >= self.done_at:
-            ok, detail = (False, "injected failure") if self.fail_next else (True, "")
-            self.fail_next = False
-            self.publish(self.keys.action(self.name),
-                         AckFinish(member=self.name, subtask=self.current.subtask, ok=ok, detail=detail))
-            self.current = None
+        if self.current is not None and self.done_at is not None and self.now >= self.done_at:
+            self._finish(True, "")
+
+    def _finish(self, ok: bool, detail: str) -> None:
+        if self.fail_next:
+            ok, detail, self.fail_next = False, "injected failure", False
+        self.publish(self.keys.action(self.name),
+                     AckFinish(member=self.name, subtask=self.current.subtask, ok=ok, detail=detail))
+        self.current, self.done_at = None, None

@@ -7,7 +7,7 @@ the same keys in its place."""
 from __future__ import annotations
 
 import random
-from typing import Any
+from typing import Any, Literal
 
 import msgspec
 
@@ -15,7 +15,7 @@ from planner.kitting_tasks import KittingTiming
 from planner.patterns import Pattern, pattern
 from protocols import actions as A
 from protocols import subtask as st
-from protocols.messages import AckFinish, Envelope, Rejection, Tick
+from protocols.messages import AckFinish, Envelope, Rejection, SkillRequest, Tick, WorldEvent
 from protocols.peer import Peer
 
 from .personas import PRESETS_FILE, Persona, persona
@@ -31,7 +31,9 @@ class HumanSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     think: float = 1.0  # s between decisions
     max_assigned_to_robot: int = 2  # outstanding H2 assignments before taking spots oneself
     verdict_timeout: float = 30.0  # s without an answer to an action before deciding again
-    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # the scenario's durations
+    body: Literal["world", "nominal"] = "nominal"  # the world's avatar, or nominal durations
+    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # for the nominal body
+    skill_timeout: float = 10.0  # wall seconds to wait for the body to answer a request
 
 
 class SimulatedHuman(Peer):
@@ -49,10 +51,12 @@ class SimulatedHuman(Peer):
         self.sent_at = 0.0
         self.working: st.Activity | None = None  # the physical action the board says I am doing
         self.finished: st.Activity | None = None  # the last one I reported done
-        self.done_at = 0.0
+        self.done_at: float | None = None  # nominal body: when the current action ends
         self.next_decision = 0.0
         self.subscribe(self.keys.board, self.on_board)
         self.subscribe(self.keys.command(self.name), self.on_command)
+        if self.params.body == "world":
+            self.subscribe(self.keys.world_event, self.on_world)
         self.log.info("persona %s on pattern %s", self.persona.name, self.sheet.name)
 
     # --- what I hear ----------------------------------------------------------------------------
@@ -64,12 +68,37 @@ class SimulatedHuman(Peer):
         mine = board.activity_of("human")
         if mine is not None and mine != self.working and mine != self.finished:
             # the board is the truth: the planner accepted this as my action, so I am doing it
-            t = self.params.timing
-            took = t.human_handling_s if mine.code is A.ActionCode.H3 else t.human_duration(mine.color)
-            self.working, self.done_at = mine, mine.started + took
+            self.working = mine
+            self._start_body(mine)
         if self.pending is not None and board.version > self.pending_version:
             if not self.pending.physical or (mine is not None and mine.subtask == self.pending.subtask):
                 self.pending = None  # applied (a rejection comes on the command key otherwise)
+
+    def _start_body(self, work: st.Activity) -> None:
+        """Move: the world's avatar walks and carries (skill/<me>), or the nominal time passes."""
+        if self.params.body == "nominal":
+            t = self.params.timing
+            took = t.human_handling_s if work.code is A.ActionCode.H3 else t.human_duration(work.color)
+            self.done_at = work.started + took
+            return
+        self.done_at = None
+        skill = "remove" if work.code is A.ActionCode.H3 else "place"
+        reply = self.request(self.keys.skill(self.name), SkillRequest(
+            member=self.name, skill=skill, subtask=work.subtask, color=work.color), timeout=self.params.skill_timeout)
+        if reply is None or not getattr(reply.body, "accepted", False):
+            self._report_done(False, "no answer from the body" if reply is None else getattr(reply.body, "reason", ""))
+
+    def on_world(self, env: Envelope) -> None:
+        ev = env.body
+        if isinstance(ev, WorldEvent) and ev.member == self.name and self.working is not None \
+                and ev.event in ("skill_done", "skill_failed"):
+            self._report_done(ev.event == "skill_done", ev.detail if ev.event == "skill_failed" else "")
+
+    def _report_done(self, ok: bool, detail: str) -> None:
+        self.publish(self.keys.action(self.name), AckFinish(member=self.name, subtask=self.working.subtask,
+                                                            ok=ok, detail=detail))
+        self.working, self.finished, self.done_at = None, self.working, None
+        self.next_decision = self.now + self.params.think
 
     def on_command(self, env: Envelope) -> None:
         if isinstance(env.body, Rejection):
@@ -79,10 +108,8 @@ class SimulatedHuman(Peer):
 
     # --- what I do ------------------------------------------------------------------------------
     def on_tick(self, tick: Tick) -> None:
-        if self.working is not None and self.now >= self.done_at:
-            self.publish(self.keys.action(self.name), AckFinish(member=self.name, subtask=self.working.subtask))
-            self.working, self.finished = None, self.working
-            self.next_decision = self.now + self.params.think
+        if self.working is not None and self.done_at is not None and self.now >= self.done_at:
+            self._report_done(True, "")
             return
         if self.pending is not None and self.now - self.sent_at > self.params.verdict_timeout:
             self.log.info("no answer to my %s for %.0f s: deciding again", self.pending.code.value,

@@ -96,6 +96,7 @@ class Launcher:
         self._seq = 0
         self.session: zenoh.Session | None = None
         self.endpoint = ""
+        self.run_wall = 0.0
         self.retired: list[PeerProcess] = []  # earlier processes of restarted members
         for p in self.team.peers:  # fail early on a kind nobody implements
             if not p.external:
@@ -242,7 +243,9 @@ class Launcher:
             self.lockstep_members = {p.name for p in self.team.peers if p.lockstep and p.kind != "recorder"}
             cs = self.clock_settings
             clock = ClockSource(session, self.keys, cs.mode, cs.dt, cs.speed, set(self.lockstep_members))
+            t_run = time.time()
             outcome, reason, sim_time = self._drive(clock)
+            self.run_wall = time.time() - t_run
         except LaunchError as e:
             outcome, reason = "failed", str(e)
         except LockstepStalled as e:
@@ -344,8 +347,9 @@ class Launcher:
             "clock": {"mode": cs.mode, "dt": cs.dt, "speed": cs.speed, "max_time": cs.max_time},
             "outcome": outcome, "reason": reason,
             "sim_duration": round(sim_time, 6), "wall_duration": round(wall, 3),
-            "real_time_factor": round(sim_time / wall, 3) if wall > 0 else None,
-            "realtime_factor": round(sim_time / wall, 3) if wall > 0 else None,
+            "run_wall_duration": round(self.run_wall, 3),  # from the first tick to the end (no start-up)
+            "real_time_factor": round(sim_time / self.run_wall, 3) if self.run_wall > 0 else None,
+            "realtime_factor": round(sim_time / self.run_wall, 3) if self.run_wall > 0 else None,
             "router": endpoint,
             "peers": [{"name": pp.entry.name, "kind": pp.entry.kind, "pid": pp.pid, "exit_code": pp.exit_code,
                        "started": pp.started, "ended": pp.ended, "instance": pp.instance}
@@ -378,7 +382,8 @@ class Launcher:
         t.add_row("seed", str(s["seed"]))
         t.add_row("clock", f"{s['clock']['mode']} (dt {s['clock']['dt']} s)")
         t.add_row("simulated", f"{s['sim_duration']:.1f} s")
-        t.add_row("wall", f"{s['wall_duration']:.1f} s (x{s['real_time_factor'] or 0:.1f})")
+        t.add_row("wall", f"{s['wall_duration']:.1f} s, of which the session {s['run_wall_duration']:.1f} s "
+                          f"(x{s['real_time_factor'] or 0:.1f} real time)")
         for k, v in s["figures"].items():
             t.add_row(k, f"{v:g}" if isinstance(v, float) else str(v))
         t.add_row("peers", ", ".join(f"{p['name']}[{p['pid']}]={p['exit_code']}" for p in s["peers"]))

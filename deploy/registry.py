@@ -8,6 +8,7 @@ PEER_KINDS: dict[str, str] = {
     "planner": "planner.peer:PlannerPeer",
     "human": "agents.human_proxy:SimulatedHuman",
     "fetch": "agents.fetch:FetchMember",
+    "world": "world.peer:WorldPeer",
     "echo": "deploy.bench.echo:EchoPeer",
 }
 

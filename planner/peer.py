@@ -14,7 +14,8 @@ from pathlib import Path
 import msgspec
 
 from protocols import actions as A
-from protocols.messages import AckFinish, AckStart, Belief, Command, Envelope, Schedule, ScheduledSubtask, SessionEnd, Tick
+from protocols.messages import (AckFinish, AckStart, Belief, Command, Envelope, Schedule, ScheduledSubtask, SessionEnd,
+                                Tick, WorldEvent)
 from protocols.peer import Peer
 
 from .belief import GRID
@@ -39,6 +40,7 @@ class PlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     pattern: tuple[A.Color, ...] | None = None  # default: the scenario's pattern (A-D), else random from the seed
     timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # the scenario's nominal durations
     lockstep_nodes: int = 300  # branch-and-bound nodes per MILP in lockstep (a deterministic budget)
+    lab: str = ""  # a lab scenario file: take the durations from the world's motions instead of ``timing``
 
 
 class PlannerPeer(Peer):
@@ -55,14 +57,22 @@ class PlannerPeer(Peer):
         self.ended = False
         self._belief_sent = None
         self._replayed: set[tuple[str, int]] = set()
+        self.zone_violations = 0
         for member in self.roles:  # first: what comes during recovery waits in the inbox
             self.subscribe(self.keys.action(member), self.on_action)
+        self.subscribe(self.keys.world_event, self.on_world)
         self.watch_members()
         if self.settings.restarted and self.settings.recording and Path(self.settings.recording).exists():
             self._recover()
 
     def _planner_params(self) -> PlannerParams:
-        params = dataclasses.replace(PlannerParams(), timing=self.params.timing)
+        timing = self.params.timing
+        if self.params.lab:
+            from world.durations import kitting_timing  # Ruckig motions and walks, no physics
+
+            timing = kitting_timing(self.params.lab)
+            self.log.info("durations from %s: %s", self.params.lab, timing)
+        params = dataclasses.replace(PlannerParams(), timing=timing)
         # lockstep runs must not depend on the machine's speed: bound the MILPs by work, not seconds
         return params.with_work_limit(self.params.lockstep_nodes) if self.settings.lockstep else params
 
@@ -101,6 +111,11 @@ class PlannerPeer(Peer):
             return self.reject(env, verdict.reason)
         self._publish_state()
 
+    def on_world(self, env: Envelope) -> None:
+        if isinstance(env.body, WorldEvent) and env.body.event == "zone_violation":
+            self.zone_violations += 1
+            self.log.error("zone violation reported by the world: %s %s", env.body.member, env.body.detail)
+
     def on_member(self, member: str, alive: bool) -> None:
         if self.roles.get(member) == "robot" and not alive and self.loop.robot_available:
             self.log.warning("the robot %s is gone; its work and assignments return to the board", member)
@@ -116,7 +131,8 @@ class PlannerPeer(Peer):
             names = {"human": self.params.human, "robot": self.params.robot}
             self.publish(self.keys.session, SessionEnd(reason="every subtask placed correctly",
                                                        figures=self.loop.figures(self.now),
-                                                       details=self.loop.outcome(self.now, names)))
+                                                       details={**self.loop.outcome(self.now, names),
+                                                                "zone_violations": self.zone_violations}))
             return
         if tick.tick == 0 or self.settings.restarted and self._belief_sent is None:
             self._publish_state()

@@ -146,6 +146,7 @@ class WorldState(_Body, frozen=True, tag="world_state"):
 
     poses: tuple[Pose, ...]
     light: bool = False
+    spots: tuple[str | None, ...] = ()  # the color lying on each spot, read from physics
 
 
 # --- time --------------------------------------------------------------------
