@@ -68,7 +68,21 @@ def test_error_prone_blocks_are_returned_by_the_robot(sessions):
                             "AND json_extract(body, '$.event') = 'block_delivered'").fetchone()[0]
     con.close()
     assert delivered >= 1  # a returned block rode the conveyor to the human's side
-    assert sloppy["belief"]["alpha_e"] > sessions["follow"][0]["belief"]["alpha_e"]
+    careful, careful_out = sessions["collaborative-follow"]  # the same persona but for its memory of the pattern
+    # the estimate over the session (the final one only remembers the last few actions, k = 3)
+    assert _mean_over_time(out, "mean_error") > _mean_over_time(careful_out, "mean_error")
+    assert sloppy["assigned_by"]["fetch"] > careful["assigned_by"]["fetch"]  # the robot guides it more
+
+
+def _mean_over_time(out, field: str) -> float:
+    """The time average of a belief mean over the session (a step function of the belief messages)."""
+    con = sqlite3.connect(out / "session.sqlite")
+    rows = [(t, json.loads(b)[field]) for t, b in con.execute(
+        "SELECT time, body FROM messages WHERE kind = 'belief' ORDER BY time, seq")]
+    end = con.execute("SELECT max(time) FROM messages").fetchone()[0]
+    con.close()
+    spans = [(t1 - t0) * v for (t0, v), (t1, _) in zip(rows, rows[1:] + [(end, None)])]
+    return sum(spans) / (end - rows[0][0])
 
 
 def test_fast_clock_runs_thirty_times_real_time(tmp_path):
