@@ -5,6 +5,8 @@ import sqlite3
 import time
 from pathlib import Path
 
+import zenoh
+
 from protocols.peer import ZenohSettings, open_session
 
 
@@ -49,7 +51,8 @@ def replay_run(rundir: str | Path, *, speed: float = 1.0, connect: tuple[str, ..
                 pause = t0_wall + (sim - t0_sim) / speed - time.monotonic()
                 if pause > 0:
                     time.sleep(pause)
-            pub = publishers.get(key) or publishers.setdefault(key, session.declare_publisher(key))
+            pub = publishers.get(key) or publishers.setdefault(
+                key, session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK))  # lose nothing
             pub.put(payload)
             n += 1
         for pub in publishers.values():

@@ -76,6 +76,8 @@ class PeerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 _STOP = object()
+# What the inbox holds, each a tuple tagged with one of these (Zenoh's callbacks put them there):
+_MSG, _CLOCK, _QUERY, _MEMBER = "msg", "clock", "query", "member"
 
 
 def _direct(callback: Callable) -> zenoh.handlers.Callback:
@@ -151,7 +153,7 @@ class Peer:
         inbox = self._inbox
 
         def on_sample(sample: zenoh.Sample) -> None:  # Zenoh's thread: hand off only
-            inbox.put((handler, str(sample.key_expr), sample.payload.to_bytes(), raw))
+            inbox.put((_MSG, handler, str(sample.key_expr), sample.payload.to_bytes(), raw))
 
         self._entities.append(self.session.declare_subscriber(key, _direct(on_sample)))
         self._patterns.append(zenoh.KeyExpr(key))
@@ -164,7 +166,7 @@ class Peer:
 
         def on_query(query: zenoh.Query) -> None:  # Zenoh's thread: hand off only
             payload = query.payload.to_bytes() if query.payload is not None else b""
-            inbox.put((handler, str(query.key_expr), payload, ("query", query)))
+            inbox.put((_QUERY, handler, str(query.key_expr), payload, query))
 
         self._entities.append(self.session.declare_queryable(key, _direct(on_query)))
 
@@ -201,7 +203,7 @@ class Peer:
 
         def on_token(sample: zenoh.Sample) -> None:
             member = keys.member_of(str(sample.key_expr))
-            inbox.put(("member", member, sample.kind == zenoh.SampleKind.PUT))
+            inbox.put((_MEMBER, member, sample.kind == zenoh.SampleKind.PUT))
 
         self._entities.append(self.session.liveliness().declare_subscriber(keys.all_alive, _direct(on_token), history=True))
 
@@ -210,7 +212,8 @@ class Peer:
         self._seq += 1
         pub = self._publishers.get(key)
         if pub is None:
-            pub = self._publishers[key] = self.session.declare_publisher(key)
+            # Block rather than drop when a link is congested: a team's messages are its record
+            pub = self._publishers[key] = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
         pub.put(codec.encode(env))
         if self.settings.lockstep:
             self._sent.append(Sent(self.name, key, env.seq))
@@ -241,6 +244,34 @@ class Peer:
         else:
             handler(env)
 
+    def _dispatch(self, item: tuple) -> None:
+        """Handle one inbox item on the loop thread."""
+        kind = item[0]
+        if kind == _MSG:
+            self._deliver(*item[1:])
+        elif kind == _CLOCK:
+            env = codec.decode(item[1])
+            if isinstance(env, Envelope):
+                self._on_clock(env)
+        elif kind == _QUERY:
+            self._answer(*item[1:])
+        elif kind == _MEMBER and item[1] is not None:
+            self.on_member(item[1], item[2])
+
+    def _drain(self, limit: float = 3.0) -> None:
+        """After a stop, handle what still arrives until ``drain_on_stop`` passes in quiet
+        (or ``limit`` in all, well within the launcher's grace period)."""
+        if self.drain_on_stop <= 0:
+            return
+        end = time.monotonic() + limit
+        while time.monotonic() < end:
+            try:
+                item = self._inbox.get(timeout=self.drain_on_stop)
+            except queue.Empty:
+                return
+            if item is not _STOP:
+                self._dispatch(item)
+
     def _listens_to(self, key: str) -> bool:
         ke = zenoh.KeyExpr(key)
         return any(p.intersects(ke) for p in self._patterns)
@@ -260,14 +291,11 @@ class Peer:
             except queue.Empty:
                 self.log.warning("tick %d: %d announced messages never came: %s", tick.tick, len(missing), sorted(missing))
                 return
-            if item is _STOP or item[0] == "member" or item[3] == "clock":
-                self._deferred.append(item)
-                continue
-            if isinstance(item[3], tuple):  # a query: answer now, the asker is waiting
-                self._answer(item[0], item[1], item[2], item[3][1])
+            if item is _STOP or item[0] in (_MEMBER, _CLOCK):
+                self._deferred.append(item)  # handled after this tick, in order
                 continue
             before = len(self._held)
-            self._deliver(*item)
+            self._dispatch(item)  # a message is held for this tick; a query is answered now
             for _, env in self._held[before:]:
                 missing.discard((env.sender, env.seq))
 
@@ -300,50 +328,21 @@ class Peer:
         self.session = open_session(self.settings.zenoh)
         try:
             clock_inbox = self._inbox
-            on_clock = self._on_clock
 
             def on_tick_sample(sample: zenoh.Sample) -> None:
-                clock_inbox.put((on_clock, str(sample.key_expr), sample.payload.to_bytes(), "clock"))
+                clock_inbox.put((_CLOCK, sample.payload.to_bytes()))
 
             self._entities.append(self.session.declare_subscriber(self.keys.clock, _direct(on_tick_sample)))
             self.setup()
             self._entities.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
             self.log.info("%s %s up", self.settings.kind, self.name)
             self._running = True
-            draining = False
             while True:
-                if self._deferred:
-                    item = self._deferred.pop(0)
-                elif draining:
-                    try:
-                        if time.monotonic() > drain_until:
-                            break
-                        item = self._inbox.get(timeout=self.drain_on_stop)
-                    except queue.Empty:
-                        break
-                else:
-                    item = self._next_item()
+                item = self._deferred.pop(0) if self._deferred else self._next_item()
                 if item is _STOP:
-                    if self.drain_on_stop > 0 and not draining:
-                        draining, drain_until = True, time.monotonic() + 3.0  # within the launcher's grace
-                        continue
-                    if draining:
-                        continue
                     break
-                if item[0] == "member":
-                    if item[1] is not None:
-                        self.on_member(item[1], item[2])
-                    continue
-                handler, key, payload, mode = item
-                if isinstance(mode, tuple):
-                    self._answer(handler, key, payload, mode[1])
-                    continue
-                if mode == "clock":
-                    env = codec.decode(payload)
-                    if isinstance(env, Envelope):
-                        handler(env)
-                    continue
-                self._deliver(handler, key, payload, mode)
+                self._dispatch(item)
+            self._drain()
             self.teardown()
         except Exception:
             self.log.exception("%s %s failed", self.settings.kind, self.name)

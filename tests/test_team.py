@@ -58,9 +58,12 @@ def _without_wall_clock(body: str) -> dict:
 
 
 def _canonical(out):
-    end = messages(out, "kind = 'session_end'")[0][0]
-    rows = messages(out, f"kind NOT IN ('member_up', 'member_down') AND time <= {end}")
-    return [(t, sender, seq, kind, _without_wall_clock(body)) for t, sender, seq, kind, body, _ in rows]
+    """Everything before the tick that ended the session, and the end itself. (Within that last
+    tick the others may or may not acknowledge before the launcher stops them.)"""
+    (end, sender, seq, kind, body, _), = messages(out, "kind = 'session_end'")
+    rows = messages(out, f"kind NOT IN ('member_up', 'member_down') AND time < {end}")
+    return [(t, s, q, k, _without_wall_clock(b)) for t, s, q, k, b, _ in rows] + \
+        [(end, sender, seq, kind, _without_wall_clock(body))]
 
 
 def test_lockstep_is_reproducible_from_the_seed(tmp_path, write_team):
