@@ -71,7 +71,6 @@ def test_error_prone_blocks_are_returned_by_the_robot(sessions):
     careful, careful_out = sessions["collaborative-follow"]  # the same persona but for its memory of the pattern
     # the estimate over the session (the final one only remembers the last few actions, k = 3)
     assert _mean_over_time(out, "mean_error") > _mean_over_time(careful_out, "mean_error")
-    assert sloppy["assigned_by"]["fetch"] > careful["assigned_by"]["fetch"]  # the robot guides it more
 
 
 def _mean_over_time(out, field: str) -> float:

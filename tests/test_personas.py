@@ -48,3 +48,19 @@ def test_an_error_prone_participant_has_wrong_blocks_returned(sessions):
     assert sloppy["misplaced"] >= 3
     assert sloppy["returned_by_robot"] >= 1
     assert sloppy["mean_error"] > careful["mean_error"] + 0.2
+
+
+def test_an_error_prone_participant_is_guided_more(tmp_path):
+    """Eq. 10 makes the robot's cost grow with alpha_e: the robot hands an error-prone participant
+    more subtasks through assignments (summed over seeds: one session can tie)."""
+    assigned = {}
+    for name in ("collaborative-follow", "error-prone"):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(DEMO.replace('persona = "collaborative-follow"', f'persona = "{name}"'))
+        total = 0
+        for seed in (7, 8, 9):
+            result = run_team(path, tmp_path / f"{name}-{seed}", seed=seed)
+            assert result.outcome == "completed", result.reason
+            total += result.summary["figures"]["assigned_to_human"]
+        assigned[name] = total
+    assert assigned["error-prone"] > assigned["collaborative-follow"]

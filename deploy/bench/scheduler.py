@@ -4,7 +4,7 @@ CP-SAT model (benchmark only): one interval per subtask, one optional interval p
 (presence = allocation), NoOverlap per member and per unary resource, precedence with lags, windows,
 deadlines, minimise the makespan. Instances: the fetch/build problem of the papers
 (deploy/problems/fetchbuild.json), seeded random fetch/build-class instances with stations and windows
-(planner.engine.generate), and Brandimarte Mk01-Mk10 (../shared/benchmarks/fjsp).
+(planner.engine.generate), and Brandimarte Mk01-Mk10 (deploy/problems/fjsp).
 
     python -c "from deploy.bench.scheduler import run; print(run(quick=True))"
 """
@@ -22,7 +22,7 @@ from planner.engine import check, read_problem, solve
 from planner.engine.generate import fetchbuild_instance
 
 ROOT = Path(__file__).resolve().parents[2]
-FJSP = Path(os.environ.get("MIXTEAM_FJSP_DIR", ROOT.parent / "shared" / "benchmarks" / "fjsp"))
+FJSP = Path(os.environ.get("MIXTEAM_FJSP_DIR", ROOT / "deploy" / "problems" / "fjsp"))
 FETCHBUILD = ROOT / "deploy" / "problems" / "fetchbuild.json"
 
 TARGETS = {

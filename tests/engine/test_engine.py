@@ -14,7 +14,7 @@ from planner.engine.generate import fetchbuild_instance
 
 ROOT = Path(__file__).resolve().parents[2]
 FB = ROOT / "deploy" / "problems" / "fetchbuild.json"
-FJSP = ROOT.parent / "shared" / "benchmarks" / "fjsp"
+FJSP = ROOT / "deploy" / "problems" / "fjsp"
 
 
 def small_problem(seed: int) -> dict:
