@@ -8,7 +8,6 @@ team's recording (``planner.recovery``)."""
 from __future__ import annotations
 
 import dataclasses
-import random
 from pathlib import Path
 
 import msgspec
@@ -22,16 +21,9 @@ from .belief import GRID
 from .kitting_planner import PlannerParams
 from .kitting_tasks import KittingTiming
 from .loop import KittingLoop
+from .patterns import make_pattern
 from .patterns import pattern as study_pattern
 from .recovery import rebuild
-
-
-def random_pattern(rng: random.Random, workspaces: int = 4, spots: int = 5) -> tuple[str, ...]:
-    """A pattern with the same number of blocks of each color (five each for 4x5, as in the paper)."""
-    n = workspaces * spots
-    colors = [A.COLORS[i % len(A.COLORS)] for i in range(n)]
-    rng.shuffle(colors)
-    return tuple(colors)
 
 
 class PlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -50,8 +42,8 @@ class PlannerPeer(Peer):
     def setup(self) -> None:
         p = self.params
         scenario_pattern = self.settings.scenario.get("pattern")
-        pattern = p.pattern or (study_pattern(scenario_pattern).colors if scenario_pattern else
-                                random_pattern(random.Random(f"{self.settings.seed}:pattern")))
+        pattern = p.pattern or (study_pattern(scenario_pattern) if scenario_pattern else
+                                make_pattern("random", 0, seed=self.settings.seed)).colors
         self.loop = KittingLoop(tuple(pattern), self._planner_params())
         self.roles = {p.human: "human", p.robot: "robot"}
         self.ended = False
