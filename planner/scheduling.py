@@ -22,6 +22,8 @@ so it keeps an optimal one:
   * identical workspaces (same node structure, members and durations) are ordered by the start of their first
     node (symmetry breaking);
   * if the list schedule already meets the lower bound, it is optimal and no MILP is built.
+Since the exact branch and bound of planner/kitting_bnb.py proves most steps in milliseconds, it runs first
+(after a lighter heuristic); the MILP only gets the time or node budget the search leaves.
 """
 
 from __future__ import annotations
@@ -35,7 +37,8 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from .highs_milp import RowBuilder, solve_milp
-from .kitting_tasks import HUMAN, ROBOT, ScheduledTask
+from .kitting_bnb import branch_and_bound
+from .kitting_tasks import ASSIGN, HUMAN, ROBOT, ScheduledTask
 
 EPS = 1e-6
 
@@ -46,10 +49,16 @@ class ScheduleParams:
 
     time_limit_s: float = 0.08
     node_limit: int | None = None  # set for reproducible runs (lockstep): stop on work, not on time
-    heuristic_restarts: int = 100  # random priority weightings besides the fixed ones
+    heuristic_restarts: int = 20  # random priority weightings besides the fixed ones
     local_search_passes: int = 30
-    perturbation_iters: int = 150  # priority-space search steps after the list schedules
+    perturbation_iters: int = 40  # priority-space search steps after the list schedules
     seed: int = 0
+    # exact branch and bound (planner/kitting_bnb.py) after the heuristic; with node_limit set it stops after
+    # node_limit * bnb_nodes_per_limit_node search nodes (deterministic), otherwise at time_limit_s
+    use_bnb: bool = True
+    bnb_nodes_per_limit_node: int = 20
+    tie_break_nodes: int = 0  # (0: off) search for an equally good schedule whose robot starts with a physical subtask
+    milp_fallback: bool = True  # the MILP on what time the branch and bound leaves (not after a node budget)
 
 
 @dataclass(frozen=True)
@@ -569,27 +578,54 @@ def solve_schedule(
                               float("inf"))
     heur = ub
     status, proven, milp_s, n_o = "bound", True, 0.0, 0
+    lower = inst.lb
     if ub > inst.lb + max(EPS, 1e-7 * ub):
-        t_left = params.time_limit_s - (time.perf_counter() - t0)
-        out = _solve_milp(inst, ub, seqs, params, max(t_left, 0.005))
         proven = False
         status = "time_limit"
-        if out is not None:
-            res, n_o = out
-            milp_s = res.solve_s
-            if res.x is not None:
-                s = res.x[:inst.n]
-                cand = [sorted((i for i in range(inst.n) if inst.member[i] == m), key=lambda i: (s[i], s[i] + inst.d[i], i))
-                        for m in (0, 1)]
-                ev = inst.evaluate(cand)
+        deadline = t0 + params.time_limit_s
+        if params.use_bnb:
+            budget = None if params.node_limit is None else params.node_limit * params.bnb_nodes_per_limit_node
+            bnb = branch_and_bound(inst.d, inst.member, [sorted(p) for p in inst.preds], inst.topo, inst.tail,
+                                   inst.V, ub, root_lb=inst.lb, node_budget=budget, deadline=deadline)
+            if bnb.seqs is not None:
+                ev = inst.evaluate(bnb.seqs)
                 if ev is not None and ev[0] < ub - EPS:
-                    ub, seqs = ev[0], cand
-            proven = res.proven_optimal or res.bound >= ub - 1e-6 * max(1.0, ub)
-            status = "optimal" if proven else res.status
+                    ub, seqs = ev[0], bnb.seqs
+            if bnb.proven:
+                proven, status, lower = True, "optimal", ub
+            # tie-break: the paper's V are subtasks the robot does by placing blocks; if the robot starts with an
+            # assignment, look (briefly, a fixed node budget) for an equally good schedule starting physically
+            phys = [i for i in inst.V if inst.nodes[i].kind != ASSIGN]
+            if params.tie_break_nodes and phys and seqs[1] and inst.nodes[seqs[1][0]].kind == ASSIGN:
+                alt = branch_and_bound(inst.d, inst.member, [sorted(p) for p in inst.preds], inst.topo, inst.tail,
+                                       phys, ub + 1e-6 * max(1.0, ub), root_lb=inst.lb, node_budget=params.tie_break_nodes)
+                if alt.seqs is not None:
+                    ev = inst.evaluate(alt.seqs)
+                    if ev is not None and ev[0] <= ub + EPS:
+                        seqs = alt.seqs
+        t_left = deadline - time.perf_counter()
+        # with a node budget the search's budget is the work limit: no MILP after it (it would cost seconds)
+        if not proven and params.milp_fallback and (
+            not params.use_bnb or (params.node_limit is None and t_left > 0.005)
+        ):
+            out = _solve_milp(inst, ub, seqs, params, max(t_left, 0.005))
+            if out is not None:
+                res, n_o = out
+                milp_s = res.solve_s
+                if res.x is not None:
+                    s = res.x[:inst.n]
+                    cand = [sorted((i for i in range(inst.n) if inst.member[i] == m),
+                                   key=lambda i: (s[i], s[i] + inst.d[i], i)) for m in (0, 1)]
+                    ev = inst.evaluate(cand)
+                    if ev is not None and ev[0] < ub - EPS:
+                        ub, seqs = ev[0], cand
+                proven = res.proven_optimal or res.bound >= ub - 1e-6 * max(1.0, ub)
+                lower = ub if proven else max(lower, res.bound)
+                status = "optimal" if proven else res.status
     val, start = inst.evaluate(seqs)
     entries = tuple(
         ScheduleEntry(nd.kind, nd.subtask, nd.member, start[i], start[i] + inst.d[i]) for i, nd in enumerate(inst.nodes)
     )
     sequences = {mname: tuple(inst.nodes[i].key for i in seqs[m]) for m, mname in enumerate((HUMAN, ROBOT))}
-    return ScheduleResult(True, entries, val, inst.lb, proven, status, time.perf_counter() - t0, heur, milp_s, n_o,
-                          sequences)
+    return ScheduleResult(True, entries, val, min(lower, val), proven, status, time.perf_counter() - t0, heur, milp_s,
+                          n_o, sequences)

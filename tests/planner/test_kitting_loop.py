@@ -72,8 +72,8 @@ def test_a_wrong_assignment_is_rejected_by_the_robot():
 def test_infeasible_actions_leave_the_board_and_belief_unchanged():
     loop = KittingLoop(PATTERN)
     loop.human_action(A.make_action("H1", 1, color=PATTERN[0]), 0.0)
-    robot = loop.decide(0.0)
-    busy = next(a for a in robot if a.physical)
+    busy = A.make_action("R1", 11, color=PATTERN[10])  # the robot at work on W3-1
+    assert loop.apply_robot(busy, 0.0)
     board, belief, counts = loop.board, loop.belief, dict(loop.counts)
     for action in (A.make_action("H1", 3, color=PATTERN[2]),  # spot order of W1
                    A.make_action("H1", busy.subtask, color=PATTERN[busy.subtask - 1]),  # the robot is on it

@@ -132,3 +132,52 @@ def test_schedule_matches_cpsat_on_kitting_sized_instances(seed):
     tol = 1e-3 * len(nodes)
     assert res.proven_optimal
     assert res.makespan == pytest.approx(ref, abs=tol)
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_branch_and_bound_alone_matches_brute_force(seed):
+    """The exact search from a poor incumbent (no heuristic help) proves the brute-force optimum."""
+    from planner.kitting_bnb import branch_and_bound
+    from planner.scheduling import _Instance
+
+    rng = random.Random(1000 + seed)
+    nodes = random_nodes(rng, rng.randint(2, 5))
+    if sum(nd.member == ROBOT for nd in nodes) > 6 or sum(nd.member == HUMAN for nd in nodes) > 6:
+        pytest.skip("too big for brute force")
+    must = rng.random() < 0.7
+    inst = _Instance(nodes, must)
+    ub = sum(inst.d) + 1.0
+    res = branch_and_bound(inst.d, inst.member, [sorted(p) for p in inst.preds], inst.topo, inst.tail, inst.V, ub,
+                           root_lb=inst.lb)
+    assert res.proven and res.seqs is not None
+    val, start = inst.evaluate(res.seqs)
+    assert val == pytest.approx(res.value)
+    assert val == pytest.approx(brute_force(nodes, must), abs=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_milp_only_and_bnb_only_agree(seed):
+    """Either exact method alone (the other switched off) proves the same optimum on kitting-sized steps."""
+    rng = random.Random(300 + seed)
+    nodes = random_nodes(rng, rng.randint(8, 12))
+    a = solve_schedule(nodes, params=ScheduleParams(time_limit_s=5.0, use_bnb=False))
+    b = solve_schedule(nodes, params=ScheduleParams(time_limit_s=5.0, milp_fallback=False))
+    for r in (a, b):
+        assert r.proven_optimal
+        assert check_schedule(nodes, r.entries, True) == pytest.approx(r.makespan)
+        assert r.lower_bound <= r.makespan + 1e-9
+    assert a.makespan == pytest.approx(b.makespan, abs=1e-6)
+
+
+def test_node_limit_makes_the_search_deterministic():
+    """With node_limit the branch and bound stops on its node budget, not on time: repeated runs agree."""
+    rng = random.Random(7)
+    timing = KittingTiming()
+    subtasks = make_subtasks([rng.choice(COLORS) for _ in range(20)], timing)
+    spots = list(range(1, 21))
+    alloc = {i: ROBOT if rng.random() < 0.6 else HUMAN for i in spots}
+    nodes = build_tau_new(spots, alloc, subtasks, timing, needs_assign={i: alloc[i] == HUMAN for i in spots})
+    p = ScheduleParams(time_limit_s=30.0, node_limit=3, milp_fallback=False)
+    runs = [solve_schedule(nodes, params=p) for _ in range(2)]
+    assert runs[0].sequences == runs[1].sequences and runs[0].proven_optimal == runs[1].proven_optimal
+    check_schedule(nodes, runs[0].entries, True)
