@@ -62,6 +62,44 @@ def sequence(cp: Compiled, assign: list[int], rng: random.Random | None = None,
     seqs: list[list[int]] = [[] for _ in range(cp.nmach)]
     npred = [len(cp.ppred[i]) for i in range(n)]
     eligible = {i for i in range(n) if npred[i] == 0}
+    # windows seen from their source: i -> [(j, D)] with f_j - s_i <= D. Once i is committed, j (not
+    # yet committed) is "pending" on its member and resource: nothing committed there before j may
+    # finish after j's latest start, min over committed sources of s_i + D - p_j.
+    win_from: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+    for i, j, D in cp.win:
+        win_from[i].append((j, D))
+    pending: list[set[int]] = [set() for _ in range(cp.nmach)]
+
+    def latest(j: int) -> float:
+        L = INF
+        for i, D in wsrc[j]:
+            if placed[i]:
+                x = s[i] + D - p[j]
+                if x < L:
+                    L = x
+        return L
+
+    def fits(k: int, avail, v: int, extra) -> bool:
+        """Can the pending subtasks of machine k (plus `extra`: (j, earliest, latest)) still all meet
+        their latest starts, run in latest-start order from `avail` (default: when k is free)?"""
+        if not pending[k] and not extra:
+            return True
+        if avail is None:
+            avail = s[last[k]] + p[last[k]] if last[k] >= 0 else 0.0
+        jobs = [(latest(j), s[j], j) for j in pending[k] if j != v]
+        jobs += [(L, e, j) for j, e, L in extra]
+        jobs.sort()
+        t = avail
+        for L, e, j in jobs:
+            st = t if t > e else e
+            if st > L + EPS:
+                return False
+            t = st + p[j]
+        return True
+
+    wsrc: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+    for i, j, D in cp.win:
+        wsrc[j].append((i, D))
 
     def propagate(v: int, trail: list) -> bool:
         stack = [v]
@@ -108,51 +146,86 @@ def sequence(cp: Compiled, assign: list[int], rng: random.Random | None = None,
             noise = greed
             cand = sorted(eligible, key=lambda i: (est(i) - tail_weight * q[i] + noise * rng.random() * p[i], -q[i]))
         done = False
-        for v in cand:
-            trail: list = []
-            km, kr = assign[v], res[v]
-            t_v = est(v)
-            if t_v > s[v] + EPS:
-                trail.append((v, s[v]))
-                s[v] = t_v
-                if t_v + p[v] > dl[v] + EPS:
-                    s[v] = trail.pop()[1]
-                    continue
-            # commit v: append to its member's and resource's orders
-            saved = (last[km], last[kr] if kr >= 0 else -1)
-            placed[v] = True
-            unplaced_on[km].discard(v)
-            if kr >= 0:
-                unplaced_on[kr].discard(v)
-            for slot, k in ((0, km), (1, kr)):
-                if k >= 0:
-                    if last[k] >= 0:
-                        nxt[last[k]][slot] = v
-                    last[k] = v
-            ok = propagate(v, trail)
-            if ok:
-                for k in (km, kr):
-                    if k >= 0:
-                        seqs[k].append(v)
-                eligible.discard(v)
-                for w, _c in psucc[v]:
-                    npred[w] -= 1
-                    if npred[w] == 0:
-                        eligible.add(w)
-                done = True
+        for last_resort in (False, True):
+            if done:
                 break
-            # schedulability test failed: undo and evaluate the next available task
-            for y, old in reversed(trail):
-                s[y] = old
-            placed[v] = False
-            unplaced_on[km].add(v)
-            if kr >= 0:
-                unplaced_on[kr].add(v)
-            for slot, k, prev in ((0, km, saved[0]), (1, kr, saved[1])):
-                if k >= 0:
-                    last[k] = prev
-                    if prev >= 0:
-                        nxt[prev][slot] = -1
+            for v in cand:
+                trail: list = []
+                km, kr = assign[v], res[v]
+                t_v = est(v)
+                for j, D in win_from[v]:  # j will come after the last commitment on its member
+                    if not placed[j]:
+                        x = est(j) + p[j] - D
+                        if x > t_v:
+                            t_v = x
+                blocked = False
+                fv = t_v + p[v]
+                extra: dict[int, list] = {}
+                for j, D in win_from[v]:
+                    if not placed[j]:
+                        for k in (assign[j], res[j]):
+                            if k >= 0:
+                                extra.setdefault(k, []).append((j, fv, t_v + D - p[j]))
+                for k in (km, kr):
+                    if k >= 0 and not fits(k, fv, v, extra.pop(k, ())):
+                        blocked = True
+                        break
+                if not blocked:
+                    for k, ex in extra.items():
+                        if not fits(k, None, v, ex):
+                            blocked = True
+                            break
+                if blocked and not last_resort:
+                    continue
+                if t_v > s[v] + EPS:
+                    trail.append((v, s[v]))
+                    s[v] = t_v
+                    if t_v + p[v] > dl[v] + EPS:
+                        s[v] = trail.pop()[1]
+                        continue
+                # commit v: append to its member's and resource's orders
+                saved = (last[km], last[kr] if kr >= 0 else -1)
+                placed[v] = True
+                unplaced_on[km].discard(v)
+                if kr >= 0:
+                    unplaced_on[kr].discard(v)
+                for slot, k in ((0, km), (1, kr)):
+                    if k >= 0:
+                        if last[k] >= 0:
+                            nxt[last[k]][slot] = v
+                        last[k] = v
+                ok = propagate(v, trail)
+                if ok:
+                    for k in (km, kr):
+                        if k >= 0:
+                            seqs[k].append(v)
+                    eligible.discard(v)
+                    for k in (km, kr):
+                        if k >= 0:
+                            pending[k].discard(v)
+                    for j, _D in win_from[v]:
+                        if not placed[j]:
+                            pending[assign[j]].add(j)
+                            if res[j] >= 0:
+                                pending[res[j]].add(j)
+                    for w, _c in psucc[v]:
+                        npred[w] -= 1
+                        if npred[w] == 0:
+                            eligible.add(w)
+                    done = True
+                    break
+                # schedulability test failed: undo and evaluate the next available task
+                for y, old in reversed(trail):
+                    s[y] = old
+                placed[v] = False
+                unplaced_on[km].add(v)
+                if kr >= 0:
+                    unplaced_on[kr].add(v)
+                for slot, k, prev in ((0, km, saved[0]), (1, kr, saved[1])):
+                    if k >= 0:
+                        last[k] = prev
+                        if prev >= 0:
+                            nxt[prev][slot] = -1
         if not done:
             return None, None
     ev = evaluate(cp, assign, seqs)

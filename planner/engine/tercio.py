@@ -15,6 +15,7 @@ from .graph import objective, pref_ok
 from .improve import Solution, make_solution, tabu_search
 from .model import Compiled, Problem, ProblemError, compile_problem
 from .sequencer import sequence
+from .exact import branch_and_bound, small_enough
 
 
 class Assignment(msgspec.Struct):
@@ -134,6 +135,18 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
                         solve_seconds=time.perf_counter() - t0, problem=cp.problem.name, iterations=it,
                         message="no schedule found: the sequencer's schedulability test rejected every "
                                 "allocation tried (windows/stations too tight?)")
+    if improve and plain and small_enough(cp) and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
+        # small instance: exact branch and bound (exact.py), seeded with the incumbent
+        integral = _integral(cp)
+        bb_deadline = time.perf_counter() + 0.6 * max(0.0, deadline - time.perf_counter())
+        a2, s2, z2, proven = branch_and_bound(cp, bb_deadline, incumbent=best.obj, integral=integral,
+                                              lower_bound=lb)
+        if a2 is not None:
+            sol = make_solution(cp, a2, s2)
+            if sol is not None and sol.obj < best.obj - 1e-9:
+                best = sol
+        if proven:
+            lb = max(lb, best.obj)
     if improve and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
         best = tabu_search(cp, best, deadline, lower_bound=lb if plain else -math.inf, rng=rng)
     return build_schedule(cp, best, lb, time.perf_counter() - t0, it, plain)

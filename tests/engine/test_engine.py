@@ -248,3 +248,36 @@ def test_brandimarte_mk01_reaches_best_known():
     s = solve(p, time_limit=10.0)
     assert_valid(p, s)
     assert s.makespan <= 41
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_exact_branch_and_bound_proves_small_instances(seed):
+    from planner.engine.exact import branch_and_bound
+    from planner.engine.model import compile_problem
+    import time as _t
+    p = problem_from_dict(small_problem(seed))
+    cp = compile_problem(p)
+    a, seqs, z, proven = branch_and_bound(cp, _t.perf_counter() + 5.0)
+    assert proven and a is not None
+    s = solve(p, time_limit=1.5)
+    assert_valid(p, s)
+    assert s.makespan == pytest.approx(z)
+    assert s.status == "optimal" and s.lower_bound == pytest.approx(s.makespan)
+
+
+def test_sequencer_feasible_at_tercio_scale():
+    """10 members x 500 subtasks (windows, stations): the sequencer's pending-window test finds a schedule."""
+    from planner.engine.model import compile_problem
+    from planner.engine.sequencer import sequence
+    p = fetchbuild_instance(10, 500, 0)
+    cp = compile_problem(p)
+    rng = random.Random(0)
+    load = [0.0] * cp.m
+    assign = []
+    for i in range(cp.n):  # balanced greedy allocation
+        a = min(cp.cap[i], key=lambda k: load[k] + cp.dur[i][k])
+        assign.append(a)
+        load[a] += cp.dur[i][a]
+    ev, seqs = sequence(cp, assign)
+    assert ev is not None and ev.ok
+    del rng
