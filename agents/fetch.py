@@ -4,21 +4,15 @@ finish. Its body is the world's simulated Fetch, reached through the skill inter
 world, a stand-in that takes the scenario's nominal time."""
 from __future__ import annotations
 
-from typing import Literal
-
-import msgspec
-
-from planner.kitting_tasks import KittingTiming
 from protocols import actions as A
 from protocols.messages import AckFinish, AckStart, Command, Envelope, Fault, SkillRequest, Tick, WorldEvent
 from protocols.peer import Peer
 
+from .body import BodySettings
 
-class FetchSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+
+class FetchSettings(BodySettings, frozen=True, forbid_unknown_fields=True):
     planner: str = "planner"
-    body: Literal["world", "nominal"] = "nominal"  # the world's physics, or nominal durations
-    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # for the nominal body
-    skill_timeout: float = 10.0  # wall seconds to wait for the body to answer a request
 
 
 class FetchMember(Peer):

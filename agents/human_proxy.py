@@ -7,23 +7,22 @@ the same keys in its place."""
 from __future__ import annotations
 
 import random
-from typing import Any, Literal
+from typing import Any
 
-import msgspec
 
-from planner.kitting_tasks import KittingTiming
 from planner.patterns import Pattern, pattern
 from protocols import actions as A
 from protocols import subtask as st
 from protocols.messages import AckFinish, Envelope, Rejection, SkillRequest, Tick, WorldEvent
 from protocols.peer import Peer
 
+from .body import BodySettings
 from .personas import PRESETS_FILE, Persona, persona
 
 S = st.SubtaskState
 
 
-class HumanSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+class HumanSettings(BodySettings, frozen=True, forbid_unknown_fields=True):
     persona: str = "collaborative-follow"  # a preset of deploy/personas.toml (or of ``personas``)
     overrides: dict[str, Any] = {}  # persona fields to change, e.g. {"follow": 0.3}
     personas: str = str(PRESETS_FILE)  # a file of one's own presets
@@ -31,9 +30,6 @@ class HumanSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     think: float = 1.0  # s between decisions
     max_assigned_to_robot: int = 2  # outstanding H2 assignments before taking spots oneself
     verdict_timeout: float = 30.0  # s without an answer to an action before deciding again
-    body: Literal["world", "nominal"] = "nominal"  # the world's avatar, or nominal durations
-    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # for the nominal body
-    skill_timeout: float = 10.0  # wall seconds to wait for the body to answer a request
 
 
 class SimulatedHuman(Peer):

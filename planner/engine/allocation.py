@@ -31,10 +31,11 @@ from .model import INF, Compiled, precedence_order
 TIE = 1e-4  # weight of the total-work tie-break, per unit of work / (n * max duration)
 
 
-def static_heads_tails(cp: Compiled) -> tuple[list[float], list[float]]:
-    """Earliest start / tail (incl. own duration) along precedence with shortest capable durations."""
+def static_heads_tails(cp: Compiled, mind: list[float] | None = None) -> tuple[list[float], list[float]]:
+    """Earliest start / tail (incl. own duration) along precedence with shortest capable durations
+    (``mind``: each subtask's shortest duration, by default over all its capable members)."""
     n = cp.n
-    d = cp.mind
+    d = cp.mind if mind is None else mind
     order = precedence_order(cp)
     head = list(cp.release)
     for u in order:

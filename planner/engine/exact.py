@@ -25,7 +25,8 @@ import time
 from itertools import combinations
 
 from .graph import EPS, evaluate
-from .model import INF, Compiled, precedence_order
+from .allocation import static_heads_tails
+from .model import INF, Compiled
 
 
 def small_enough(cp: Compiled) -> bool:
@@ -44,17 +45,7 @@ def branch_and_bound(cp: Compiled, deadline: float, incumbent: float = INF, inte
     res = cp.res
     mind = [min(dur[i][a] for a in cap[i]) for i in range(n)]
     dl = cp.deadline
-    order = precedence_order(cp)
-    head = list(cp.release)
-    for u in order:
-        for v, c in cp.psucc[u]:
-            head[v] = max(head[v], head[u] + mind[u] + c)
-    tail = [0.0] * n
-    for u in reversed(order):
-        t = 0.0
-        for v, c in cp.psucc[u]:
-            t = max(t, c + tail[v])
-        tail[u] = mind[u] + t
+    head, tail = static_heads_tails(cp, mind)
     post = [tail[i] - mind[i] for i in range(n)]
     psucc, ppred = cp.psucc, cp.ppred
     wout = cp.wout  # j -> [(i, -D)]: s_i >= s_j + p_j - D
