@@ -195,7 +195,7 @@ class Fault(_Body, frozen=True, tag="fault"):
     """An injected failure for a member (the fault plan of a team file)."""
 
     member: Name
-    fault: Literal["fail_task", "stall", "kill"]
+    fault: Literal["fail_task", "kill"]
     detail: str = ""
 
 
