@@ -216,3 +216,14 @@ def test_peer_closes_cleanly_on_sigterm_and_sigint(tmp_path):
             out, _ = proc.communicate(timeout=10)
             assert proc.returncode == 0, out
             assert "Traceback" not in out
+
+
+def test_fault_plan_fail_task_the_robots_work_is_replanned(tmp_path, write_team):
+    text = DEMO + '\n[[faults]]\nat = 20.0\nmember = "fetch"\nfault = "fail_task"\n'
+    out = tmp_path / "run"
+    result = run_team(write_team(text), out)
+    assert result.outcome == "completed", result.reason
+    failed = [json.loads(r[4]) for r in messages(out, "kind = 'ack_finish' AND sender = 'fetch'")
+              if not json.loads(r[4])["ok"]]
+    assert len(failed) == 1 and failed[0]["detail"] == "injected failure"
+    assert result.summary["all_placed_correctly"] is True  # the failed spot was planned again and done
