@@ -1,5 +1,5 @@
 """The far end of the protocol benchmark: echoes probes back, through mixteam's
-layer (``EchoPeer``) or through raw Zenoh (``python -m deploy.bench.echo raw ...``)."""
+layer (``EchoPeer``) or through raw Zenoh (``python -m deploy.bench.echo ENDPOINT PING PONG``)."""
 from __future__ import annotations
 
 import sys
@@ -44,5 +44,5 @@ def raw_echo(connect: str, ping: str, pong: str) -> int:
 
 
 if __name__ == "__main__":
-    _, mode, connect, ping, pong = sys.argv
+    _, connect, ping, pong = sys.argv  # python -m deploy.bench.echo ENDPOINT PING_KEY PONG_KEY
     sys.exit(raw_echo(connect, ping, pong))

@@ -98,7 +98,7 @@ def _raw_block(rounds: int, size: int) -> list[float]:
         pub = session.declare_publisher(ping)
         sub = session.declare_subscriber(pong)  # Zenoh's default FIFO channel
         alive = session.liveliness().declare_subscriber(pong, history=True)
-        proc = subprocess.Popen([sys.executable, "-m", "deploy.bench.echo", "raw", endpoint, ping, pong],
+        proc = subprocess.Popen([sys.executable, "-m", "deploy.bench.echo", endpoint, ping, pong],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             if alive.recv() is None:
