@@ -106,7 +106,6 @@ class Peer:
             if self.settings_type is not None else settings.params
         )
         self.now = 0.0
-        self.tick: Tick | None = None
         self.session: zenoh.Session | None = None
         self.log = logging.getLogger(f"mixteam.{settings.kind}.{settings.name}")
         self._seq = 0
@@ -304,7 +303,6 @@ class Peer:
         if not isinstance(tick, Tick):
             return
         self.now = tick.time
-        self.tick = tick
         if self.settings.lockstep:
             # Act on what the others sent during earlier ticks (not on what this tick
             # already brought), in a fixed order, so the run depends only on the seed.
