@@ -100,7 +100,7 @@ class Belief(_Body, frozen=True, tag="belief"):
 
 
 # --- the world: skills and physical facts ---------------------------------------------
-SkillName = Literal["pick_and_place", "return_block", "place", "remove", "navigate"]
+SkillName = Literal["pick_and_place", "return_block", "place", "remove", "navigate", "fetch", "build"]
 
 
 class SkillRequest(_Body, frozen=True, tag="skill_request"):
@@ -109,9 +109,10 @@ class SkillRequest(_Body, frozen=True, tag="skill_request"):
 
     member: Name
     skill: SkillName
-    subtask: SubtaskRef | None = None  # the spot, for place / pick_and_place / return_block / remove
+    subtask: SubtaskRef | None = None  # the spot (kitting) or the subtask id (fetch/build: "fetch3", "build3")
     color: str | None = None  # the block color to fetch
-    target: str | None = None  # a named place, for navigate
+    target: str | None = None  # a named place, for navigate; the station, for fetch and build
+    seconds: Seconds | None = None  # how long the member means to take (a human body fills it with motion and work)
 
 
 class SkillReply(_Body, frozen=True, tag="skill_reply"):
