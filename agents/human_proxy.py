@@ -129,6 +129,13 @@ class SimulatedHuman(Peer):
             return self.rng.choice([c for c in A.COLORS if c != right])
         return right
 
+    def assigned_color(self, board: st.TaskBoard, s: int) -> str:
+        """The color the robot's assignment names (the tablet shows it), unless I slip."""
+        told = board.assigned_colors[s - 1] or self.recalled_color(board, s)
+        if self.rng.random() < self.persona.slip:
+            return self.rng.choice([c for c in A.COLORS if c != told])
+        return told
+
     def choose(self, board: st.TaskBoard) -> A.TeamAction | None:
         """The persona's next action on the board it last saw (possibly stale: the planner judges)."""
         minutes = self.now / 60.0
@@ -136,7 +143,7 @@ class SimulatedHuman(Peer):
         mine = [s for s in range(1, board.size + 1) if board.state(s) is S.ASSIGNED_HUMAN and not board.activity_on(s)]
         for s in mine:
             if self.rng.random() < p.following(minutes):
-                a = A.make_action("H4", s, color=self.recalled_color(board, s))
+                a = A.make_action("H4", s, color=self.assigned_color(board, s))
                 if st.check(board, a).feasible:
                     return a
             else:
@@ -153,6 +160,9 @@ class SimulatedHuman(Peer):
             s = self.rng.choice(free)
             return A.make_action("H2", s, color=self.recalled_color(board, s))
         placeable = [s for s in free if st.check(board, A.make_action("H1", s, color=board.pattern[s - 1])).feasible]
+        sure = [s for s in placeable if s not in self.sheet.decoys]
+        if len(sure) < len(placeable) and self.rng.random() < p.defer_unsure:
+            placeable = sure  # leave the spots I am unsure of to the robot (V.A.5: Pattern B relied on it)
         if not placeable:
             return None
         s = self.rng.choice(placeable)

@@ -26,9 +26,10 @@ class Persona(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     fatigue_follow: float = 0.0  # per simulated minute
     late_drop_at: float = 1.0
     late_recall: float = 0.85
+    defer_unsure: float = 0.0  # chance to leave a partially known spot to the robot when a sure one is open
 
     def __post_init__(self) -> None:
-        for name in ("follow", "assign", "wait_for_robot", "recall", "slip", "late_drop_at", "late_recall"):
+        for name in ("follow", "assign", "wait_for_robot", "recall", "slip", "late_drop_at", "late_recall", "defer_unsure"):
             _share(name, getattr(self, name))
         if self.fatigue_follow < 0:
             raise ValueError("persona fatigue_follow must be >= 0")

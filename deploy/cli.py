@@ -62,6 +62,33 @@ def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern
 
 
 @main.command()
+@click.argument("studyfile", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--participants", type=click.IntRange(min=1), default=None,
+              help="Simulated participants (default: the study file's; groups are scaled to it).")
+@click.option("--seed", type=int, default=None, help="Seed of the study's design and sessions (default: the file's).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Study folder: every session's run folder, summary.json and the figures "
+                   "(default: runs/<study>-<date>-<time>). Give an existing one to resume it.")
+@click.option("--jobs", type=click.IntRange(min=1), default=None,
+              help="Sessions at once (default: the study file's, else one per core).")
+def study(studyfile: Path, participants, seed, out, jobs) -> None:
+    """Run a study: many team sessions on simulated participants, then its analyses.
+
+    Each session is a full team run (its own processes) in DIR/sessions/; a study that is
+    interrupted resumes from its folder without redoing finished sessions. Writes
+    DIR/summary.json (every participant's sessions and the aggregates behind each figure)
+    and DIR/figures/.
+    """
+    from .study import run_study
+
+    try:
+        folder, _ = run_study(studyfile, participants=participants, seed=seed, out=out, jobs=jobs)
+    except ValueError as e:
+        raise click.ClickException(str(e)) from None
+    click.echo(f"study folder: {folder}")
+
+
+@main.command()
 @click.argument("rundir", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.option("--speed", type=float, default=1.0, show_default=True,
               help="Replay speed: simulated seconds per wall second (0 = as fast as possible).")

@@ -43,6 +43,7 @@ class KittingLoop:
         self.infeasible_plans = 0  # planned robot actions the transition table refused (should stay 0)
         self.placements: list[tuple[str, int, str | None, bool]] = []  # (role, subtask, color, right)
         self.misplacements: list[dict] = []  # every wrong block, and who took it away how
+        self.assignments: list[tuple[str, str | None]] = []  # (assigning role, color): H2 and R2, for Fig. 13
 
     # --- lines 3-5: monitor, detect errors, update the board ---------------------------------
     def human_action(self, action: A.TeamAction, now: float) -> st.Verdict:
@@ -56,6 +57,8 @@ class KittingLoop:
             return self._refuse(verdict.reason)
         self.board = st.start(self.board, action, now)
         self.counts[action.code.value] += 1
+        if action.code is C.H2:
+            self.assignments.append(("human", action.color))
         if action.code in (C.H1, C.H4):
             self.human_started = True
         if action.code is C.H2:  # F1; a wrong color is an error (M1), a right one a correct own action (M2)
@@ -118,6 +121,8 @@ class KittingLoop:
             return False
         self.board = st.start(self.board, action, now)
         self.counts[action.code.value] += 1
+        if action.code is C.R2:
+            self.assignments.append(("robot", action.color))
         return True
 
     def decide(self, now: float) -> list[A.TeamAction]:
@@ -175,15 +180,19 @@ class KittingLoop:
         c = self.counts
         placed_by = {names[r]: sum(1 for p in self.placements if p[0] == r and p[3]) for r in ("human", "robot")}
         by_color: dict[str, dict[str, int]] = {names[r]: {} for r in ("human", "robot")}
+        assigned_color: dict[str, dict[str, int]] = {names[r]: {} for r in ("human", "robot")}
         for role, _, color, right in self.placements:
             if right:
                 by_color[names[role]][color] = by_color[names[role]].get(color, 0) + 1
+        for role, color in self.assignments:
+            assigned_color[names[role]][color] = assigned_color[names[role]].get(color, 0) + 1
         return {
             "makespan": now,
             "all_placed_correctly": self.board.done,
             "placed_by": placed_by,
             "assigned_by": {names["human"]: c["H2"], names["robot"]: c["R2"]},
             "placed_by_color": by_color,
+            "assigned_by_color": assigned_color,  # by the member who assigned
             "misplaced": [{**m, "placed_by": names[m["placed_by"]],
                            "fixed_by": names.get(m["fixed_by"]) if m["fixed_by"] else None}
                           for m in self.misplacements],

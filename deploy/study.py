@@ -1,0 +1,144 @@
+"""Studies: many team sessions, each its own run folder, run in parallel and resumable.
+
+A study file says which study it is (``study = "kitting"`` or ``"fetchbuild"``); the
+study's own module designs the sessions and analyses them. This module only runs
+sessions: each one a full launcher run (its own router and peer processes) in a
+worker process, into ``DIR/sessions/<name>/``. A session whose summary.json says it
+completed is not run again, so an interrupted study resumes where it stopped."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+import tomllib
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+DONE = ("completed",)
+
+
+@dataclass(frozen=True)
+class SessionSpec:
+    """One session of a study: the team file, its seed, and what differs from the file."""
+
+    name: str  # the folder under DIR/sessions
+    team_file: str
+    seed: int
+    choices: dict[str, Any] = field(default_factory=dict)  # with_choices: persona, pattern, authority...
+    params: dict[str, dict[str, Any]] = field(default_factory=dict)  # peer name -> params merged into its own
+
+
+def default_jobs() -> int:
+    """Sessions at once. A lockstep session's five processes take turns more than they
+    compute together, so one session per core keeps both cores busy (measured on 2 cores:
+    see the study's printed wall time)."""
+    return max(1, os.cpu_count() or 1)
+
+
+def session_dir(out: Path, spec: SessionSpec) -> Path:
+    return out / "sessions" / spec.name
+
+
+def finished_summary(out: Path, spec: SessionSpec) -> dict | None:
+    """The summary of a session that ran to its end before, else None."""
+    path = session_dir(out, spec) / "summary.json"
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return summary if summary.get("outcome") in DONE else None
+
+
+def run_session(spec: SessionSpec, folder: str) -> dict:
+    """Run one session (in a worker process) and return its summary."""
+    import msgspec
+
+    from .launcher import Launcher
+    from .teamfile import load_team, with_choices
+
+    team = with_choices(load_team(Path(spec.team_file)), **spec.choices)
+    peers = tuple(msgspec.structs.replace(p, params={**p.params, **spec.params[p.name]}) if p.name in spec.params else p
+                  for p in team.peers)
+    team = msgspec.structs.replace(team, peers=peers)
+    out = Path(folder)
+    if out.exists():
+        shutil.rmtree(out)  # an unfinished earlier try of this very session
+    out.mkdir(parents=True)
+    with open(out / "launcher.log", "w") as log:
+        result = Launcher(team, out, seed=spec.seed, progress=False, console=Console(file=log, width=100)).run()
+    return result.summary
+
+
+def run_sessions(specs: list[SessionSpec], out: Path, jobs: int | None = None, *, console: Console | None = None,
+                 label: str = "sessions") -> dict[str, dict]:
+    """Run every session not finished before; return name -> summary for all of them."""
+    console = console or Console(stderr=True)
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        raise ValueError("two sessions of the study share a name")
+    summaries = {s.name: sm for s in specs if (sm := finished_summary(out, s)) is not None}
+    todo = [s for s in specs if s.name not in summaries]
+    if summaries:
+        console.print(f"resuming: {len(summaries)} of {len(specs)} sessions finished before, {len(todo)} to run")
+    jobs = max(1, min(jobs or default_jobs(), len(todo) or 1))
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+               TextColumn("eta"), TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=False) as bar, \
+            ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+        task = bar.add_task(f"{label} ({jobs} at once)", total=len(specs), completed=len(summaries))
+        running = {pool.submit(run_session, s, str(session_dir(out, s))): s for s in todo}
+        try:
+            while running:
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    spec = running.pop(fut)
+                    try:
+                        summary = fut.result()
+                    except Exception as e:  # a session that could not even start: say which, go on
+                        summary = {"outcome": "failed", "reason": f"{type(e).__name__}: {e}"}
+                    if summary.get("outcome") not in DONE:
+                        console.print(f"[red]{spec.name}[/]: {summary.get('outcome')}: {summary.get('reason', '')} "
+                                      f"(see {session_dir(out, spec)})")
+                    summaries[spec.name] = summary
+                    bar.advance(task)
+        except KeyboardInterrupt:
+            for fut in running:
+                fut.cancel()
+            console.print("interrupted: run the same command again to resume")
+            raise
+    return summaries
+
+
+def load_study_file(path: Path) -> dict[str, Any]:
+    try:
+        raw = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as e:
+        raise ValueError(f"cannot read the study file {path}: {e}") from None
+    if "study" not in raw:
+        raise ValueError(f"{path}: say which study this is, e.g. study = \"kitting\"")
+    return raw
+
+
+def run_study(path: Path, *, participants: int | None, seed: int | None, out: Path | None,
+              jobs: int | None, console: Console | None = None) -> tuple[Path, dict]:
+    """Run the study a study file describes; returns its folder and summary."""
+    raw = load_study_file(path)
+    kind = raw["study"]
+    out = out or Path("runs") / f"{path.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    if kind == "kitting":
+        from .kitting_study import run_kitting_study
+
+        return out, run_kitting_study(path, raw, participants=participants, seed=seed, out=out, jobs=jobs,
+                                      console=console)
+    if kind == "fetchbuild":
+        from .fetchbuild_study import run_study as run_fetchbuild
+
+        return out, run_fetchbuild(path, participants=participants, seed=seed, out=out, jobs=jobs)
+    raise ValueError(f"{path}: unknown study {kind!r}; known studies: kitting, fetchbuild")
