@@ -93,6 +93,7 @@ def run_sessions(specs: list[SessionSpec], out: Path, jobs: int | None = None, *
     with Progress(*columns, console=console, transient=False) as bar, \
             ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
         task = bar.add_task(f"{label} ({jobs} at once)", total=len(specs), completed=len(summaries))
+        t0, finished_before = time.monotonic(), len(summaries)
         running = {pool.submit(run_session, s, str(session_dir(out, s))): s for s in todo}
         try:
             while running:
@@ -108,12 +109,22 @@ def run_sessions(specs: list[SessionSpec], out: Path, jobs: int | None = None, *
                                       f"(see {session_dir(out, spec)})")
                     summaries[spec.name] = summary
                     bar.advance(task)
+                    if not console.is_terminal:  # a log file gets a line now and then instead of the bar
+                        _log_progress(console, len(summaries), len(specs), len(summaries) - finished_before, t0)
         except KeyboardInterrupt:
             for fut in running:
                 fut.cancel()
             console.print("interrupted: run the same command again to resume")
             raise
     return summaries
+
+
+def _log_progress(console: Console, done: int, total: int, ran: int, t0: float) -> None:
+    if ran % max(1, total // 20) and done != total:
+        return
+    elapsed = time.monotonic() - t0
+    eta = elapsed / ran * (total - done) if ran else 0.0
+    console.print(f"{done}/{total} sessions, {elapsed:.0f} s, eta {eta:.0f} s")
 
 
 def load_study_file(path: Path) -> dict[str, Any]:
