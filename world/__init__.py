@@ -1,4 +1,4 @@
-"""mixteam world: the kitting lab (000_e3b834a61fe2d239.txt, Sec. IV.A.1) in SAPIEN physics. No networking here.
+"""mixteam world: the labs of the teams in SAPIEN physics: the kitting lab (000_e3b834a61fe2d239.txt, Sec. IV.A.1) and the fetch/build lab. No networking here.
 
 Modules, one job each:
     lab.py            the layout: frozen msgspec Structs loaded from deploy/scenarios/kitting-lab.toml
@@ -12,6 +12,14 @@ Modules, one job each:
     skills.py         skill handles (phase, progress, result)
     kitting_world.py  ``KittingWorld(lab, seed)``: the scene, ``step(dt)``, robot and human skills
     bench_session.py  ``python -m world.bench_session``: a scripted 20-placement session, timed
+    peer.py           the kitting world as a team member (skill/<member>, world/event, world/state)
+
+The fetch/build lab (001_b9fab7a8f7e00d6d.txt Fig. 2, 003_8809bbbfe366f468.txt eqs. 1-12):
+    fetchbuild_lab.py        its layout, from deploy/scenarios/fetchbuild-lab.toml
+    pr2.py                   the PR2 fetcher (holonomic base, torso lift, reach with a suction pad), Ruckig plans
+    fetchbuild_durations.py  the PR2's fetch times and the humans' least walking times, without physics
+    fetchbuild_world.py      ``FetchBuildWorld``: stations, kits, the PR2, two avatars, FCL station monitor
+    fetchbuild_peer.py       that world as a team member (kind "fetchbuild-world")
 
 Importing ``world`` does not import SAPIEN; ``world.lab``, ``world.motion`` and ``world.avatar`` work without it
 (``world.motion`` needs ruckig).

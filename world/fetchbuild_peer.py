@@ -1,0 +1,193 @@
+"""The fetch/build world peer: the lab of 001 / 003 in SAPIEN physics as a member of the team.
+
+It steps physics with the clock, serves the bodies' skill interface (``skill/<member>``: the PR2 and the two
+humans' avatars), and publishes every physical fact (``world/event``) and the poses (``world/state``). A request
+is answered at once: accepted with the expected duration, or refused with the reason (``check_request``); an
+accepted skill starts at the first tick after the request, so a lockstep run does not depend on when it came.
+
+World events: ``skill_done`` / ``skill_failed`` (member, subtask = "fetch3", value = duration, detail = why it
+failed or why it took longer than asked), ``station_entered`` / ``station_left`` / ``station_queued`` (detail =
+the station), ``kit_fetched`` (subtask = "fetch3") / ``kit_built`` (subtask = "build3", detail = the build
+station), ``zone_violation`` (detail = zone and the two members, value = depth in m).
+"""
+from __future__ import annotations
+
+from typing import Mapping
+
+import msgspec
+
+from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldEvent, WorldState
+from protocols.peer import Peer
+
+from .fetchbuild_durations import parse_subtask
+from .fetchbuild_lab import DEFAULT_SCENARIO, FetchBuildLab, load_fetchbuild_lab
+
+SKILLS = ("fetch", "build")
+
+
+class FetchBuildWorldSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    lab: str = str(DEFAULT_SCENARIO)  # the scenario file of the lab
+    robot: str = "robot"  # the member whose body is the simulated PR2
+    humans: tuple[str, ...] = ("subject", "assistant")  # the members whose bodies are the avatars (the lab's order)
+    state_every: float = 1.0  # simulated seconds between pose publications
+
+
+def check_request(req: SkillRequest, lab: FetchBuildLab, *, robot: str, humans: tuple[str, ...],
+                  kit_state: Mapping[int, str], claimed: Mapping[int, str] = {}, busy: Mapping[str, str] = {},
+                  sender: str | None = None) -> str:
+    """Why the world refuses ``req`` ("" when it accepts it). ``kit_state``: kit -> at_station | carried |
+    fetched | building | built; ``claimed``: kit -> the member whose accepted or running skill moves it;
+    ``busy``: member -> what it is doing; ``sender``: who asked (a member moves only its own body)."""
+    member = req.member
+    if member != robot and member not in humans:
+        return f"{member!r} has no body in this world (bodies: {', '.join((robot, *humans))})"
+    if sender is not None and sender != member:
+        return f"{sender!r} cannot move {member!r}'s body"
+    if req.skill not in SKILLS:
+        return f"the fetch/build world has no skill {req.skill!r}; it has {', '.join(SKILLS)}"
+    if member == robot and req.skill != "fetch":
+        return f"{member} is the PR2: it only fetches"
+    try:
+        kind, kit = parse_subtask(req.subtask)
+    except ValueError as e:
+        return str(e)
+    if kind != req.skill:
+        return f"a {req.skill} cannot do subtask {req.subtask!r}"
+    if kit not in lab.kits:
+        return f"no kit {kit} in lab {lab.name!r} (kits {lab.kits[0]}..{lab.kits[-1]})"
+    if req.target is not None:
+        if kind == "fetch" and req.target != lab.station_of(kit).name:
+            return f"kit {kit} lies at {lab.station_of(kit).name}, not at {req.target!r}"
+        if kind == "build" and req.target not in {s.name for s in lab.build_stations}:
+            return f"no build station {req.target!r} (build stations: {', '.join(s.name for s in lab.build_stations)})"
+    if kind == "build" and req.seconds is None:
+        return "a build needs seconds: how long the member means to take"
+    if member in busy:
+        return f"{member} is busy with {busy[member]}"
+    if kit in claimed:
+        return f"kit {kit} is already being moved by {claimed[kit]}"
+    state = kit_state[kit]
+    if kind == "fetch" and state != "at_station":
+        return f"kit {kit} is already fetched (it is {state.replace('_', ' ')})"
+    if kind == "build":
+        if state == "at_station":
+            return f"kit {kit} is not fetched yet: build{kit} needs fetch{kit} first"
+        if state == "carried":
+            return f"kit {kit} is still being fetched"
+        if state in ("building", "built"):
+            return f"kit {kit} is already {state}"
+    return ""
+
+
+class FetchBuildWorldPeer(Peer):
+    kind = "fetchbuild-world"
+    settings_type = FetchBuildWorldSettings
+
+    def setup(self) -> None:
+        from .fetchbuild_world import FetchBuildWorld  # SAPIEN is imported by the world peer only
+
+        p = self.params
+        self.lab = load_fetchbuild_lab(p.lab)
+        self.world = FetchBuildWorld(self.lab, seed=self.settings.seed, robot=p.robot, humans=tuple(p.humans))
+        self.queued: list[tuple[SkillRequest, float]] = []  # accepted: start at the first tick after it
+        self.running: dict[str, SkillRequest] = {}  # member -> the request its skill serves
+        self.next_state = 0.0
+        self.violations = 0
+        for member in self.world.members():
+            self.serve(self.keys.skill(member), self.on_skill)
+
+    # ---- requests ----------------------------------------------------------------------------------------------
+    def _claims(self) -> tuple[dict[int, str], dict[str, str]]:
+        claimed = dict(self.world.kit_reservations())
+        busy = {m: f"{r.subtask}" for m, r in self.running.items()}
+        for req, _ in self.queued:
+            claimed[parse_subtask(req.subtask)[1]] = req.member
+            busy[req.member] = f"{req.subtask} (starting)"
+        return claimed, busy
+
+    def on_skill(self, env: Envelope) -> SkillReply:
+        req = env.body
+        if not isinstance(req, SkillRequest):
+            return SkillReply(accepted=False, reason=f"a {env.kind} is not a skill request")
+        claimed, busy = self._claims()
+        p = self.params
+        reason = check_request(req, self.lab, robot=p.robot, humans=tuple(p.humans), kit_state=self.world.kit_state(),
+                               claimed=claimed, busy=busy, sender=env.sender)
+        if reason:
+            self.log.info("refused %s of %s: %s", req.skill, req.member, reason)
+            return SkillReply(accepted=False, reason=reason)
+        self.queued.append((req, env.time))
+        return SkillReply(accepted=True, expected_duration=self._expected(req))
+
+    def _expected(self, req: SkillRequest) -> float:
+        kind, kit = parse_subtask(req.subtask)
+        if req.member == self.params.robot:
+            return self.world.robot_fetch_seconds(kit)
+        least = self.world.human_min_seconds(req.member, kind, kit)
+        if req.seconds is None:
+            return least + self.lab.human.inspection_s
+        return max(float(req.seconds), least)
+
+    def on_tick(self, tick: Tick) -> None:
+        due = [q for q in self.queued if q[1] < tick.time]  # asked during an earlier tick: same on every run
+        self.queued = [q for q in self.queued if q[1] >= tick.time]
+        for req, _ in sorted(due, key=lambda q: q[0].member):
+            self._start(req)
+        self.world.step(max(0.0, tick.time - self.world.t))
+        moved = False
+        for event in self.world.events():
+            moved |= self._publish_event(event)
+        if tick.time >= self.next_state or moved:  # a kit that moves is in a state soon after
+            self._publish_state()
+            self.next_state = tick.time + self.params.state_every
+
+    def _start(self, req: SkillRequest) -> None:
+        kind, kit = parse_subtask(req.subtask)
+        if kind == "fetch":
+            self.world.fetch(req.member, kit, req.seconds)
+        else:
+            self.world.build(req.member, kit, req.seconds, req.target)
+        self.running[req.member] = req  # a refusal by the world comes back as a failed SkillResult
+
+    # ---- publishing ------------------------------------------------------------------------------------------------
+    def _publish_event(self, ev) -> bool:
+        from . import fetchbuild_world as W
+
+        if isinstance(ev, W.SkillResult):
+            req = self.running.pop(ev.member, None)
+            subtask = req.subtask if req is not None else f"{ev.skill}{ev.kit}"
+            self._emit("skill_done" if ev.ok else "skill_failed", ev.member, subtask,
+                       detail=ev.reason or ev.note, value=ev.duration)
+        elif isinstance(ev, (W.StationEntered, W.StationLeft, W.StationQueued)):
+            name = {W.StationEntered: "station_entered", W.StationLeft: "station_left",
+                    W.StationQueued: "station_queued"}[type(ev)]
+            self._emit(name, ev.member, detail=ev.station)
+        elif isinstance(ev, W.KitFetched):
+            self._emit("kit_fetched", ev.by, f"fetch{ev.kit}", block=f"kit{ev.kit}")
+            return True
+        elif isinstance(ev, W.KitBuilt):
+            self._emit("kit_built", ev.by, f"build{ev.kit}", block=f"kit{ev.kit}", detail=ev.station)
+            return True
+        elif isinstance(ev, W.ZoneViolation):
+            self.violations += 1
+            self.log.error("zone violation: %s and %s in %s by %.3f m", ev.member, ev.other, ev.zone, ev.depth)
+            self._emit("zone_violation", ev.member, detail=f"{ev.zone}: {ev.member} and {ev.other}", value=ev.depth)
+        return False
+
+    def _emit(self, event: str, member: str = "", subtask=None, block=None, detail: str = "", value: float = 0.0) -> None:
+        self.publish(self.keys.world_event, WorldEvent(event=event, member=member, subtask=subtask, block=block,
+                                                       detail=detail, value=float(value)))
+
+    def _publish_state(self) -> None:
+        import math
+
+        snap = self.world.poses()
+        x, y, yaw = snap.robot_base
+        poses = [Pose(self.params.robot, x, y, 0.0, yaw)]
+        poses += [Pose(n, hx, hy, 0.0, hh) for n, (hx, hy, hh) in snap.humans.items()]
+        for k, (kx, ky, kz, qw, _qx, _qy, qz) in snap.kits.items():
+            poses.append(Pose(f"kit{k}", kx, ky, kz, 2 * math.atan2(qz, qw)))
+        self.publish(self.keys.world_state, WorldState(poses=tuple(poses)))
+
+    def teardown(self) -> None:
+        self.log.info("fetch/build world: %.1f s simulated, %d zone violations", self.world.t, self.violations)
