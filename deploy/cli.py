@@ -31,8 +31,15 @@ def main() -> None:
                                                "lead, collaborative-lead, collaborative-follow, follow, ...).")
 @click.option("--pattern", type=click.Choice(["A", "B", "C", "D"]), default=None,
               help="The study's color pattern (A-D: 9, 12, 6, 9 partially known spots).")
+@click.option("--authority", type=click.Choice(["manual", "semi", "autonomous"]), default=None,
+              help="Fetch/build team: who allocates the work (manual: the participant allocates everything; "
+                   "semi: the participant picks its own subtasks; autonomous: the robot). Default: the team file's.")
+@click.option("--preference", type=click.Choice(["positive", "neutral", "negative"]), default=None,
+              help="Fetch/build team: how the robot treats the participant's fetch-or-build preference "
+                   "(positive: at most one non-preferred subtask; negative: at most one preferred).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern, quiet) -> None:
+def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern, authority, preference,
+        quiet) -> None:
     """Run a team session: every peer of TEAMFILE as its own process.
 
     Waits until every member's liveliness token is up, runs the clock until a peer
@@ -52,7 +59,7 @@ def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern
         clock = team.clock
         changes = {k: v for k, v in (("mode", clock_mode), ("speed", speed), ("max_time", max_time)) if v is not None}
         clock = msgspec.structs.replace(clock, **changes) if changes else clock
-        team = with_choices(team, persona=persona, pattern=pattern)
+        team = with_choices(team, persona=persona, pattern=pattern, authority=authority, preference=preference)
         out = out or Path("runs") / f"{team.team}-{time.strftime('%Y%m%d-%H%M%S')}"
         result = Launcher(team, out, seed=seed, clock=clock, progress=not quiet).run()
     except (TeamFileError, LaunchError, ValueError) as e:

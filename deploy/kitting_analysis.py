@@ -92,7 +92,7 @@ def describe(values: list[float]) -> dict:
 
 def _num(x) -> float | None:
     x = float(x)
-    return None if math.isnan(x) else round(x, 6)
+    return None if math.isnan(x) else float(f"{x:.6g}")  # six significant digits: tiny p-values stay nonzero
 
 
 def _completed(sessions: list[dict]) -> list[dict]:
@@ -205,6 +205,6 @@ def findings(a: dict) -> list[dict]:
                             ("participant_assigned_vs_op", -1, "participant-to-robot assignments fall with op")):
         r = f14[key]["pearson_r"]
         out.append({"finding": f"Fig. 14: {text}",
-                    "value": "undefined" if r is None else f"r {r:.2f}, p {f14[key]['pearson_p']:.3g}",
+                    "value": "undefined" if r is None else f"r {r:.2f}, p {f14[key]['pearson_p']:.2g}",
                     "holds": r is not None and sign * r > 0})
     return out

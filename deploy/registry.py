@@ -9,7 +9,11 @@ PEER_KINDS: dict[str, str] = {
     "human": "agents.human_proxy:SimulatedHuman",
     "fetch": "agents.fetch:FetchMember",
     "world": "world.peer:WorldPeer",
+    "fetchbuild-world": "world.fetchbuild_peer:FetchBuildWorldPeer",
     "echo": "deploy.bench.echo:EchoPeer",
+    "fetchbuild-planner": "planner.fetchbuild_peer:FetchBuildPlanner",
+    "pr2": "agents.fetchbuild_member:PR2Member",
+    "fb-human": "agents.fetchbuild_member:FBHumanMember",
 }
 
 

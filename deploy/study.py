@@ -33,6 +33,7 @@ class SessionSpec:
     seed: int
     choices: dict[str, Any] = field(default_factory=dict)  # with_choices: persona, pattern, authority...
     params: dict[str, dict[str, Any]] = field(default_factory=dict)  # peer name -> params merged into its own
+    clock_mode: str | None = None  # realtime | fast | lockstep; default: the team file's
 
 
 def default_jobs() -> int:
@@ -67,12 +68,13 @@ def run_session(spec: SessionSpec, folder: str) -> dict:
     peers = tuple(msgspec.structs.replace(p, params={**p.params, **spec.params[p.name]}) if p.name in spec.params else p
                   for p in team.peers)
     team = msgspec.structs.replace(team, peers=peers)
+    clock = msgspec.structs.replace(team.clock, mode=spec.clock_mode) if spec.clock_mode else team.clock
     out = Path(folder)
     if out.exists():
         shutil.rmtree(out)  # an unfinished earlier try of this very session
     out.mkdir(parents=True)
     with open(out / "launcher.log", "w") as log:
-        result = Launcher(team, out, seed=spec.seed, progress=False, console=Console(file=log, width=100)).run()
+        result = Launcher(team, out, seed=spec.seed, clock=clock, progress=False, console=Console(file=log, width=100)).run()
     return result.summary
 
 
@@ -151,5 +153,5 @@ def run_study(path: Path, *, participants: int | None, seed: int | None, out: Pa
     if kind == "fetchbuild":
         from .fetchbuild_study import run_study as run_fetchbuild
 
-        return out, run_fetchbuild(path, participants=participants, seed=seed, out=out, jobs=jobs)
+        return out, run_fetchbuild(path, participants=participants, seed=seed, out=out, jobs=jobs, console=console)
     raise ValueError(f"{path}: unknown study {kind!r}; known studies: kitting, fetchbuild")

@@ -168,19 +168,45 @@ def _expected_fields(json_path: str) -> str:
     return ", ".join(f.name for f in msgspec.structs.fields(struct)) if struct else ""
 
 
-def with_choices(team: TeamFile, *, persona: str | None = None, pattern: str | None = None) -> TeamFile:
-    """The team with a persona for its simulated participants and a pattern for its scenario."""
+def with_choices(team: TeamFile, *, persona: str | None = None, pattern: str | None = None,
+                 authority: str | None = None, preference: str | None = None) -> TeamFile:
+    """The team with a persona for its simulated participants, a pattern for its scenario (kitting), and
+    the decision authority and preference setting of the fetch/build team (its scenario_params)."""
     if persona is not None:
-        from agents.personas import load_personas
+        fb = [p for p in team.peers if p.kind == "fb-human" and not p.external]
+        if fb:  # the fetch/build team: the participant among its human members (not the confederate)
+            from agents.fetchbuild_member import PERSONAS_FILE, load_personas as load_fb
 
-        if persona not in load_personas():
-            raise ValueError(f"unknown persona {persona!r}; presets: {', '.join(load_personas())}")
-        humans = [p for p in team.peers if p.kind == "human" and not p.external]
-        if not humans:
-            raise ValueError("--persona: this team has no simulated participant (a peer of kind 'human')")
+            presets = load_fb(fb[0].params.get("personas", PERSONAS_FILE))
+            if persona not in presets:
+                raise ValueError(f"unknown fetch/build persona {persona!r}; presets: {', '.join(presets)}")
+
+            def role(p):
+                name = p.params.get("persona", "average")
+                return p.params.get("role") or (presets[name].role if name in presets else "participant")
+            humans = [p for p in fb if role(p) == "participant"]
+            if not humans:
+                raise ValueError("--persona: this team has no simulated participant among its fb-human members")
+        else:
+            from agents.personas import load_personas
+
+            if persona not in load_personas():
+                raise ValueError(f"unknown persona {persona!r}; presets: {', '.join(load_personas())}")
+            humans = [p for p in team.peers if p.kind == "human" and not p.external]
+            if not humans:
+                raise ValueError("--persona: this team has no simulated participant (a peer of kind 'human')")
         peers = tuple(msgspec.structs.replace(p, params={**p.params, "persona": persona}) if p in humans else p
                       for p in team.peers)
         team = msgspec.structs.replace(team, peers=peers)
     if pattern is not None:
         team = msgspec.structs.replace(team, scenario_params={**team.scenario_params, "pattern": pattern})
+    for key, value, allowed in (("authority", authority, ("manual", "semi", "autonomous")),
+                                ("preference", preference, ("positive", "neutral", "negative"))):
+        if value is None:
+            continue
+        if value not in allowed:
+            raise ValueError(f"--{key} must be one of {', '.join(allowed)}, got {value!r}")
+        if not any(p.kind == "fetchbuild-planner" for p in team.peers):
+            raise ValueError(f"--{key}: this team has no fetch/build planner (a peer of kind 'fetchbuild-planner')")
+        team = msgspec.structs.replace(team, scenario_params={**team.scenario_params, key: value})
     return team

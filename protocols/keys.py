@@ -125,9 +125,11 @@ class TeamKeys:
 # Who publishes and who listens on each key: the protocol document is written from this.
 KEY_TABLE: list[tuple[str, str, str, str]] = [
     ("action/<member>", "the member (human proxy, tablet, robot agent)",
-     "planner, recorder", "Table II actions (H1-H6, R1-R6) and dispatch acknowledgements (AckStart, AckFinish)"),
+     "planner, recorder", "Table II actions (H1-H6, R1-R6), dispatch acknowledgements (AckStart, AckFinish), "
+     "the participant's AllocationChoice and SagatAnswer (fetch/build team)"),
     ("command/<member>", "planner", "that member, recorder",
-     "Commands (the robot's next action), Dispatch (start a subtask within a window), Rejection of an action"),
+     "Commands (the robot's next action), Dispatch (start a subtask within a window), Rejection of an action, "
+     "AllocationRequest and SagatFreeze to the participant (fetch/build team)"),
     ("board", "planner (the only writer)", "every member, recorder", "TaskBoard: the Fig. 6 state of every subtask and who is busy with what"),
     ("schedule", "planner", "members, recorder", "Schedule: every subtask's member, start and finish"),
     ("belief", "planner", "recorder, dashboards", "Belief over following preference and error-proneness"),

@@ -150,6 +150,87 @@ class WorldState(_Body, frozen=True, tag="world_state"):
     spots: tuple[str | None, ...] = ()  # the color lying on each spot, read from physics
 
 
+# --- decision authority and situation awareness (the fetch/build team, 001 sections 3.1 / 5.1, 003 III.A) ---
+AllocationMode = Literal["manual", "semi", "preference"]
+TaskKind = Literal["fetch", "build"]
+
+
+class MemberDurations(msgspec.Struct, frozen=True, array_like=True):
+    """What a member is expected to take for one subtask (the training-round time): [member, seconds]."""
+
+    member: Name
+    expected: Seconds
+
+
+class AllocationItem(msgspec.Struct, frozen=True):
+    """One subtask the participant may allocate, with the kind (fetch/build) and every capable member's time."""
+
+    subtask: SubtaskRef
+    kind: str = ""
+    durations: tuple[MemberDurations, ...] = ()
+
+
+class AllocationRequest(_Body, frozen=True, tag="allocation_request"):
+    """The planner asks the participant (on ``command/<participant>``) to allocate work.
+
+    manual: a member for every subtask; semi: the subtasks the participant will do themselves (the
+    planner allocates the rest); preference: only whether they prefer to fetch or to build (the
+    preference settings of 001 section 5.2). ``note`` says why a request is repeated (the reason an
+    earlier allocation was rejected)."""
+
+    member: Name
+    mode: AllocationMode
+    items: tuple[AllocationItem, ...] = ()
+    members: tuple[Name, ...] = ()
+    attempt: Annotated[int, msgspec.Meta(ge=0)] = 0
+    note: str = ""
+
+
+class AllocationChoice(_Body, frozen=True, tag="allocation_choice"):
+    """The participant's answer (on ``action/<participant>``), sent after the decision time it took.
+
+    ``assignments`` maps subtask -> member (manual: all of them; semi: the participant's own picks,
+    each mapped to the participant; preference: empty). ``prefers``: the kind of work preferred."""
+
+    member: Name
+    mode: AllocationMode
+    assignments: dict[str, Name] = {}
+    prefers: TaskKind | None = None
+    decision_seconds: Seconds = 0.0
+    attempt: Annotated[int, msgspec.Meta(ge=0)] = 0
+
+
+SagatQuestion = Literal[1, 5, 9, 13, 17]
+
+
+class SagatFreeze(_Body, frozen=True, tag="sagat_freeze"):
+    """SAGAT (001 section 3.1.3): the session is frozen at ``at`` and the participant answers the
+    objective questions of Table 1 about the team's state at that time: 1 current task, 5 last
+    completed task, 9 completed tasks, 13 future tasks, 17 who would do the remaining tasks if the
+    robot were no longer available. Sent on ``command/<participant>``."""
+
+    member: Name
+    at: Seconds
+    questions: tuple[SagatQuestion, ...] = (1, 5, 9, 13, 17)
+    members: tuple[Name, ...] = ()
+
+
+class SagatResponse(msgspec.Struct, frozen=True):
+    """The set of tasks the participant reports for one team member for one question."""
+
+    question: SagatQuestion
+    agent: Name
+    tasks: tuple[str, ...] = ()
+
+
+class SagatAnswer(_Body, frozen=True, tag="sagat_answer"):
+    """The participant's answers to a SagatFreeze (on ``action/<participant>``)."""
+
+    member: Name
+    at: Seconds
+    responses: tuple[SagatResponse, ...] = ()
+
+
 # --- time --------------------------------------------------------------------
 ClockMode = Literal["realtime", "fast", "lockstep"]
 
@@ -196,7 +277,7 @@ class Fault(_Body, frozen=True, tag="fault"):
     """An injected failure for a member (the fault plan of a team file)."""
 
     member: Name
-    fault: Literal["fail_task", "kill"]
+    fault: Literal["fail_task", "kill", "overrun"]  # overrun: the member's next subtask runs past its upper bound
     detail: str = ""
 
 
@@ -216,6 +297,7 @@ Body = (
     SelectTask | AssignTask | ReturnBlock | PerformAssigned | CancelAssignment | RejectAssignment
     | TaskBoard | Command | Rejection | Dispatch | AckStart | AckFinish | Schedule | Belief
     | Tick | TickAck | SessionEnd | Fault | EmergencyStop | Probe | SkillRequest | SkillReply | WorldEvent | WorldState
+    | AllocationRequest | AllocationChoice | SagatFreeze | SagatAnswer
 )
 BODY_TYPES: tuple[type, ...] = Body.__args__  # type: ignore[attr-defined]
 KINDS: dict[str, type] = {msgspec.inspect.type_info(t).tag: t for t in BODY_TYPES}
@@ -241,4 +323,6 @@ __all__ = [
     "AckStart", "AckFinish", "ScheduledSubtask", "Schedule", "Belief", "Tick", "TickAck", "SessionEnd",
     "Fault", "EmergencyStop", "Probe", "Sent", "SkillRequest", "SkillReply", "WorldEvent",
     "WorldState", "Pose", "TaskBoard", "TeamAction", "Role", "ClockMode",
+    "AllocationRequest", "AllocationChoice", "AllocationItem", "MemberDurations", "SagatFreeze", "SagatAnswer",
+    "SagatResponse",
 ]

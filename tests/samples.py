@@ -5,6 +5,7 @@ from protocols import actions as A
 from protocols.messages import (
     AckFinish, AckStart, Belief, Command, Dispatch, EmergencyStop, Fault, Pose, Probe, Rejection, Schedule,
     ScheduledSubtask, Sent, SessionEnd, SkillReply, SkillRequest, Tick, TickAck, WorldEvent, WorldState,
+    AllocationChoice, AllocationItem, AllocationRequest, MemberDurations, SagatAnswer, SagatFreeze, SagatResponse,
 )
 from protocols.subtask import TaskBoard, start
 
@@ -40,4 +41,13 @@ def sample_bodies() -> list:
         SkillReply(accepted=False, reason="no green block left on the robot's tables"),
         WorldEvent(event="block_placed", member="fetch", subtask=3, color="green", block="green-r02"),
         WorldState(poses=(Pose("fetch", 1.0, 2.0, 0.0, 1.57),), light=True),
+        AllocationRequest(member="subject", mode="manual", members=("subject", "robot", "assistant"),
+                          items=(AllocationItem(subtask="fetch1", kind="fetch",
+                                                durations=(MemberDurations("subject", 70.0),
+                                                           MemberDurations("robot", 120.0))),)),
+        AllocationChoice(member="subject", mode="semi", assignments={"build1": "subject"}, prefers="build",
+                         decision_seconds=108.0),
+        SagatFreeze(member="subject", at=200.0, members=("subject", "robot", "assistant")),
+        SagatAnswer(member="subject", at=200.0,
+                    responses=(SagatResponse(question=1, agent="robot", tasks=("fetch2",)),)),
     ]

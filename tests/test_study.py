@@ -113,3 +113,22 @@ def test_a_study_resumes_without_redoing_finished_sessions(small_study):
     assert (redo / "summary.json").exists()
     with pytest.raises(ValueError, match="another study"):
         run_study(path, participants=None, seed=99, out=out, jobs=1, console=console)
+
+
+def test_the_fetchbuild_study_runs_each_authority_condition(tmp_path):
+    path = tmp_path / "fb.toml"
+    path.write_text(f'study = "fetchbuild"\nteam = "{REPO / "deploy" / "fetchbuild-nominal.toml"}"\n'
+                    'participants = 2\npersonas = ["average"]\n')
+    console = Console(file=io.StringIO(), width=120)
+    out, summary = run_study(path, participants=None, seed=None, out=tmp_path / "out", jobs=2, console=console)
+    assert not summary["failed"]
+    rows = summary["sessions"]
+    assert len(rows) == 6 and {r["condition"] for r in rows} == {"manual", "semi", "autonomous"}
+    assert [r["order"] for r in rows if r["trial"] == 1][0] != [r["order"] for r in rows if r["trial"] == 1][1]
+    for r in rows:
+        assert r["assembly_time"] > 0 and (out / "sessions" / r["name"] / "session.sqlite").exists()
+    a = summary["analysis"]["rescheduling_time"]["conditions"]
+    assert a["autonomous"]["mean"] < a["manual"]["mean"]  # the participant's decisions take time (003 V.B)
+    assert (out / "figures" / "authority.png").stat().st_size > 1000
+    _, again = run_study(path, participants=None, seed=None, out=out, jobs=1, console=console)
+    assert "resuming: 6 of 6" in console.file.getvalue() and again["analysis"] == summary["analysis"]

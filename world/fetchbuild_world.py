@@ -45,6 +45,9 @@ from world.zones import _geometry, _qmul, _qrot, box_object
 REST_TOL = 0.01  # m: a kit rests on a surface when its centre is this close to surface + half height
 SLOT_TOL = 0.05  # m: a kit lies on its slot / place when its centre is this close to it
 APPROACH_M = 0.7  # a human may come in to a standing point from this far behind it, past members beside it
+GIVE_WAY_DT = 0.1  # s between a walker's looks ahead for other people
+GIVE_WAY_LOOKAHEAD = 1.0  # s it looks ahead
+GIVE_WAY_MAX = 10.0  # s a walk may wait for others in all
 KIT_STATES = ("at_station", "carried", "fetched", "building", "built")
 
 
@@ -280,6 +283,8 @@ class Avatar:
     walk: Walk | None = None
     body: object = None
     carrying: Kit | None = None
+    waited_total: float = 0.0  # s spent giving way to others on the current walk
+    waiting: bool = False  # giving way now: others walk round
 
     def update(self, t: float) -> None:
         if self.walk is None:
@@ -357,6 +362,7 @@ class FetchBuildWorld:
         self._events: list = []
         self._skill_ids = 0
         self._runs: dict[str, _Running] = {}
+        self._give_way_at = 0.0  # when the walkers next look ahead for each other
         self._claims: dict[str, str] = {}  # station -> the member holding it
         self._entered: set[tuple[str, str]] = set()  # (station, member) the holder has been inside
         self._queues: dict[str, list[str]] = {}
@@ -442,6 +448,7 @@ class FetchBuildWorld:
         t_next = self.t + self.h
         for member in list(self._runs):
             self._tick(member)
+        self._give_way(t_next)
         for av in self.avatars.values():
             av.update(t_next)
             if av.carrying is not None and not av.carrying.moving:
@@ -707,6 +714,53 @@ class FetchBuildWorld:
             self._events.append(KitFetched(self.t, kit.id, by))
 
     # ---- humans ---------------------------------------------------------------------------------------------------------
+    def _give_way(self, t_next: float) -> None:
+        """People do not walk into each other. Every GIVE_WAY_DT each walker looks GIVE_WAY_LOOKAHEAD
+        ahead: if it would close in on a human walking earlier in the members' order, it waits (its walk
+        is delayed) while the other passes; if it would close in on one standing in its way, it walks
+        round them. A walk waits at most GIVE_WAY_MAX in all, so nobody waits forever."""
+        if t_next < self._give_way_at:
+            return
+        self._give_way_at = t_next + GIVE_WAY_DT
+        r2 = 2 * self.lab.human.radius + self.lab.separation.human_human + 0.05
+        names = list(self.avatars)
+        waiting = {n for n, a in self.avatars.items() if a.waiting}
+        for k, name in enumerate(names):
+            av = self.avatars[name]
+            w, av.waiting = av.walk, False
+            if w is None or av.waited_total >= GIVE_WAY_MAX:
+                continue
+            for n in names:
+                o = self.avatars[n]
+                if n == name or not self._closing_in(av, o, t_next, r2):
+                    continue
+                if o.walk is None or n in waiting:  # standing (or waiting) in the way: round them
+                    avoid = self._standing_in_the_way(name) + ([(*o.xy, r2)] if o.walk is not None else [])
+                    w.points, w.t0 = plan_walk(self.lab, av.xy, w.goal, avoid), t_next
+                elif names.index(n) < k:
+                    w.t0 += GIVE_WAY_DT  # wait here while they pass
+                    av.waited_total += GIVE_WAY_DT
+                    av.waiting = True
+                    break
+
+    def _standing_in_the_way(self, member: str) -> list[tuple[float, float, float]]:
+        """(x, y, radius) of what a walker goes round: humans standing, the PR2 parked (with its separation)."""
+        others = [(*o.xy, self.lab.human.radius) for n, o in self.avatars.items() if n != member and o.walk is None]
+        if not self._driving:
+            others.append((float(self._q_cmd[0]), float(self._q_cmd[1]),
+                           math.hypot(PR2.base_half, PR2.base_half) + self.lab.separation.robot_human))
+        return others
+
+    @staticmethod
+    def _closing_in(av: "Avatar", o: "Avatar", t: float, r2: float) -> bool:
+        now = math.dist(av.xy, o.xy)
+        for k in range(1, int(GIVE_WAY_LOOKAHEAD / GIVE_WAY_DT) + 1):
+            tau = t + k * GIVE_WAY_DT
+            d = math.dist(av.walk.at(tau)[0], o.walk.at(tau)[0] if o.walk is not None else o.xy)
+            if d < r2 and d < now:
+                return True
+        return False
+
     def _hand_pose(self, av: Avatar) -> sapien.Pose:
         hp = self.lab.human
         r = hp.radius + 0.2
@@ -718,14 +772,10 @@ class FetchBuildWorld:
         """Walk to ``goal``; ``facing``: the heading at the goal, to come in from behind it if members stand
         beside it."""
         av = self.avatars[h.member]
-        # walk round members standing in the way (the PR2 with its separation distance)
-        others = [(*o.xy, self.lab.human.radius) for n, o in self.avatars.items() if n != h.member and o.walk is None]
-        if not self._driving:
-            others.append((float(self._q_cmd[0]), float(self._q_cmd[1]),
-                           math.hypot(PR2.base_half, PR2.base_half) + self.lab.separation.robot_human))
+        others = self._standing_in_the_way(h.member)
         via = () if facing is None else ((goal[0] - APPROACH_M * math.cos(facing), goal[1] - APPROACH_M * math.sin(facing)),)
         w = Walk(plan_walk(self.lab, av.xy, goal, others, via), self.t, av.speed)
-        av.walk = w
+        av.walk, av.waited_total = w, 0.0
         h.phase = phase
         while av.walk is w:
             yield

@@ -51,7 +51,8 @@ def static_heads_tails(cp: Compiled, mind: list[float] | None = None) -> tuple[l
 
 
 class AllocationMILP:
-    def __init__(self, cp: Compiled, horizon: float | None = None, ht: bool | None = None):
+    def __init__(self, cp: Compiled, horizon: float | None = None, ht: bool | None = None,
+                 start_conflicts: bool = False):
         self.cp = cp
         n, m = cp.n, cp.m
         h = new_highs()
@@ -82,6 +83,26 @@ class AllocationMILP:
                 self.flcols.append((ncol + nfl, ncol + nfl + k))
                 nfl += 2 * k
             ncol += nfl
+        # start conflicts on unary resources (opt-in: a tighter bound, but a much slower MILP; the
+        # exact allocation search of exact.py applies the same reasoning per allocation): of the members whose first
+        # subtask uses resource r, only one (X_r^a = 1) is the first to use r; every other one starts
+        # no earlier than r can first be free, free_r = min_{i on r} (head_i + shortest C_i).
+        # S_a >= sum_i F_i^a head_i,  S_a >= free_r (sum_{i on r} F_i^a - X_r^a),  sum_a X_r^a <= 1.
+        self.scol = -1
+        self.xcols: dict[tuple[int, int], int] = {}
+        nint_extra = []
+        if start_conflicts and self.ht and cp.nmach > m:
+            self.scol = ncol
+            ncol += m
+            for r in range(m, cp.nmach):
+                on_r = [i for i in range(n) if cp.res[i] == r]
+                users = sorted({a for i in on_r for a in cp.cap[i]})
+                if len(on_r) < 2 or len(users) < 2:
+                    continue
+                for a in users:
+                    self.xcols[(r, a)] = ncol
+                    nint_extra.append(ncol)
+                    ncol += 1
         lbs = np.zeros(ncol)
         ubs = np.full(ncol, highspy.kHighsInf)
         ubs[:na] = 1.0
@@ -103,11 +124,13 @@ class AllocationMILP:
         if use_u:
             cost[uc] = pr.utilization_weight
         h.addVars(ncol, lbs, ubs)
-        ints = np.concatenate([np.arange(na), np.arange(ncol - nfl, ncol)]).astype(np.int32)
+        fl0 = self.flcols[0][0] if self.flcols else ncol
+        fl_idx = np.arange(fl0, fl0 + nfl)
+        ints = np.concatenate([np.arange(na), fl_idx, np.array(nint_extra, dtype=np.int64)]).astype(np.int32)
         h.changeColsIntegrality(len(ints), ints, np.full(len(ints), highspy.HighsVarType.kInteger))
-        if nfl:
-            ubs_fl = np.ones(nfl)
-            h.changeColsBounds(nfl, np.arange(ncol - nfl, ncol, dtype=np.int32), np.zeros(nfl), ubs_fl)
+        bin_idx = np.concatenate([fl_idx, np.array(nint_extra, dtype=np.int64)]).astype(np.int32)
+        if len(bin_idx):
+            h.changeColsBounds(len(bin_idx), bin_idx, np.zeros(len(bin_idx)), np.ones(len(bin_idx)))
         h.changeColsCost(ncol, np.arange(ncol, dtype=np.int32), cost)
         rlo, rhi, starts, idx, val = [], [], [], [], []
 
@@ -143,11 +166,30 @@ class AllocationMILP:
                     row(-INFH, 0.0, [lc + k, self.col[(i, a)]], [1.0, -1.0])  # L <= A
                 for base in (fc, lc):
                     row(1.0, 1.0, [base + k for k in range(len(pairs))], [1.0] * len(pairs))
-                ind += [fc + k for k in range(len(pairs))] + [lc + k for k in range(len(pairs))]
-                vals += [head[i] for i in pairs] + [post[i] for i in pairs]
+                if self.scol >= 0:
+                    sa = self.scol + a
+                    # S_a >= sum F head
+                    row(0.0, INFH, [sa] + [fc + k for k in range(len(pairs))], [1.0] + [-head[i] for i in pairs])
+                    for r in range(m, cp.nmach):
+                        if (r, a) not in self.xcols:
+                            continue
+                        ks = [k for k, i in enumerate(pairs) if cp.res[i] == r]
+                        free_r = min(head[i] + cp.mind[i] for i in range(n) if cp.res[i] == r)
+                        xc = self.xcols[(r, a)]
+                        row(0.0, INFH, [sa, xc] + [fc + k for k in ks], [1.0, free_r] + [-free_r] * len(ks))
+                        row(-INFH, 0.0, [xc] + [fc + k for k in ks], [1.0] + [-1.0] * len(ks))
+                    ind += [sa] + [lc + k for k in range(len(pairs))]
+                    vals += [1.0] + [post[i] for i in pairs]
+                else:
+                    ind += [fc + k for k in range(len(pairs))] + [lc + k for k in range(len(pairs))]
+                    vals += [head[i] for i in pairs] + [post[i] for i in pairs]
                 row(-INFH, 0.0, ind, vals)
             else:
                 row(-INFH, -(h0 + t0), ind, vals)
+        for r in range(m, cp.nmach):
+            xs = [c for (rr, _a), c in self.xcols.items() if rr == r]
+            if xs:
+                row(-INFH, 1.0, xs, [1.0] * len(xs))
         # (7) precedence relaxation
         for u, v, c in cp.prec:
             row(c, INFH, [s0 + v, s0 + u] + [x for x, _ in byi[u]], [1.0, -1.0] + [-d for _, d in byi[u]])

@@ -114,6 +114,7 @@ class Dispatcher:
 
     def __init__(self, problem: Problem, schedule, slack: float = 0.0):
         self.problem = problem
+        self.schedule = schedule
         self.cp = compile_problem(problem)
         cp = self.cp
         midx = {a: k for k, a in enumerate(cp.members)}
@@ -142,6 +143,15 @@ class Dispatcher:
         self.consistent = r is not None
         if r is not None:
             self.est, self.lst = r
+        elif not hasattr(self, "est"):  # inconsistent from the start: the schedule's own times, as points
+            self.est = self.lst = self._planned_times()
+
+    def _planned_times(self) -> list[float]:
+        t = [0.0] * self.N
+        for a in self.schedule.assignments:
+            i = self.cp.idx[a.subtask]
+            t[1 + 2 * i], t[2 + 2 * i] = a.start, a.finish
+        return t
 
     def record(self, subtask: str, kind: str, t: float) -> bool:
         """kind "start" or "finish"; returns whether the schedule still holds."""

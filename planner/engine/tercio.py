@@ -15,7 +15,7 @@ from .graph import objective, pref_ok
 from .improve import Solution, make_solution, tabu_search
 from .model import Compiled, Problem, ProblemError, compile_problem
 from .sequencer import sequence
-from .exact import branch_and_bound, small_enough
+from .exact import allocation_branch_and_bound, branch_and_bound, small_enough
 
 
 class Assignment(msgspec.Struct):
@@ -88,10 +88,22 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
     plain = cp.problem.preferences is None or (cp.problem.preferences.alpha is None and
                                                   cp.problem.preferences.utilization_target is None)
     lb = static_lower_bound(cp) if plain else -math.inf
-    milp = AllocationMILP(cp)
     best: Solution | None = None
+    if improve and cp.problem.preferences is None and small_enough(cp) and time_limit >= 1.0:
+        # small instance: the exact allocation-first search (exact.py) runs first; when it finishes,
+        # its schedule is optimal and the MILP / sequencer loop is not needed
+        a2, s2, z2, proven = allocation_branch_and_bound(cp, t0 + 0.3 * time_limit, integral=_integral(cp),
+                                                         lower_bound=lb)
+        if a2 is not None:
+            sol = make_solution(cp, a2, s2)
+            if sol is not None:
+                if proven:
+                    return build_schedule(cp, sol, max(lb, sol.obj), time.perf_counter() - t0, 0, plain)
+                best = sol
+    milp = AllocationMILP(cp)
     it = 0
-    alloc_deadline = t0 + alloc_share * time_limit
+    t1 = time.perf_counter()
+    alloc_deadline = t1 + alloc_share * (deadline - t1)
     first_limit = max(0.05, min(0.15 * time_limit, 30.0))
     gap = 1e-4 if cp.n * cp.m <= 100 else 1e-2
     while it < iterations and time.perf_counter() < alloc_deadline:
@@ -141,11 +153,11 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
         bb_deadline = time.perf_counter() + 0.6 * max(0.0, deadline - time.perf_counter())
         a2, s2, z2, proven = branch_and_bound(cp, bb_deadline, incumbent=best.obj, integral=integral,
                                               lower_bound=lb)
-        if a2 is not None:
+        if a2 is not None and pref_ok(cp, a2):
             sol = make_solution(cp, a2, s2)
             if sol is not None and sol.obj < best.obj - 1e-9:
                 best = sol
-        if proven:
+        if proven and pref_ok(cp, best.assign) and cp.problem.preferences is None:
             lb = max(lb, best.obj)
     if improve and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
         best = tabu_search(cp, best, deadline, lower_bound=lb if plain else -math.inf, rng=rng)

@@ -281,3 +281,42 @@ def test_sequencer_feasible_at_tercio_scale():
     ev, seqs = sequence(cp, assign)
     assert ev is not None and ev.ok
     del rng
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_allocation_branch_and_bound_matches_cpsat(seed):
+    """The allocation-first exact search (per-allocation one-machine and start-conflict bounds,
+    iterative deepening) against CP-SAT on small random instances of the class."""
+    pytest.importorskip("ortools.sat.python.cp_model")
+    import time as _t
+    from deploy.bench.scheduler import cpsat_solve
+    from planner.engine.exact import allocation_branch_and_bound
+    from planner.engine.improve import make_solution
+    from planner.engine.model import compile_problem
+    from planner.engine.tercio import build_schedule
+    if seed < 6:
+        p = problem_from_dict(small_problem(100 + seed))
+    else:
+        p = fetchbuild_instance(2 + seed % 2, 8 + 2 * (seed % 2), seed=seed,
+                                window_factor=1.2 if seed % 2 else 3.0, link_prob=0.3)
+    ref = cpsat_solve(p, 10.0, workers=1)
+    cp = compile_problem(p)
+    a, seqs, z, proven = allocation_branch_and_bound(cp, _t.perf_counter() + 20.0)
+    assert proven
+    if ref["makespan"] is None:
+        assert a is None
+        return
+    assert z == pytest.approx(ref["makespan"])
+    sch = build_schedule(cp, make_solution(cp, a, seqs), z, 0.0, 0)
+    assert not check(p, sch.assignments, sch.makespan)
+
+
+def test_fetchbuild_allocation_search_proves_825():
+    """CP-SAT proves 825 for the fetch/build problem of the papers; the allocation search proves it
+    too (start conflicts at the two stations are what lift the bound from 805)."""
+    import time as _t
+    from planner.engine.exact import allocation_branch_and_bound
+    from planner.engine.model import compile_problem
+    cp = compile_problem(read_problem(FB))
+    a, seqs, z, proven = allocation_branch_and_bound(cp, _t.perf_counter() + 60.0, incumbent=835.0)
+    assert proven and z == pytest.approx(825.0)
