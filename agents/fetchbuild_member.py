@@ -188,11 +188,11 @@ class FetchBuildMember(Peer):
         d = lb + share * (ub - lb)
         self.done_count += 1
         nth = self.params.overrun_nth > 0 and self.done_count == self.params.overrun_nth
-        over = subtask in self.params.overrun or nth or self.overrun_next or \
-            (self.overrun_p > 0 and self.rng.random() < self.overrun_p)
+        told = subtask in self.params.overrun or nth or self.overrun_next  # by the team file or a fault
+        over = told or (self.overrun_p > 0 and self.rng.random() < self.overrun_p)
         if over:
             self.overrun_next = False
-            factor = self.params.overrun_factor if subtask in self.params.overrun or nth else self.overrun_factor
+            factor = self.params.overrun_factor if told else self.overrun_factor
             d = ub * factor
         # end on a tick: never below lb, and within ub unless overrunning
         d = math.ceil(d / self.dt - 1e-9) * self.dt

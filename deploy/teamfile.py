@@ -60,7 +60,7 @@ class PeerEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 class FaultEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     at: float  # simulated seconds
     member: str
-    fault: Literal["kill", "terminate", "fail_task"]  # fail_task: the member reports its task failed
+    fault: Literal["kill", "terminate", "fail_task", "overrun"]  # the last two: a message the member acts out
     detail: str = ""
 
 

@@ -227,3 +227,14 @@ def test_world_bodies_fetch_and_build_every_kit_in_the_lab(tmp_path):
     assert window_violations(rows, PROBLEM.windows) == []
     assert s["robot_seconds_from"].endswith("fetchbuild-lab.toml")
     assert len({p["pid"] for p in s["peers"]}) == 6
+
+
+def test_an_overrun_from_the_fault_plan_reschedules(tmp_path):
+    """The launcher's fault plan makes the assistant run its next subtask past its upper bound."""
+    team = tmp_path / "team.toml"
+    team.write_text(NOMINAL.read_text() + '\n[[faults]]\nat = 100.0\nmember = "assistant"\nfault = "overrun"\n')
+    s = _mixteam_run(team, tmp_path / "run")
+    assert s["outcome"] == "completed", s["reason"]
+    late = [r for r in s["reschedules"] if "ran past the upper bound" in r["reason"]]
+    assert late and all(r["check_errors"] == [] for r in s["reschedules"])
+    assert late[0]["at"] > 100.0
