@@ -153,8 +153,11 @@ class SimulatedHuman(Peer):
             # nothing left to place: re-check the work against the sheet and take back a wrong block
             wrong = [s for s in range(1, board.size + 1) if board.state(s) is S.MISPLACED and not board.activity_on(s)]
             return A.make_action("H3", self.rng.choice(wrong)) if wrong else None
-        if board.count(S.PLACED_CORRECT) + board.count(S.MISPLACED) > 0 and self.rng.random() < p.waiting(minutes):
-            return None  # wait for the robot to say what to do (after a first own task: Remark of IV.D)
+        unsure = sum(1 for s in free if s in self.sheet.decoys) / len(free)
+        wait = p.waiting(minutes) + p.defer_unsure * unsure * (1.0 - p.waiting(minutes))
+        if board.count(S.PLACED_CORRECT) + board.count(S.MISPLACED) > 0 and self.rng.random() < wait:
+            return None  # wait for the robot to say what to do (after a first own task: Remark of IV.D);
+            # the more of the open spots I am unsure of, the likelier (V.A.5: Pattern B relied on the robot)
         given = sum(1 for s in board.states if s in (S.ASSIGNED_ROBOT_CORRECT, S.ASSIGNED_ROBOT_INCORRECT))
         if given < self.params.max_assigned_to_robot and self.rng.random() < p.assign:
             s = self.rng.choice(free)
