@@ -216,10 +216,21 @@ def test_invalid_or_infeasible_messages_are_rejected_and_change_nothing():
     assert pl.started == {d.subtask: (d.member, 7.0)}
 
 
-def test_world_bodies_fetch_and_build_every_kit_in_the_lab(tmp_path):
+@pytest.fixture(scope="module")
+def world_runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("fetchbuild-world")
+    with ThreadPoolExecutor(2) as pool:
+        futures = {m: pool.submit(_mixteam_run, REPO / "deploy" / "fetchbuild.toml", root / m, "--authority", m)
+                   for m in MODES}
+        return {m: f.result() for m, f in futures.items()}
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_world_bodies_fetch_and_build_every_kit_in_the_lab(world_runs, mode):
     """deploy/fetchbuild.toml: the members' bodies are the world's (SkillRequest on skill/<member>)."""
-    s = _mixteam_run(REPO / "deploy" / "fetchbuild.toml", tmp_path / "world")
+    s = world_runs[mode]
     assert s["outcome"] == "completed", s["reason"]
+    assert s["authority"] == mode
     assert s["world_events"].get("kit_fetched") == 8 and s["world_events"].get("kit_built") == 8
     assert s["world_events"].get("skill_done") == 16 and s["zone_violations"] == 0 and s["failures"] == []
     rows = _rows(s)
