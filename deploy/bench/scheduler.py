@@ -35,6 +35,10 @@ TARGETS = {
 
 
 def cpsat_solve(problem, time_limit: float = 10.0, workers: int = 2) -> dict:
+    return _cpsat(problem, time_limit, workers)
+
+
+def _cpsat(problem, time_limit: float = 10.0, workers: int = 2) -> dict:
     """Reference: CP-SAT on the same problem (integer durations, expected values)."""
     from ortools.sat.python import cp_model
 
@@ -92,11 +96,39 @@ def _ratio(a, b):
     return None if a is None or b is None or b == 0 else round(a / b, 4)
 
 
-def run(progress: Callable[[str], None] | None = None, quick: bool = False) -> dict:
+def run(progress: Callable[[str], None] | None = None, quick: bool = False,
+        sections: list[str] | None = None, cpsat_cap: float | None = None) -> dict:
+    """`sections` (default all, or env MIXTEAM_BENCH_SECTIONS="fetchbuild,brandimarte,..."): which
+    parts to run. `cpsat_cap` (or env MIXTEAM_BENCH_CPSAT_CAP, seconds): cap on every CP-SAT reference
+    run, 0 = no CP-SAT at all (ratios are then None and the targets that need them are not met)."""
     say = progress or (lambda msg: None)
+    if sections is None and os.environ.get("MIXTEAM_BENCH_SECTIONS"):
+        sections = [s.strip() for s in os.environ["MIXTEAM_BENCH_SECTIONS"].split(",") if s.strip()]
+    if cpsat_cap is None and os.environ.get("MIXTEAM_BENCH_CPSAT_CAP"):
+        cpsat_cap = float(os.environ["MIXTEAM_BENCH_CPSAT_CAP"])
+    want = set(sections or TARGETS)
+
+    def cpsat_solve(problem, time_limit: float = 10.0, workers: int = 2) -> dict:
+        if cpsat_cap is not None:
+            if cpsat_cap <= 0:
+                return {"makespan": None, "bound": None, "status": "skipped", "seconds": 0.0}
+            time_limit = min(time_limit, cpsat_cap)
+        return _cpsat(problem, time_limit, workers)
+
     out: dict = {"targets": TARGETS, "cpsat_workers": 2, "ours_threads": "1 (Python) + HiGHS default",
-                 "quick": quick}
+                 "quick": quick, "sections": sorted(want), "cpsat_cap": cpsat_cap}
     # 1. fetch/build of the papers ------------------------------------------------------------
+    if "fetchbuild" in want:
+        _fetchbuild(out, say, cpsat_solve)
+    _random_cases(out, say, cpsat_solve, quick, want)
+    if "brandimarte" in want:
+        _brandimarte(out, say, cpsat_solve, quick)
+    done = [k for k in ("fetchbuild", "5x50", "10x100", "10x500", "brandimarte") if k in out]
+    out["all_met"] = len(done) == 5 and all(out[k]["met"] for k in done)
+    return out
+
+
+def _fetchbuild(out, say, cpsat_solve):
     p = read_problem(FETCHBUILD)
     runs = [_ours(p, 2.0) for _ in range(3)]
     best = min(runs, key=lambda r: r["seconds"])
@@ -109,10 +141,14 @@ def run(progress: Callable[[str], None] | None = None, quick: bool = False) -> d
                          "met": proven and statistics.median(r["seconds"] for r in runs) < 0.05}
     say(f"fetchbuild: ours {best['makespan']} (lb {best['lower_bound']}, {best['status']}) "
         f"cpsat {cs['makespan']} ({cs['status']})")
-    # 2. random instances of the class ------------------------------------------------------------
+
+
+def _random_cases(out, say, cpsat_solve, quick, want):
     cases = [("5x50", 5, 50, 1.0, 60.0), ("10x100", 10, 100, 1.0, 60.0), ("10x500", 10, 500, 10.0, 120.0)]
     seeds = [0] if quick else [0, 1, 2]
     for key, mm, nn, tl, tc in cases:
+        if key not in want:
+            continue
         if quick:
             tc = min(tc, 10.0)
         rows = []
@@ -134,7 +170,9 @@ def run(progress: Callable[[str], None] | None = None, quick: bool = False) -> d
         out[key] = {"instances": rows, "cpsat_seconds": tc, "ours_seconds": tl, "worst_ratio": worst,
                     "mean_ratio": round(statistics.mean(ratios), 4) if ratios else None, "ours_max_seconds": tmax,
                     "all_feasible_and_checked": feas, "target": TARGETS[key], "met": met}
-    # 3. Brandimarte ------------------------------------------------------------------------------
+
+
+def _brandimarte(out, say, cpsat_solve, quick):
     bk = {r["instance"]: float(r["best_known_makespan"]) for r in csv.DictReader(open(FJSP / "best_known.csv"))}
     names = ["Mk01", "Mk04", "Mk06"] if quick else [f"Mk{k:02d}" for k in range(1, 11)]
     tl = 3.0 if quick else 10.0
@@ -151,8 +189,6 @@ def run(progress: Callable[[str], None] | None = None, quick: bool = False) -> d
     mg = statistics.mean(r["gap_to_best_known"] for r in rows)
     out["brandimarte"] = {"instances": rows, "seconds_per_instance": tl, "mean_gap": round(mg, 4),
                           "target": TARGETS["brandimarte"], "met": (not quick) and mg <= 0.03}
-    out["all_met"] = all(out[k]["met"] for k in ("fetchbuild", "5x50", "10x100", "10x500", "brandimarte"))
-    return out
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -39,6 +39,9 @@ from .model import INF, Compiled
 from .sequencer import sequence
 
 
+QUICK = 0.005  # seconds: first-sweep budget of the exact search per surviving allocation
+
+
 def small_enough(cp: Compiled) -> bool:
     return cp.n <= 24 and cp.m <= 4
 
@@ -482,6 +485,8 @@ def allocation_branch_and_bound(cp: Compiled, deadline: float, incumbent: float 
     thr = [0.0]
     over = [INF]  # least bound above the threshold met in this pass (IDA*-style next threshold)
 
+    abound: dict[tuple, float] = {}
+
     def cut(v):
         if v < over[0]:
             over[0] = v
@@ -494,7 +499,10 @@ def allocation_branch_and_bound(cp: Compiled, deadline: float, incumbent: float 
             return
         z = thr[0]
         if d == n:
-            b = allocation_bound(cp, assign, order)
+            key = tuple(assign)
+            b = abound.get(key)
+            if b is None:  # complete allocations recur in every later pass: their bound is cached
+                b = abound[key] = allocation_bound(cp, assign, order)
             if b <= z + 1e-9:
                 found.append((b, assign[:]))
             else:
@@ -547,29 +555,44 @@ def allocation_branch_and_bound(cp: Compiled, deadline: float, incumbent: float 
             break
         found.sort(key=lambda x: x[0])
         target = T + 1.0 if integral else T * (1 + 1e-12) + 2e-9
-        for b, al in found:
-            if time.perf_counter() > deadline:
-                timed_out[0] = True
-                break
-            ev, seqs = sequence(cp, al)  # a quick heuristic order first: often already at the bound
-            if ev is not None and ev.makespan <= min(best["z"] - step, target - step + 1e-9) + 1e-9:
-                best["z"] = ev.makespan
-                best["out"] = (al, seqs, ev.makespan)
-                target = ev.makespan + (0.0 if integral else 2e-9)
-                if ev.makespan <= max(lower_bound, b) + 1e-9:
+        # two sweeps over the allocations that survive: first each gets a short exact search (a few
+        # ms; when several allocations reach the threshold, one of them usually does so quickly),
+        # then the ones whose search did not finish get the remaining time
+        retry = []
+        for sweep in (0, 1):
+            todo = found if sweep == 0 else retry
+            for b, al in todo:
+                now = time.perf_counter()
+                if now > deadline:
+                    timed_out[0] = True
                     break
-            a2, s2, z2, pr = branch_and_bound(cp, deadline, incumbent=min(best["z"], target),
-                                              integral=integral, lower_bound=max(lower_bound, b),
-                                              cap=[[a] for a in al])
-            if a2 is not None:
-                target = z2 + (0.0 if integral else 2e-9)
-                if z2 < best["z"]:
-                    best["z"] = z2
-                    best["out"] = (a2, s2, z2)
-            if not pr:
-                timed_out[0] = True
-                break
-            if best["out"] is not None and best["z"] <= max(lower_bound, b) + 1e-9:
+                if sweep == 0:
+                    ev, seqs = sequence(cp, al)  # a quick heuristic order first: often at the bound
+                    if ev is not None and ev.makespan <= min(best["z"] - step, target - step + 1e-9) + 1e-9:
+                        best["z"] = ev.makespan
+                        best["out"] = (al, seqs, ev.makespan)
+                        target = ev.makespan + (0.0 if integral else 2e-9)
+                        if ev.makespan <= max(lower_bound, b) + 1e-9:
+                            break
+                dl = min(deadline, now + QUICK) if sweep == 0 else deadline
+                a2, s2, z2, pr = branch_and_bound(cp, dl, incumbent=min(best["z"], target),
+                                                  integral=integral, lower_bound=max(lower_bound, b),
+                                                  cap=[[a] for a in al])
+                if a2 is not None:
+                    target = z2 + (0.0 if integral else 2e-9)
+                    if z2 < best["z"]:
+                        best["z"] = z2
+                        best["out"] = (a2, s2, z2)
+                if not pr:
+                    if sweep == 0 and time.perf_counter() <= deadline:
+                        retry.append((b, al))
+                    else:
+                        timed_out[0] = True
+                        break
+                if best["out"] is not None and best["z"] <= max(lower_bound, b) + 1e-9:
+                    break
+            if timed_out[0] or (best["out"] is not None and best["z"] <= T + 1e-9 and
+                                best["z"] <= max(lower_bound, min((x[0] for x in retry), default=INF)) + 1e-9):
                 break
         if timed_out[0] or (best["out"] is not None and best["z"] <= T + 1e-9):
             break

@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import random
 import time
+from bisect import bisect_left, bisect_right
 
 from .graph import EPS, evaluate, objective, pref_ok, tails
-from .model import Compiled
+from .model import INF, Compiled
 
 
 class Solution:
@@ -234,3 +235,220 @@ def kick(cp: Compiled, sol: Solution, rng: random.Random, size: int | None = Non
         if best is not None:
             cur = best
     return cur
+
+
+# ---------------------------------------------------------------------------------------------
+# Pure disjunctive case (no windows, deadlines, unary resources or preference terms: flexible
+# job-shop and the like): a leaner tabu search in the style of Mastrolilli & Gambardella (2000).
+# Each iteration computes heads and tails once on the DAG (job arcs with lags + member orders), and
+# for every critical subtask v and every member k allowed to do it, only the insertion positions of
+# M&G's neighbourhood (after every subtask of k that must precede v, before every one that must
+# follow it) are ranked by the estimated longest path through v; the best few are evaluated exactly.
+
+def plain_disjunctive(cp: Compiled) -> bool:
+    return (not cp.has_windows and not cp.has_deadlines and not cp.resources
+            and cp.problem.preferences is None)
+
+
+def dag_times(cp: Compiled, assign, seqs, want_tails: bool = True):
+    """(makespan, heads, tails incl. own duration, p, order, mpred, msucc) of the DAG fixed by the
+    member orders, or None when the orders close a cycle."""
+    n = cp.n
+    dur = cp.dur
+    p = [dur[i][assign[i]] for i in range(n)]
+    mpred = [-1] * n
+    msucc = [-1] * n
+    for seq in seqs:
+        for a, b in zip(seq, seq[1:]):
+            mpred[b] = a
+            msucc[a] = b
+    ppred, psucc = cp.ppred, cp.psucc
+    indeg = [len(ppred[i]) + (mpred[i] >= 0) for i in range(n)]
+    order = [i for i in range(n) if indeg[i] == 0]
+    r = list(cp.release)
+    k = 0
+    while k < len(order):
+        u = order[k]
+        k += 1
+        fu = r[u] + p[u]
+        for v, c in psucc[u]:
+            x = fu + c
+            if x > r[v]:
+                r[v] = x
+            indeg[v] -= 1
+            if indeg[v] == 0:
+                order.append(v)
+        v = msucc[u]
+        if v >= 0:
+            if fu > r[v]:
+                r[v] = fu
+            indeg[v] -= 1
+            if indeg[v] == 0:
+                order.append(v)
+    if len(order) < n:
+        return None
+    cmax = max((r[i] + p[i] for i in range(n)), default=0.0)
+    q = None
+    if want_tails:
+        q = [0.0] * n
+        for u in reversed(order):
+            t = 0.0
+            for v, c in psucc[u]:
+                x = q[v] + c
+                if x > t:
+                    t = x
+            v = msucc[u]
+            if v >= 0 and q[v] > t:
+                t = q[v]
+            q[u] = t + p[u]
+    return cmax, r, q, p, order, mpred, msucc
+
+
+def _mg_moves(cp: Compiled, assign, seqs, T, rng: random.Random):
+    """Candidate moves (estimate, tiebreak, v, k, pos) for the critical subtasks: for each critical
+    v and each member k allowed to do it, the best-estimated insertion position of M&G's range."""
+    cmax, r, q, p = T[0], T[1], T[2], T[3]
+    dur, release, ppred, psucc, cap = cp.dur, cp.release, cp.ppred, cp.psucc, cp.cap
+    ends = [[r[x] + p[x] for x in L] for L in seqs]
+    negq = [[-q[x] for x in L] for L in seqs]
+    out = []
+    rnd = rng.random
+    for v in range(cp.n):
+        if r[v] + q[v] < cmax - EPS:
+            continue
+        rv = release[v]
+        for u, c in ppred[v]:
+            x = r[u] + p[u] + c
+            if x > rv:
+                rv = x
+        qv = 0.0
+        for y, c in psucc[v]:
+            x = q[y] + c
+            if x > qv:
+                qv = x
+        cur = assign[v]
+        for k in cap[v]:
+            E, NQ = ends[k], negq[k]
+            idx = -1
+            if k == cur:
+                idx = seqs[k].index(v)
+                E = E[:idx] + E[idx + 1:]
+                NQ = NQ[:idx] + NQ[idx + 1:]
+            nL = len(E)
+            # L_k (r + p > rv) is a suffix, R_k (tail > qv) a prefix of the order
+            a = bisect_right(E, rv + EPS)
+            b = bisect_left(NQ, -qv - EPS)
+            lo, hi = (a, b) if a <= b else (b, a)
+            pv = dur[v][k]
+            bestv = INF
+            bp = -1
+            for pos in range(lo, hi + 1):
+                if pos == idx:
+                    continue
+                s = E[pos - 1] if pos > 0 else rv
+                if s < rv:
+                    s = rv
+                t = -NQ[pos] if pos < nL else qv
+                if t < qv:
+                    t = qv
+                x = s + t
+                if x < bestv - EPS or (x < bestv + EPS and rnd() < 0.5):
+                    bestv, bp = x, pos
+            if bp >= 0:
+                out.append((bestv + pv, rnd(), v, k, bp))
+    out.sort()
+    return out
+
+
+def _move(seqs, assign, v, k, pos):
+    old = assign[v]
+    seqs = list(seqs)
+    if k == old:
+        L = [x for x in seqs[k] if x != v]
+        L.insert(pos, v)
+        seqs[k] = L
+        return assign, seqs
+    seqs[old] = [x for x in seqs[old] if x != v]
+    L = list(seqs[k])
+    L.insert(pos, v)
+    seqs[k] = L
+    assign = list(assign)
+    assign[v] = k
+    return assign, seqs
+
+
+def disjunctive_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: float = 0.0,
+                     rng: random.Random | None = None, top: int = 2, stall: int | None = None,
+                     max_iters: int | None = None) -> Solution:
+    """Tabu search for the pure disjunctive case (see plain_disjunctive); returns a Solution checked
+    by graph.evaluate."""
+    rng = rng or random.Random(0)
+    n = cp.n
+    assign, seqs = list(sol.assign), [list(s) for s in sol.seqs]
+    T = dag_times(cp, assign, seqs)
+    if T is None:
+        return sol
+    best = (T[0], assign, seqs)
+    cur_obj = T[0]
+    tabu: dict[tuple[int, int, int], int] = {}
+    stall = stall or max(200, 4 * n)
+    it = since = 0
+    while time.perf_counter() < deadline:
+        if best[0] <= lower_bound + 1e-6 or (max_iters is not None and it >= max_iters):
+            break
+        it += 1
+        since += 1
+        cand = _mg_moves(cp, assign, seqs, T, rng)
+        chosen = None
+        tried = 0
+        for est, _tb, v, k, pos in cand:
+            if tried >= top:
+                break
+            L = seqs[k] if k != assign[v] else [x for x in seqs[k] if x != v]
+            prev = L[pos - 1] if pos > 0 else -1
+            is_tabu = tabu.get((v, k, prev), -1) >= it
+            if is_tabu and est >= best[0] - EPS:
+                continue
+            a2, s2 = _move(seqs, assign, v, k, pos)
+            T2 = dag_times(cp, a2, s2)
+            if T2 is None:
+                continue
+            tried += 1
+            if is_tabu and T2[0] >= best[0] - EPS:
+                continue
+            # lexicographic: makespan, then how many subtasks are critical (plateaus are common)
+            c2, r2, q2 = T2[0], T2[1], T2[2]
+            key = (c2, sum(1 for i in range(n) if r2[i] + q2[i] >= c2 - EPS))
+            if chosen is None or key < chosen[4]:
+                chosen = (T2, a2, s2, v, key)
+        if chosen is None or since > stall:
+            # restart from the best with a random perturbation of a few critical subtasks
+            assign, seqs = list(best[1]), [list(s) for s in best[2]]
+            T = dag_times(cp, assign, seqs)
+            for _ in range(rng.randint(2, 5)):
+                crit = [i for i in range(n) if T[1][i] + T[2][i] >= T[0] - EPS]
+                v = rng.choice(crit)
+                k = rng.choice(cp.cap[v])
+                L = [x for x in seqs[k] if x != v]
+                a2, s2 = _move(seqs, assign, v, k, rng.randint(0, len(L)))
+                T2 = dag_times(cp, a2, s2)
+                if T2 is not None:
+                    assign, seqs, T = a2, s2, T2
+            cur_obj = T[0]
+            tabu.clear()
+            since = 0
+            continue
+        T2, a2, s2, v, _key = chosen
+        oldk = assign[v]
+        oldL = seqs[oldk]
+        i0 = oldL.index(v)
+        tabu[(v, oldk, oldL[i0 - 1] if i0 > 0 else -1)] = it + rng.randint(8, 16) + len(cand) // 20
+        assign, seqs, T = a2, s2, T2
+        cur_obj = T[0]
+        if cur_obj < best[0] - EPS:
+            best = (cur_obj, assign, seqs)
+            since = 0
+        if len(tabu) > 5000:
+            tabu = {key: t for key, t in tabu.items() if t >= it}
+    out = make_solution(cp, best[1], best[2])
+    return out if out is not None and out.obj <= sol.obj + EPS else sol

@@ -12,7 +12,7 @@ import msgspec
 
 from .allocation import AllocationMILP, static_heads_tails
 from .graph import objective, pref_ok
-from .improve import Solution, make_solution, tabu_search
+from .improve import Solution, disjunctive_tabu, make_solution, plain_disjunctive, tabu_search
 from .model import Compiled, Problem, ProblemError, compile_problem
 from .sequencer import sequence
 from .exact import allocation_branch_and_bound, branch_and_bound, small_enough
@@ -80,7 +80,7 @@ def greedy_allocations(cp: Compiled, rng: random.Random, count: int):
 
 
 def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int = 25, seed: int = 0,
-          improve: bool = True, alloc_share: float = 0.35) -> Schedule:
+          improve: bool = True, alloc_share: float | None = None) -> Schedule:
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     cp = problem if isinstance(problem, Compiled) else compile_problem(problem)
@@ -92,7 +92,7 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
     if improve and cp.problem.preferences is None and small_enough(cp) and time_limit >= 1.0:
         # small instance: the exact allocation-first search (exact.py) runs first; when it finishes,
         # its schedule is optimal and the MILP / sequencer loop is not needed
-        a2, s2, z2, proven = allocation_branch_and_bound(cp, t0 + 0.3 * time_limit, integral=_integral(cp),
+        a2, s2, z2, proven = allocation_branch_and_bound(cp, t0 + 0.8 * time_limit, integral=_integral(cp),
                                                          lower_bound=lb)
         if a2 is not None:
             sol = make_solution(cp, a2, s2)
@@ -100,6 +100,10 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
                 if proven:
                     return build_schedule(cp, sol, max(lb, sol.obj), time.perf_counter() - t0, 0, plain)
                 best = sol
+    if alloc_share is None:
+        # the pure disjunctive case (flexible job-shop) gains more from the tabu search than from
+        # further next-best allocations
+        alloc_share = 0.1 if plain_disjunctive(cp) else 0.35
     milp = AllocationMILP(cp)
     it = 0
     t1 = time.perf_counter()
@@ -160,7 +164,10 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
         if proven and pref_ok(cp, best.assign) and cp.problem.preferences is None:
             lb = max(lb, best.obj)
     if improve and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
-        best = tabu_search(cp, best, deadline, lower_bound=lb if plain else -math.inf, rng=rng)
+        if plain_disjunctive(cp):
+            best = disjunctive_tabu(cp, best, deadline, lower_bound=lb, rng=rng)
+        else:
+            best = tabu_search(cp, best, deadline, lower_bound=lb if plain else -math.inf, rng=rng)
     return build_schedule(cp, best, lb, time.perf_counter() - t0, it, plain)
 
 

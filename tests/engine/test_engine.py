@@ -320,3 +320,40 @@ def test_fetchbuild_allocation_search_proves_825():
     cp = compile_problem(read_problem(FB))
     a, seqs, z, proven = allocation_branch_and_bound(cp, _t.perf_counter() + 60.0, incumbent=835.0)
     assert proven and z == pytest.approx(825.0)
+
+
+@pytest.mark.parametrize("name,seed", [("Mk01", 0), ("Mk04", 1), ("Mk06", 2)])
+def test_disjunctive_tabu_moves_are_checked(name, seed):
+    """The flexible job-shop tabu search (M&G insertion neighbourhood with reassignment of critical
+    subtasks): every move it takes keeps the orders acyclic, its result improves the start and
+    passes the independent checker, and its DAG times agree with graph.evaluate."""
+    import time as _t
+    from planner.engine.graph import evaluate
+    from planner.engine.improve import (_mg_moves, _move, dag_times, disjunctive_tabu, make_solution,
+                                        plain_disjunctive)
+    from planner.engine.model import compile_problem
+    from planner.engine.sequencer import sequence
+    from planner.engine.tercio import build_schedule, greedy_allocations
+    p = read_problem(FJSP / f"{name}.fjs")
+    cp = compile_problem(p)
+    assert plain_disjunctive(cp)
+    rng = random.Random(seed)
+    assign = next(greedy_allocations(cp, rng, 1))
+    ev, seqs = sequence(cp, assign)
+    sol = make_solution(cp, assign, seqs)
+    T = dag_times(cp, assign, seqs)
+    assert T[0] == pytest.approx(sol.obj)
+    moves = _mg_moves(cp, assign, seqs, T, rng)
+    assert moves
+    for est, _tb, v, k, pos in moves[:20]:
+        a2, s2 = _move(seqs, assign, v, k, pos)
+        assert a2[v] == k and s2[k][pos] == v and sorted(x for s in s2 for x in s) == list(range(cp.n))
+        T2 = dag_times(cp, a2, s2)
+        ev2 = evaluate(cp, a2, s2)
+        assert (T2 is None) == (not ev2.ok)
+        if T2 is not None:
+            assert T2[0] == pytest.approx(ev2.makespan)
+    best = disjunctive_tabu(cp, sol, _t.perf_counter() + 1.0, rng=rng, max_iters=300)
+    assert best.obj <= sol.obj
+    sch = build_schedule(cp, best, 0.0, 0.0, 0)
+    assert not check(p, sch.assignments, sch.makespan)
