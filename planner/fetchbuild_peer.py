@@ -59,7 +59,7 @@ class FetchBuildPlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fiel
     prefetched: tuple[str, ...] | None = None  # kits fetched before the session (default: scenario_params)
     sagat_at: float | None = None  # s into execution (default: scenario_params.sagat_at); None = no probe
     lab: str = ""  # a lab scenario: the PR2's fetch times from its motions (world.fetchbuild_durations)
-    solve_seconds: float = 0.5  # the engine's time limit for the first schedule
+    solve_seconds: float = 2.0  # the engine's time limit for the first schedule (it stops once proven)
     reschedule_seconds: float = 0.3  # and for a reschedule
     dispatch_slack: float = 60.0  # seconds beyond the promised makespan the flexible schedule may use
     overrun_margin: float = 0.15  # a member past its upper bound is expected to need this share of it more
