@@ -23,7 +23,9 @@ so it keeps an optimal one:
     node (symmetry breaking);
   * if the list schedule already meets the lower bound, it is optimal and no MILP is built.
 Since the exact branch and bound of planner/kitting_bnb.py proves most steps in milliseconds, it runs first
-(after a lighter heuristic); the MILP only gets the time or node budget the search leaves.
+(after a lighter heuristic); the MILP only gets the time or node budget the search leaves. The search runs on
+the time-reversed problem first (s'_i = C - f_i: every edge turned round, the robot's V node of eqs. 21-22 and a
+subtask in progress last on their member), then forward on what budget is left; see _exact_search.
 """
 
 from __future__ import annotations
@@ -57,6 +59,10 @@ class ScheduleParams:
     # node_limit * bnb_nodes_per_limit_node search nodes (deterministic), otherwise at time_limit_s
     use_bnb: bool = True
     bnb_nodes_per_limit_node: int = 20
+    # the search's budget (nodes or time): bnb_forward_probe of it for a short forward search, bnb_reverse_share
+    # of the rest for the time-reversed problem, the remainder forward again (see _exact_search; share 0: forward only)
+    bnb_forward_probe: float = 0.1
+    bnb_reverse_share: float = 0.8
     tie_break_nodes: int = 0  # (0: off) search for an equally good schedule whose robot starts with a physical subtask
     milp_fallback: bool = True  # the MILP on what time the branch and bound leaves (not after a node budget)
 
@@ -551,6 +557,94 @@ def _add_implication(rows: RowBuilder, lit_a, lit_b) -> None:
     rows.add([ca, cb], [float(sa), float(-sb)], hi=-const)
 
 
+def _reversed_instance(inst: _Instance, last: int | None) -> _Instance:
+    """The time-reversed problem: every edge (the in-progress ones included) turned round, so that a schedule
+    of makespan C maps to one of makespan C (s'_i = C - f_i). A node that must be first on its member (in
+    progress, or ``last``: the robot's V node of eqs. 21-22 chosen to start at 0) must be last there."""
+    n = inst.n
+    preds = [set(inst.succs[i]) for i in range(n)]
+    if last is not None:
+        m = inst.member[last]
+        for j in range(n):
+            if j != last and inst.member[j] == m:
+                preds[last].add(j)
+    rnodes = tuple(ScheduledTask(nd.kind, nd.subtask, nd.member, nd.duration, tuple(sorted(preds[i])), False)
+                   for i, nd in enumerate(inst.nodes))
+    return _Instance(rnodes, robot_must_start=False)
+
+
+def _exact_search(inst: _Instance, ub: float, seqs: list[list[int]], params: ScheduleParams,
+                  budget: int | None, deadline: float) -> tuple[float, list[list[int]], bool]:
+    """Exact branch and bound: a short forward probe (``bnb_forward_probe`` of the budget), the time-reversed
+    problem (``bnb_reverse_share`` of the rest), then the forward problem again on what is left.
+
+    The chronological search proves the start of a schedule quickly and its end slowly (there the lower bounds
+    ignore how the members wait for each other); in kitting the tight part is usually the end (chains of
+    assignments alternating with the human's placements), so the reversed problem, whose start is that end,
+    is usually proven with far fewer nodes (on the benchmark's steps about twelve times fewer in all); a few steps
+    are the other way round, hence the forward searches around it (the probe also keeps the forward search's
+    choice among equally good schedules on the many steps it proves at once). Every search is exact, each
+    starts from the best incumbent so far, and any one that finishes proves the optimum. With eqs. 21-22 the reversed problem is solved once per V node forced to start at 0 (last in
+    reversed time), the optimum being the best of those; the V nodes are taken by increasing root bound, and
+    one whose bound reaches the incumbent needs no search. Returns (value, sequences, proven)."""
+    t_start = time.perf_counter()
+    span = max(0.0, deadline - t_start)
+    used = 0
+    probe, share = params.bnb_forward_probe, params.bnb_reverse_share
+    phases = []
+    if share > 0.0 and probe > 0.0:
+        phases.append(("fwd", probe))
+    if share > 0.0:
+        phases.append(("rev", probe + (1.0 - probe) * share))
+    if share < 1.0:
+        phases.append(("fwd", 1.0))
+    rev_order = None
+    for kind, upto in phases:
+        b_end = None if budget is None else max(1, int(budget * upto))
+        t_end = t_start + span * upto
+        if (b_end is not None and used >= b_end) or time.perf_counter() >= t_end:
+            continue
+        if kind == "fwd":
+            r = branch_and_bound(inst.d, inst.member, [sorted(p) for p in inst.preds], inst.topo, inst.tail,
+                                 inst.V, ub, root_lb=inst.lb, node_budget=None if b_end is None else b_end - used,
+                                 deadline=t_end)
+            used += r.nodes
+            if r.seqs is not None:
+                ev = inst.evaluate(r.seqs)
+                if ev is not None and ev[0] < ub - EPS:
+                    ub, seqs = ev[0], r.seqs
+            if r.proven:
+                return ub, seqs, True
+            continue
+        if rev_order is None:
+            first = seqs[1][0] if seqs[1] else None
+            rev_order = sorted(((_reversed_instance(inst, v), v) for v in (inst.V or [None])),
+                               key=lambda x: (x[0].lb, x[1] != first))
+        proven_all = True
+        for k, (ri, v) in enumerate(rev_order):
+            if ri is None or ri.lb >= ub - EPS:
+                continue
+            left = None if b_end is None else b_end - used
+            if (left is not None and left <= 0) or time.perf_counter() >= t_end:
+                proven_all = False
+                break
+            r = branch_and_bound(ri.d, ri.member, [sorted(p) for p in ri.preds], ri.topo, ri.tail, (), ub,
+                                 root_lb=ri.lb, node_budget=left, deadline=t_end)
+            used += r.nodes
+            if r.seqs is not None:
+                cand = [list(reversed(r.seqs[0])), list(reversed(r.seqs[1]))]
+                ev = inst.evaluate(cand)
+                if ev is not None and ev[0] < ub - EPS:
+                    ub, seqs = ev[0], cand
+            if not r.proven:
+                proven_all = False
+                break
+            rev_order[k] = (None, v)  # proven: no better schedule with this V node first
+        if proven_all:
+            return ub, seqs, True
+    return ub, seqs, False
+
+
 def solve_schedule(
     nodes: Sequence[ScheduledTask],
     *,
@@ -585,13 +679,8 @@ def solve_schedule(
         deadline = t0 + params.time_limit_s
         if params.use_bnb:
             budget = None if params.node_limit is None else params.node_limit * params.bnb_nodes_per_limit_node
-            bnb = branch_and_bound(inst.d, inst.member, [sorted(p) for p in inst.preds], inst.topo, inst.tail,
-                                   inst.V, ub, root_lb=inst.lb, node_budget=budget, deadline=deadline)
-            if bnb.seqs is not None:
-                ev = inst.evaluate(bnb.seqs)
-                if ev is not None and ev[0] < ub - EPS:
-                    ub, seqs = ev[0], bnb.seqs
-            if bnb.proven:
+            ub, seqs, found_proof = _exact_search(inst, ub, seqs, params, budget, deadline)
+            if found_proof:
                 proven, status, lower = True, "optimal", ub
             # tie-break: the paper's V are subtasks the robot does by placing blocks; if the robot starts with an
             # assignment, look (briefly, a fixed node budget) for an equally good schedule starting physically

@@ -181,6 +181,7 @@ def run(progress: Callable[[str], None] | None = None, quick: bool = False, *, e
     rng = random.Random(seed)
     params = PlannerParams()
     lat_ms: list[float] = []
+    cpu_ms: list[float] = []  # process CPU time of the same steps: tells the algorithm from a loaded machine
     proven: list[bool] = []
     gaps: list[float] = []
     ref_unproven = 0
@@ -195,9 +196,10 @@ def run(progress: Callable[[str], None] | None = None, quick: bool = False, *, e
         for _ in range(steps_per_episode):
             if all(board.states[i] == S_OK for i in SUBTASK_IDS):
                 break
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             belief, result = decide(board, belief, pending_obs, params, previous)
             lat_ms.append((time.perf_counter() - t0) * 1000.0)
+            cpu_ms.append((time.process_time() - c0) * 1000.0)
             proven.append(result.proven_optimal)
             if result.schedule is not None and result.schedule.status not in ("bound", "empty"):
                 milp_steps += 1
@@ -217,6 +219,9 @@ def run(progress: Callable[[str], None] | None = None, quick: bool = False, *, e
         "p50_ms": float(np.percentile(lat, 50)),
         "p95_ms": float(np.percentile(lat, 95)),
         "max_ms": float(lat.max()),
+        "p50_cpu_ms": float(np.percentile(cpu_ms, 50)),
+        "p95_cpu_ms": float(np.percentile(cpu_ms, 95)),
+        "max_cpu_ms": float(max(cpu_ms)),
         "proven_optimal_share": float(np.mean(proven)),
         "max_gap_vs_reference": float(max(gaps)) if gaps else None,
         "steps_needing_milp": milp_steps,

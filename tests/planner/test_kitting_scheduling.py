@@ -181,3 +181,106 @@ def test_node_limit_makes_the_search_deterministic():
     runs = [solve_schedule(nodes, params=p) for _ in range(2)]
     assert runs[0].sequences == runs[1].sequences and runs[0].proven_optimal == runs[1].proven_optimal
     check_schedule(nodes, runs[0].entries, True)
+
+
+def random_nodes_in_progress(rng, n_spots):
+    """Like random_nodes, but a member may be mid-way through a subtask that has no predecessor."""
+    nodes = random_nodes(rng, n_spots)
+    busy = {}
+    for m in (HUMAN, ROBOT):
+        free = [i for i, nd in enumerate(nodes) if nd.member == m and not nd.preds]
+        if free and rng.random() < 0.5:
+            busy[m] = rng.choice(free)
+    return tuple(
+        ScheduledTask(nd.kind, nd.subtask, nd.member, round(nd.duration * rng.uniform(0.1, 1.0), 2), nd.preds, True)
+        if busy.get(nd.member) == i else nd
+        for i, nd in enumerate(nodes)
+    )
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_reversed_search_matches_brute_force(seed):
+    """The time-reversed problem (one per V node forced first, eqs. 21-22) has the brute-force optimum as its best
+    value, and its schedules map back to forward schedules of the same makespan."""
+    from planner.kitting_bnb import branch_and_bound
+    from planner.scheduling import _Instance, _reversed_instance
+
+    rng = random.Random(5000 + seed)
+    nodes = random_nodes_in_progress(rng, rng.randint(2, 5))
+    if sum(nd.member == ROBOT for nd in nodes) > 6 or sum(nd.member == HUMAN for nd in nodes) > 6:
+        pytest.skip("too big for brute force")
+    must = rng.random() < 0.7
+    inst = _Instance(nodes, must)
+    best = float("inf")
+    for v in inst.V or [None]:
+        ri = _reversed_instance(inst, v)
+        res = branch_and_bound(ri.d, ri.member, [sorted(p) for p in ri.preds], ri.topo, ri.tail, (),
+                               sum(ri.d) + 1.0, root_lb=ri.lb)
+        assert res.proven and res.seqs is not None
+        assert ri.lb <= res.value + 1e-9
+        fwd = [list(reversed(res.seqs[0])), list(reversed(res.seqs[1]))]
+        ev = inst.evaluate(fwd)
+        assert ev is not None and ev[0] <= res.value + 1e-6  # the forward semi-active schedule is no longer
+        best = min(best, ev[0])
+    assert best == pytest.approx(brute_force_in_progress(nodes, must), abs=1e-6)
+
+
+def brute_force_in_progress(nodes, robot_must_start):
+    """brute_force, with a subtask in progress first on its member and the robot's V rule only when idle."""
+    mem = {m: [i for i, nd in enumerate(nodes) if nd.member == m] for m in (HUMAN, ROBOT)}
+    prog = {nd.member: i for i, nd in enumerate(nodes) if nd.in_progress}
+    v = [i for i in mem[ROBOT] if not nodes[i].preds] if ROBOT not in prog else []
+    best = float("inf")
+    for ph in itertools.permutations(mem[HUMAN]):
+        if HUMAN in prog and ph[0] != prog[HUMAN]:
+            continue
+        for pr in itertools.permutations(mem[ROBOT]):
+            if ROBOT in prog and pr[0] != prog[ROBOT]:
+                continue
+            if robot_must_start and v and pr[0] not in v:
+                continue
+            st = semi_active(nodes, {HUMAN: ph, ROBOT: pr})
+            if st is not None:
+                best = min(best, max(st[i] + nodes[i].duration for i in st))
+    return best
+
+
+@pytest.mark.parametrize("seed", range(20))
+@pytest.mark.parametrize("reverse_share", [0.0, 1.0])
+def test_exact_search_from_a_poor_incumbent_matches_brute_force(seed, reverse_share):
+    """The search of solve_schedule (reverse only, or forward only) proves the brute-force optimum from a poor
+    incumbent, with subtasks in progress."""
+    from planner.scheduling import _Instance, _exact_search
+
+    rng = random.Random(7000 + seed)
+    nodes = random_nodes_in_progress(rng, rng.randint(2, 5))
+    if sum(nd.member == ROBOT for nd in nodes) > 6 or sum(nd.member == HUMAN for nd in nodes) > 6:
+        pytest.skip("too big for brute force")
+    must = rng.random() < 0.7
+    inst = _Instance(nodes, must)
+    # a poor but feasible incumbent: the in-progress/V node first, then topological order
+    seqs = [[i for i in inst.topo if inst.member[i] == m] for m in (0, 1)]
+    if inst.V:
+        seqs[1].remove(inst.V[0])
+        seqs[1].insert(0, inst.V[0])
+    ev = inst.evaluate(seqs)
+    assert ev is not None
+    params = ScheduleParams(bnb_reverse_share=reverse_share)
+    import time as _time
+    val, out, proven = _exact_search(inst, ev[0], seqs, params, None, _time.perf_counter() + 30.0)
+    assert proven
+    assert inst.evaluate(out)[0] == pytest.approx(val)
+    assert val == pytest.approx(brute_force_in_progress(nodes, must), abs=1e-6)
+    assert brute_force_in_progress(nodes, must) <= ev[0] + 1e-9
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_reverse_and_forward_search_agree_on_kitting_sized_steps(seed):
+    rng = random.Random(900 + seed)
+    nodes = random_nodes_in_progress(rng, rng.randint(10, 16))
+    a = solve_schedule(nodes, params=ScheduleParams(time_limit_s=20.0, bnb_reverse_share=0.0, milp_fallback=False))
+    b = solve_schedule(nodes, params=ScheduleParams(time_limit_s=20.0, bnb_reverse_share=1.0, milp_fallback=False))
+    for r in (a, b):
+        assert r.proven_optimal
+        assert check_schedule(nodes, r.entries, True) == pytest.approx(r.makespan)
+    assert a.makespan == pytest.approx(b.makespan, abs=1e-6)
