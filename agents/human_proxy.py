@@ -160,7 +160,12 @@ class SimulatedHuman(Peer):
             # the more of the open spots I am unsure of, the likelier (V.A.5: Pattern B relied on the robot)
         given = sum(1 for s in board.states if s in (S.ASSIGNED_ROBOT_CORRECT, S.ASSIGNED_ROBOT_INCORRECT))
         if given < self.params.max_assigned_to_robot and self.rng.random() < p.assign:
-            s = self.rng.choice(free)
+            candidates = free
+            if self.rng.random() < p.defer_unsure:  # hand over only what I am sure of, else wait for the robot
+                candidates = [s for s in free if s not in self.sheet.decoys]
+                if not candidates:
+                    return None
+            s = self.rng.choice(candidates)
             return A.make_action("H2", s, color=self.recalled_color(board, s))
         placeable = [s for s in free if st.check(board, A.make_action("H1", s, color=board.pattern[s - 1])).feasible]
         sure = [s for s in placeable if s not in self.sheet.decoys]
