@@ -52,15 +52,17 @@ def test_an_error_prone_participant_has_wrong_blocks_returned(sessions):
 
 def test_an_error_prone_participant_is_guided_more(tmp_path):
     """Eq. 10 makes the robot's cost grow with alpha_e: the robot hands an error-prone participant
-    more subtasks through assignments (summed over seeds: one session can tie)."""
+    more subtasks through assignments than the same persona with a good memory (summed over seeds:
+    one session can tie)."""
     assigned = {}
-    for name in ("collaborative-follow", "error-prone"):
+    good_memory = 'persona = "error-prone"\noverrides = {recall = 0.85, late_recall = 0.85, slip = 0.02}'
+    for name, persona in (("good-memory", good_memory), ("error-prone", 'persona = "error-prone"')):
         path = tmp_path / f"{name}.toml"
-        path.write_text(DEMO.replace('persona = "collaborative-follow"', f'persona = "{name}"'))
+        path.write_text(DEMO.replace('persona = "collaborative-follow"', persona))
         total = 0
         for seed in (7, 8, 9):
             result = run_team(path, tmp_path / f"{name}-{seed}", seed=seed)
             assert result.outcome == "completed", result.reason
             total += result.summary["figures"]["assigned_to_human"]
         assigned[name] = total
-    assert assigned["error-prone"] > assigned["collaborative-follow"]
+    assert assigned["error-prone"] > assigned["good-memory"]
