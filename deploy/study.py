@@ -10,11 +10,12 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import time
 import tomllib
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
-from multiprocessing import get_context
+from multiprocessing import active_children, get_context
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +70,7 @@ def run_session(spec: SessionSpec, folder: str) -> dict:
                   for p in team.peers)
     team = msgspec.structs.replace(team, peers=peers)
     clock = msgspec.structs.replace(team.clock, mode=spec.clock_mode) if spec.clock_mode else team.clock
+    signal.signal(signal.SIGTERM, _interrupt)  # the launcher then stops this session's peers
     out = Path(folder)
     if out.exists():
         shutil.rmtree(out)  # an unfinished earlier try of this very session
@@ -76,6 +78,10 @@ def run_session(spec: SessionSpec, folder: str) -> dict:
     with open(out / "launcher.log", "w") as log:
         result = Launcher(team, out, seed=spec.seed, clock=clock, progress=False, console=Console(file=log, width=100)).run()
     return result.summary
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
 
 
 def run_sessions(specs: list[SessionSpec], out: Path, jobs: int | None = None, *, console: Console | None = None,
@@ -92,6 +98,7 @@ def run_sessions(specs: list[SessionSpec], out: Path, jobs: int | None = None, *
     jobs = max(1, min(jobs or default_jobs(), len(todo) or 1))
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("eta"), TimeRemainingColumn())
+    previous = signal.signal(signal.SIGTERM, _interrupt)  # a terminated study stops its sessions too
     with Progress(*columns, console=console, transient=False) as bar, \
             ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
         task = bar.add_task(f"{label} ({jobs} at once)", total=len(specs), completed=len(summaries))
@@ -116,8 +123,12 @@ def run_sessions(specs: list[SessionSpec], out: Path, jobs: int | None = None, *
         except KeyboardInterrupt:
             for fut in running:
                 fut.cancel()
+            for worker in active_children():  # each stops its session's peers, then exits
+                worker.terminate()
             console.print("interrupted: run the same command again to resume")
             raise
+        finally:
+            signal.signal(signal.SIGTERM, previous)
     return summaries
 
 
