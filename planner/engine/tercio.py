@@ -82,7 +82,7 @@ def greedy_allocations(cp: Compiled, rng: random.Random, count: int):
 def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int = 25, seed: int = 0,
           improve: bool = True, alloc_share: float | None = None) -> Schedule:
     t0 = time.perf_counter()
-    deadline = t0 + time_limit
+    deadline = t0 + 0.98 * time_limit  # the last move and the schedule's build finish within the limit
     cp = problem if isinstance(problem, Compiled) else compile_problem(problem)
     rng = random.Random(seed)
     plain = cp.problem.preferences is None or (cp.problem.preferences.alpha is None and
