@@ -38,9 +38,8 @@ class SessionSpec:
 
 
 def default_jobs() -> int:
-    """Sessions at once. A lockstep session's five processes take turns more than they
-    compute together, so one session per core keeps both cores busy (measured on 2 cores:
-    see the study's printed wall time)."""
+    """Sessions at once: one per core (measured on 2 cores, 6 kitting sessions in physics: 1 at
+    once 59 s, 2 at once 34 s, 3 at once 32 s with each session much slower)."""
     return max(1, os.cpu_count() or 1)
 
 
