@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 import random
-import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
@@ -29,6 +28,7 @@ from protocols.messages import (AckFinish, AckStart, AllocationChoice, Allocatio
 from protocols.peer import Peer
 
 from .body import BodySettings
+from .personas import load_presets, preset
 
 REPO = Path(__file__).resolve().parent.parent
 PERSONAS_FILE = REPO / "deploy" / "fetchbuild-personas.toml"
@@ -75,30 +75,11 @@ class FBPersona(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 def load_personas(path: str | Path = PERSONAS_FILE) -> dict[str, FBPersona]:
-    path = Path(path)
-    try:
-        raw: dict[str, Any] = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as e:
-        raise ValueError(f"cannot read fetch/build personas from {path}: {e}") from None
-    out = {}
-    for name, fields in raw.items():
-        try:
-            out[name] = msgspec.convert({"name": name, **fields}, FBPersona)
-        except (msgspec.ValidationError, ValueError) as e:
-            raise ValueError(f"{path}: persona [{name}]: {e}") from None
-    return out
+    return load_presets(path, FBPersona, "fetch/build personas")
 
 
 def fb_persona(name: str, overrides: dict[str, Any] | None = None, path: str | Path = PERSONAS_FILE) -> FBPersona:
-    presets = load_personas(path)
-    if name not in presets:
-        raise ValueError(f"unknown fetch/build persona {name!r}; presets: {', '.join(presets)}")
-    if not overrides:
-        return presets[name]
-    try:
-        return msgspec.convert({**msgspec.structs.asdict(presets[name]), **overrides}, FBPersona)
-    except msgspec.ValidationError as e:
-        raise ValueError(f"persona {name} overrides: {e}") from None
+    return preset(name, overrides, path, FBPersona, "fetch/build persona")
 
 
 class MemberSettings(BodySettings, frozen=True, forbid_unknown_fields=True):

@@ -45,29 +45,38 @@ class Persona(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
         return self.late_recall if placed_share >= self.late_drop_at else self.recall
 
 
-def load_personas(path: str | Path = PRESETS_FILE) -> dict[str, Persona]:
+def load_presets(path: str | Path, struct: type, what: str = "personas") -> dict[str, Any]:
+    """Every [section] of a TOML file of presets as a ``struct`` (its name is the section's)."""
     path = Path(path)
     try:
         raw: dict[str, Any] = tomllib.loads(path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as e:
-        raise ValueError(f"cannot read personas from {path}: {e}") from None
+        raise ValueError(f"cannot read {what} from {path}: {e}") from None
     out = {}
     for name, fields in raw.items():
         try:
-            out[name] = msgspec.convert({"name": name, **fields}, Persona)
+            out[name] = msgspec.convert({"name": name, **fields}, struct)
         except (msgspec.ValidationError, ValueError) as e:
             raise ValueError(f"{path}: persona [{name}]: {e}") from None
     return out
 
 
-def persona(name: str, overrides: dict[str, Any] | None = None, path: str | Path = PRESETS_FILE) -> Persona:
-    presets = load_personas(path)
+def preset(name: str, overrides: dict[str, Any] | None, path: str | Path, struct: type, what: str = "persona"):
+    """The preset ``name`` of a presets file, with single fields overridden."""
+    presets = load_presets(path, struct)
     if name not in presets:
-        raise ValueError(f"unknown persona {name!r}; presets: {', '.join(presets)}")
-    base = presets[name]
+        raise ValueError(f"unknown {what} {name!r}; presets: {', '.join(presets)}")
     if not overrides:
-        return base
+        return presets[name]
     try:
-        return msgspec.convert({**msgspec.structs.asdict(base), **overrides}, Persona)
+        return msgspec.convert({**msgspec.structs.asdict(presets[name]), **overrides}, struct)
     except msgspec.ValidationError as e:
         raise ValueError(f"persona {name} overrides: {e}") from None
+
+
+def load_personas(path: str | Path = PRESETS_FILE) -> dict[str, Persona]:
+    return load_presets(path, Persona)
+
+
+def persona(name: str, overrides: dict[str, Any] | None = None, path: str | Path = PRESETS_FILE) -> Persona:
+    return preset(name, overrides, path, Persona)

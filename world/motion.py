@@ -116,18 +116,18 @@ def tcp_offset_in_base(offset_tcp, roll: float) -> np.ndarray:
     return np.array([oy * s + oz * c, oy * c - oz * s, -ox])
 
 
-class MotionPlanner:
-    """Plans the Fetch's motions in the lab: navigation, arm poses, pick and place sequences."""
+class SegmentPlanner:
+    """Ruckig segments within a robot's joint limits: waits, joint moves of ``MOVING`` joints, and base
+    drives. The Fetch's and the PR2's planners add their poses and skills on top."""
 
-    def __init__(self, lab: Lab, spec=Fetch, rate: float = RATE_HZ, sample: bool = True):
+    MOVING: tuple[int, ...] = UPPER  # the joints ``joints()`` may move (never the base)
+
+    def __init__(self, spec, rate: float = RATE_HZ, sample: bool = True):
         """``sample=False`` plans durations only: segments then hold just their start and goal."""
-        self.lab = lab
-        self.sample = sample
         self.spec = spec
         self.rate = rate
-        self.ik = ArmIK(spec)
+        self.sample = sample
         self.lo, self.hi, self.vmax, self.amax, self.jmax = spec.limits()
-        self.r = lab.robot
         self._otg = {}
 
     # ---- primitives ---------------------------------------------------------------------------------
@@ -180,12 +180,12 @@ class MotionPlanner:
         return self._finish(name, seconds, np.repeat(q[None], len(ts), 0), np.zeros((len(ts), len(q))), (), action)
 
     def joints(self, q, goal, name: str, min_duration: float = 0.0, action: str | None = None) -> Segment:
-        """Torso / arm / gripper in joint space from ``q`` to ``goal`` (full vectors; the base must not move)."""
+        """The ``MOVING`` joints from ``q`` to ``goal`` in joint space (full vectors; the base must not move)."""
         q = np.asarray(q, float)
         goal = np.asarray(goal, float)
         if np.any(np.abs(goal[list(BASE)] - q[list(BASE)]) > 1e-9):
             raise ValueError("joints(): the base moves only through base()")
-        idx = [i for i in UPPER if abs(goal[i] - q[i]) > 1e-9]
+        idx = [i for i in self.MOVING if abs(goal[i] - q[i]) > 1e-9]
         if not idx:
             return self.hold(q, min_duration, name, action)
         traj = self._solve(q[idx], goal[idx], self.vmax[idx], self.amax[idx], self.jmax[idx], min_duration)
@@ -223,6 +223,16 @@ class MotionPlanner:
         Q[-1, 0], Q[-1, 1], Q[-1, 2] = goal.x, goal.y, yaw0 + dyaw
         QD[-1, :3] = 0.0
         return self._finish(name, traj.duration, Q, QD, BASE)
+
+class MotionPlanner(SegmentPlanner):
+    """Plans the Fetch's motions in the lab: navigation, arm poses, pick and place sequences."""
+
+    def __init__(self, lab: Lab, spec=Fetch, rate: float = RATE_HZ, sample: bool = True):
+        """``sample=False`` plans durations only: segments then hold just their start and goal."""
+        super().__init__(spec, rate, sample)
+        self.lab = lab
+        self.ik = ArmIK(spec)
+        self.r = lab.robot
 
     # ---- poses ----------------------------------------------------------------------------------------
     def arm_pose(self, q, forward: float, z: float, roll: float = 0.0, fingers: float | None = None) -> np.ndarray:

@@ -21,14 +21,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ruckig import InputParameter, Result, Ruckig, Trajectory
 
 from world.fetch import DriveConfig, Fetch, Keyframe, LinkSpec, Shape, _j
 from world.fetchbuild_lab import FetchBuildLab
 from world.lab import Pose2
-from world.motion import Segment, total_duration, wrap_angle
+from world.motion import Segment, SegmentPlanner, total_duration
 
-BASE = (0, 1, 2)
 TORSO = 3
 REACH = 4
 
@@ -92,17 +90,15 @@ class PR2(Fetch):
         return 1.25 * v
 
 
-class PR2Planner:
+class PR2Planner(SegmentPlanner):
     """The PR2's fetch motions in a fetch/build lab, as Ruckig segments within ``PR2``'s limits."""
+
+    MOVING = (TORSO, REACH)
 
     def __init__(self, lab: FetchBuildLab, spec=PR2, rate: float = 250.0, sample: bool = True):
         """``sample=False`` plans durations only: segments then hold just their start and goal."""
+        super().__init__(spec, rate, sample)
         self.lab = lab
-        self.spec = spec
-        self.rate = rate
-        self.sample = sample
-        self.lo, self.hi, self.vmax, self.amax, self.jmax = spec.limits()
-        self._otg: dict[int, Ruckig] = {}
         self._fwd0, self._up0 = spec.tcp_offset()
         kh = lab.kit.size[2]
         r = lab.robot
@@ -131,87 +127,6 @@ class PR2Planner:
     def ready_q(self, base: Pose2) -> np.ndarray:
         """At ``base``, torso at the carrying height, arm in."""
         return np.array([base.x, base.y, base.yaw, self.carry_torso, 0.0])
-
-    # ---- segments ---------------------------------------------------------------------------------------------
-    def _solve(self, start, goal, vmax, amax, jmax, min_duration=0.0) -> Trajectory:
-        n = len(start)
-        inp = InputParameter(n)
-        inp.current_position = [float(v) for v in start]
-        inp.target_position = [float(v) for v in goal]
-        inp.current_velocity = inp.current_acceleration = [0.0] * n
-        inp.target_velocity = inp.target_acceleration = [0.0] * n
-        inp.max_velocity = [float(v) for v in vmax]
-        inp.max_acceleration = [float(v) for v in amax]
-        inp.max_jerk = [float(v) for v in jmax]
-        if min_duration > 0:
-            inp.minimum_duration = float(min_duration)
-        traj = Trajectory(n)
-        if n not in self._otg:
-            self._otg[n] = Ruckig(n)
-        res = self._otg[n].calculate(inp, traj)
-        if res not in (Result.Working, Result.Finished):
-            raise ValueError(f"Ruckig failed: {res}")
-        return traj
-
-    def _times(self, duration: float) -> np.ndarray:
-        if not self.sample:
-            return np.array([0.0, duration])
-        n = max(1, math.ceil(duration * self.rate - 1e-9))
-        return np.minimum(np.arange(n + 1) / self.rate, duration)
-
-    def _finish(self, name, duration, q, qd, indices, action=None) -> Segment:
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            raise ValueError(f"segment {name}: non-finite samples")  # a NaN target poisons the articulation
-        tol = 1e-6
-        bad = np.nonzero(np.any(q < self.lo - tol, axis=0) | np.any(q > self.hi + tol, axis=0))[0]
-        if len(bad):  # Ruckig's community edition does not enforce position limits
-            raise ValueError(f"segment {name}: joints {[self.spec.joint_names[i] for i in bad]} leave their limits")
-        q.setflags(write=False)
-        qd.setflags(write=False)
-        return Segment(name, float(duration), q, qd, tuple(indices), action)
-
-    def hold(self, q, seconds: float, name: str = "wait", action: str | None = None) -> Segment:
-        q = np.asarray(q, float)
-        n = len(self._times(seconds))
-        return self._finish(name, seconds, np.repeat(q[None], n, 0), np.zeros((n, len(q))), (), action)
-
-    def joints(self, q, goal, name: str, action: str | None = None) -> Segment:
-        """Torso and reach from ``q`` to ``goal`` (full vectors; the base stays)."""
-        q, goal = np.asarray(q, float), np.asarray(goal, float)
-        if np.any(np.abs(goal[list(BASE)] - q[list(BASE)]) > 1e-9):
-            raise ValueError("joints(): the base moves only through base()")
-        idx = [i for i in (TORSO, REACH) if abs(goal[i] - q[i]) > 1e-9]
-        if not idx:
-            return self.hold(q, 0.0, name, action)
-        traj = self._solve(q[idx], goal[idx], self.vmax[idx], self.amax[idx], self.jmax[idx])
-        ts = self._times(traj.duration)
-        Q, QD = np.repeat(q[None], len(ts), 0), np.zeros((len(ts), len(q)))
-        for k in range(1, len(ts) - 1):
-            p, v, _ = traj.at_time(float(ts[k]))
-            Q[k, idx], QD[k, idx] = p, v
-        Q[-1, idx] = goal[idx]
-        return self._finish(name, traj.duration, Q, QD, idx, action)
-
-    def base(self, q, goal: Pose2, name: str = "drive") -> Segment:
-        """The base along the straight line to ``goal``, turning on the way (the shorter way round): one
-        two-DoF Ruckig problem (distance, yaw), so the base's speed never exceeds its limit in any direction."""
-        q = np.asarray(q, float)
-        x0, y0, yaw0 = q[0], q[1], q[2]
-        dx, dy = goal.x - x0, goal.y - y0
-        dist = math.hypot(dx, dy)
-        dyaw = wrap_angle(goal.yaw - yaw0)
-        if dist < 1e-6 and abs(dyaw) < 1e-6:
-            return self.hold(q, 0.0, name)
-        ux, uy = (dx / dist, dy / dist) if dist > 1e-9 else (0.0, 0.0)
-        traj = self._solve([0.0, 0.0], [dist, dyaw], self.vmax[[0, 2]], self.amax[[0, 2]], self.jmax[[0, 2]])
-        ts = self._times(traj.duration)
-        Q, QD = np.repeat(q[None], len(ts), 0), np.zeros((len(ts), len(q)))
-        for k in range(1, len(ts) - 1):
-            (s, a), (sd, ad), _ = traj.at_time(float(ts[k]))
-            Q[k, :3] = x0 + s * ux, y0 + s * uy, yaw0 + a
-            QD[k, :3] = sd * ux, sd * uy, ad
-        Q[-1, :3] = goal.x, goal.y, yaw0 + dyaw
-        return self._finish(name, traj.duration, Q, QD, BASE)
 
     # ---- skills --------------------------------------------------------------------------------------------------
     def _forward(self, q, target_xy) -> float:
