@@ -40,6 +40,7 @@ from world.fetchbuild_lab import FetchBuildLab, load_fetchbuild_lab
 from world.lab import Pose2
 from world.motion import Segment
 from world.pr2 import PR2, PR2Planner, phases_duration
+from world.skills import RunsUntil, SkillFailed
 from world.zones import _geometry, _qmul, _qrot, box_object
 
 REST_TOL = 0.01  # m: a kit rests on a surface when its centre is this close to surface + half height
@@ -125,10 +126,6 @@ class FetchBuildPoses(msgspec.Struct, frozen=True):
     humans: dict[str, list[float]]  # name -> x, y, heading
     kits: dict[int, list[float]]
     held: dict[str, int]  # member -> the kit it carries
-
-
-class SkillFailed(Exception):
-    """Raised inside a skill to end it with ok=False and this reason."""
 
 
 # ---- separation zones ------------------------------------------------------------------------------------------------
@@ -339,8 +336,10 @@ def _pose7(p) -> list[float]:
 
 
 # ---- the world ----------------------------------------------------------------------------------------------------
-class FetchBuildWorld:
+class FetchBuildWorld(RunsUntil):
     """The lab in physics with its skills. ``robot`` / ``humans`` rename the lab's members (same order)."""
+
+    RUN_DT = 0.5
 
     def __init__(self, lab: FetchBuildLab | None = None, seed: int = 0, rate_hz: float = 250.0,
                  robot: str | None = None, humans: tuple[str, ...] | None = None):
@@ -433,16 +432,6 @@ class FetchBuildWorld:
         self._t_goal += dt
         for _ in range(int(math.floor((self._t_goal - self.t) * self.rate + 1e-6))):
             self._substep()
-
-    def run_until(self, done: Callable[[], bool] | SkillHandle, timeout: float = 600.0, dt: float = 0.5) -> bool:
-        """Step until ``done()`` (or the handle's skill) is true or ``timeout`` simulated seconds pass."""
-        pred = (lambda: done.done) if isinstance(done, SkillHandle) else done
-        end = self.t + timeout
-        while not pred():
-            if self.t >= end:
-                return False
-            self.step(dt)
-        return True
 
     def _substep(self) -> None:
         t_next = self.t + self.h

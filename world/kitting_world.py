@@ -38,7 +38,7 @@ from world.events import (BlockDelivered, BlockOnConveyor, BlockPicked, BlockPla
 from world.fetch import ROBOT_COLLISION_BIT, Fetch, FetchRobot
 from world.lab import N_SPOTS, Lab, Pose2, load_lab, workspace_and_index
 from world.motion import MotionPlanner, Segment, total_duration, wrap_angle
-from world.skills import SkillFailed, SkillHandle
+from world.skills import RunsUntil, SkillFailed, SkillHandle
 from world.zones import ZoneMonitor
 
 ON_TABLE_TOL = 0.01  # a block rests on a surface when its centre is this close to surface + half size
@@ -90,7 +90,7 @@ def _pose7(p) -> list[float]:
     return [float(v) for v in (*p.p, *p.q)]
 
 
-class KittingWorld:
+class KittingWorld(RunsUntil):
     """The lab in physics with its skills. Pass ``lab=None`` for the default scenario."""
 
     def __init__(self, lab: Lab | None = None, seed: int = 0, rate_hz: float = 250.0):
@@ -215,16 +215,6 @@ class KittingWorld:
         n = int(math.floor((self._t_goal - self.t) * self.rate + 1e-6))
         for _ in range(n):
             self._substep()
-
-    def run_until(self, done: Callable[[], bool] | SkillHandle, timeout: float = 600.0, dt: float = 0.1) -> bool:
-        """Step until ``done()`` (or the handle's skill) is true or ``timeout`` simulated seconds pass."""
-        pred = (lambda: done.done) if isinstance(done, SkillHandle) else done
-        end = self.t + timeout
-        while not pred():
-            if self.t >= end:
-                return False
-            self.step(dt)
-        return True
 
     def settle(self, seconds: float = 0.5) -> None:
         self.step(seconds)

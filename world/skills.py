@@ -9,6 +9,7 @@ the planned Ruckig segments and fixed times, or the walking and handling times),
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 from world.events import SkillResult
 
@@ -55,3 +56,19 @@ class SkillHandle:
                                   reason=reason, t_start=self.t_start, duration=t - self.t_start, detail=detail)
         self.phase = "done" if ok else "failed"
         return self.result
+
+
+class RunsUntil:
+    """``run_until`` for a world with ``t`` and ``step(dt)``: step until a condition or a skill's end."""
+
+    RUN_DT = 0.1  # simulated seconds a step
+
+    def run_until(self, done: Callable[[], bool], timeout: float = 600.0, dt: float | None = None) -> bool:
+        """Step until ``done()`` (or, given a skill handle, its skill's end) or ``timeout`` simulated seconds pass."""
+        pred = (lambda: done.done) if hasattr(done, "done") else done
+        end = self.t + timeout
+        while not pred():
+            if self.t >= end:
+                return False
+            self.step(dt or self.RUN_DT)
+        return True
