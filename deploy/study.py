@@ -61,6 +61,9 @@ def run_session(spec: SessionSpec, folder: str) -> dict:
     """Run one session (in a worker process) and return its summary."""
     import msgspec
 
+    if _stopping:  # the pool hands a queued session to a worker that was told to stop: start nothing
+        raise KeyboardInterrupt("the study is stopping")
+
     from .launcher import Launcher
     from .teamfile import load_team, with_choices
 
@@ -79,7 +82,12 @@ def run_session(spec: SessionSpec, folder: str) -> dict:
     return result.summary
 
 
+_stopping = False  # set by SIGTERM in a worker: it finishes its session's shutdown and runs no other
+
+
 def _interrupt(signum, frame) -> None:
+    global _stopping
+    _stopping = True
     raise KeyboardInterrupt(f"signal {signum}")
 
 

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import io
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -132,3 +138,39 @@ def test_the_fetchbuild_study_runs_each_authority_condition(tmp_path):
     assert (out / "figures" / "authority.png").stat().st_size > 1000
     _, again = run_study(path, participants=None, seed=None, out=out, jobs=1, console=console)
     assert "resuming: 6 of 6" in console.file.getvalue() and again["analysis"] == summary["analysis"]
+
+
+def _processes_mentioning(text: str) -> list[int]:
+    """Processes whose command line names ``text`` (the study's folder: its peers are started with it)."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit() and int(proc.name) != os.getpid():
+            try:
+                if text in (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"):
+                    found.append(int(proc.name))
+            except OSError:
+                pass  # ended while we looked
+    return found
+
+
+def test_a_terminated_study_stops_its_sessions_and_starts_no_other(tmp_path):
+    path = tmp_path / "study.toml"
+    path.write_text(f'study = "kitting"\nteam = "{REPO / "deploy" / "demo.toml"}"\nparticipants = 2\nseed = 3\n'
+                    'patterns = ["B", "C", "D"]\n[groups]\nlead = 1\nfollow = 1\n')
+    out = tmp_path / "out"
+    study = subprocess.Popen([sys.executable, "-m", "deploy.cli", "study", str(path), "--out", str(out), "--jobs", "1"],
+                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob("sessions/*/summary.json")) or len(list(out.glob("sessions/*"))) < 2:
+            assert study.poll() is None and time.monotonic() < deadline, "the study did not get to its 2nd session"
+            time.sleep(0.2)
+        study.send_signal(signal.SIGTERM)  # during the second session, with four more queued
+        output, _ = study.communicate(timeout=60)
+    finally:
+        if study.poll() is None:
+            study.kill()
+    assert study.returncode != 0 and "run the same command again to resume" in output
+    assert len(list(out.glob("sessions/*"))) == 2  # no queued session was started after the signal
+    time.sleep(1.0)
+    assert _processes_mentioning(str(out)) == []  # every peer of the interrupted session has ended
