@@ -116,6 +116,11 @@ def analyse(people: list[dict], degree: int = 4, t0: float = 0.2) -> dict:
     op_pattern = {pt: [s["op"] for _, s in done if s["pattern"] == pt] for pt in patterns}
     r2_pattern = {pt: [s["figures"].get("assigned_to_human", 0.0) for _, s in done if s["pattern"] == pt]
                   for pt in patterns}
+    # per group too: a follower's count mostly follows the pattern's layout, a leader's its own choices
+    r2_group = {g: {pt: describe([s["figures"].get("assigned_to_human", 0.0) for p, s in done
+                                  if p["group"] == g and s["pattern"] == pt]) for pt in patterns} for g in groups}
+    # the manipulation check of V.A.5: did the pattern with most partially known spots cause most mistakes?
+    mistakes = {pt: [s["figures"].get("misplaced", 0.0) for _, s in done if s["pattern"] == pt] for pt in patterns}
     op_task = {f"Task {k}": [s["op"] for _, s in done if s["task"] == k] for k in (1, 2, 3)}
     fig13 = colors(done, people)
     per_person = [p for p in people if p["op"] is not None]
@@ -136,7 +141,9 @@ def analyse(people: list[dict], degree: int = 4, t0: float = 0.2) -> dict:
                               "kruskal": kruskal({g: fig10[g]["values"] for g in groups if g in GROUP_ORDER})},
         "fig11_op_by_pattern": {"patterns": {pt: describe(v) for pt, v in op_pattern.items()}, "kruskal": kruskal(op_pattern)},
         "fig12_assigned_by_robot_by_pattern": {"patterns": {pt: describe(v) for pt, v in r2_pattern.items()},
-                                               "kruskal": kruskal(r2_pattern)},
+                                               "kruskal": kruskal(r2_pattern), "by_group": r2_group},
+        "mistakes_by_pattern": {"patterns": {pt: describe(v) for pt, v in mistakes.items()},
+                                "kruskal": kruskal(mistakes)},
         "op_by_task": {"tasks": {k: describe(v) for k, v in op_task.items()}, "kruskal": kruskal(op_task)},
         "fig13_colors": fig13,
         "fig14_correlations": fig14,
@@ -167,6 +174,18 @@ def colors(done: list[tuple[dict, dict]], people: list[dict]) -> dict:
             "per_session": {k: {c: round(v / n, 3) for c, v in d.items()} for k, d in total.items()}}
 
 
+def _b_highest(text: str, by_pattern: dict, fmt: str) -> list[dict]:
+    """Is pattern B's mean above every other pattern's (the direction of Figs. 11 and 12)?"""
+    p = {k: v for k, v in by_pattern["patterns"].items() if v["mean"] is not None}
+    if "B" not in p:
+        return []
+    kw = by_pattern["kruskal"]
+    return [{"finding": text,
+             "value": ", ".join(f"{k} {v['mean']:{fmt}}" for k, v in p.items())
+             + (f"; H {kw['H']:.2f}, p {kw['p']:.3f}" if kw["H"] is not None else ""),
+             "holds": len(p) > 1 and all(p["B"]["mean"] > v["mean"] for k, v in p.items() if k != "B")}]
+
+
 def findings(a: dict) -> list[dict]:
     """The direction of each of the paper's findings, measured here."""
     out = []
@@ -177,20 +196,12 @@ def findings(a: dict) -> list[dict]:
     out.append({"finding": "Fig. 10: op rises from lead to follow",
                 "value": ", ".join(f"{k} {means[k]:.3f}" for k in ordered) + (f"; rho {trend:.2f}" if trend is not None else ""),
                 "holds": bool(len(ordered) >= 2 and means[ordered[0]] < means[ordered[-1]] and (trend or 0) > 0)})
-    p11 = a["fig11_op_by_pattern"]["patterns"]
-    if "B" in p11:
-        others = [k for k in p11 if k != "B" and p11[k]["mean"] is not None]
-        out.append({"finding": "Fig. 11: op higher in pattern B",
-                    "value": ", ".join(f"{k} {p11[k]['mean']:.3f}" for k in p11 if p11[k]["mean"] is not None),
-                    "holds": bool(others) and all(p11["B"]["mean"] > p11[k]["mean"] for k in others)})
-    p12 = a["fig12_assigned_by_robot_by_pattern"]["patterns"]
-    if "B" in p12:
-        others = [k for k in p12 if k != "B" and p12[k]["mean"] is not None]
-        kw = a["fig12_assigned_by_robot_by_pattern"]["kruskal"]
-        out.append({"finding": "Fig. 12: the robot assigns more subtasks in pattern B",
-                    "value": ", ".join(f"{k} {p12[k]['mean']:.2f}" for k in p12 if p12[k]["mean"] is not None)
-                    + (f"; H {kw['H']:.2f}, p {kw['p']:.3f}" if kw["H"] is not None else ""),
-                    "holds": bool(others) and all(p12["B"]["mean"] > p12[k]["mean"] for k in others)})
+    for key, text, fmt in (("fig11_op_by_pattern", "Fig. 11: op higher in pattern B", ".3f"),
+                           ("fig12_assigned_by_robot_by_pattern", "Fig. 12: the robot assigns more subtasks in pattern B",
+                            ".2f"),
+                           ("mistakes_by_pattern", "V.A.5: most mistakes in pattern B (manipulation check)", ".2f")):
+        if key in a:
+            out.extend(_b_highest(text, a[key], fmt))
     t = a["fig13_colors"]["total"]
     hum, rob = t["done_by_participant"], t["done_by_robot"]
     out.append({"finding": "Fig. 13: pink mostly done by the robot",

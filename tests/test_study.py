@@ -97,8 +97,13 @@ def test_the_study_runs_every_session_and_writes_its_analyses(small_study):
     assert people["lead"]["op"] < people["follow"]["op"]  # Fig. 10's direction on the two extremes
     saved = json.loads((out / "summary.json").read_text())
     for key in ("fig10_op_by_group", "fig11_op_by_pattern", "fig12_assigned_by_robot_by_pattern", "fig13_colors",
-                "fig14_correlations", "fig15_traces", "findings", "wall_seconds", "mean_realtime_factor"):
+                "fig14_correlations", "fig15_traces", "mistakes_by_pattern", "findings", "wall_seconds",
+                "mean_realtime_factor"):
         assert key in saved
+    by_group = saved["fig12_assigned_by_robot_by_pattern"]["by_group"]
+    assert by_group["follow"]["B"]["values"] == [s["figures"]["assigned_to_human"] for s in people["follow"]["sessions"]
+                                                 if s["pattern"] == "B"]
+    assert sum(saved["mistakes_by_pattern"]["patterns"][pt]["n"] for pt in "BD") == 4
     done = saved["fig13_colors"]["total"]
     assert sum(done["done_by_participant"].values()) + sum(done["done_by_robot"].values()) == 4 * 20
     for f in saved["figure_files"]:
