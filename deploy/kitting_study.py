@@ -158,9 +158,12 @@ def run_kitting_study(path: Path, raw: dict, *, participants: int | None, seed: 
     jobs = jobs or study.jobs or default_jobs()
     console.print(f"kitting study: {n} participants x {len(study.patterns)} tasks = {len(specs)} sessions, "
                   f"{jobs} at once, results in {out}")
+    # a finished study run again (to redo some sessions or only the analyses) adds to its wall time
+    summary_file = out / "summary.json"
+    earlier = json.loads(summary_file.read_text()).get("wall_seconds", 0.0) if summary_file.exists() else 0.0
     t0 = time.time()
     summaries = run_sessions(specs, out, jobs, console=console, label="sessions")
-    wall = time.time() - t0
+    wall = time.time() - t0 + earlier
     for p in people:
         p["sessions"] = [session_record(out / "sessions" / s.name, summaries[s.name], task,
                                         study.participant)
@@ -174,10 +177,10 @@ def run_kitting_study(path: Path, raw: dict, *, participants: int | None, seed: 
         "mean_realtime_factor": round(sum(rtfs) / len(rtfs), 2) if rtfs else None,
         "participant_records": people, **analysis,
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    summary_file.write_text(json.dumps(summary, indent=1))
     figures = kitting_figures.draw_all(summary, out / "figures")
     summary["figure_files"] = [str(f.relative_to(out)) for f in figures]
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    summary_file.write_text(json.dumps(summary, indent=1))
     print_findings(summary, console)
     return summary
 

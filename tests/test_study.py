@@ -120,6 +120,7 @@ def test_a_study_resumes_without_redoing_finished_sessions(small_study):
     _, again = run_study(path, participants=None, seed=None, out=out, jobs=1, console=console)
     assert "resuming: 3 of 4" in console.file.getvalue()
     assert again["completed"] == 4
+    assert again["wall_seconds"] > summary["wall_seconds"]  # the earlier run's time is kept, this one's added
     assert all(f.stat().st_mtime_ns == stamps[f] for f in first if f.parent != redo)
     assert (redo / "summary.json").exists()
     with pytest.raises(ValueError, match="another study"):
