@@ -322,6 +322,58 @@ def test_fetchbuild_allocation_search_proves_825():
     assert proven and z == pytest.approx(825.0)
 
 
+def test_fetchbuild_solved_optimal_825():
+    """tercio.solve proves the fetch/build problem of the papers optimal: makespan 825, lower bound
+    825 (CP-SAT's optimum), and the schedule passes the independent checker."""
+    p = read_problem(FB)
+    s = solve(p, time_limit=2.0)
+    assert_valid(p, s)
+    assert s.status == "optimal"
+    assert s.makespan == pytest.approx(825.0) and s.lower_bound == pytest.approx(825.0)
+
+
+def noisy_problem(seed: int) -> dict:
+    """small_problem with non-integral durations (odd seeds), some release times (seeds divisible
+    by 3) and some deadlines (seeds 1 mod 4)."""
+    rng = random.Random(seed)
+    d = small_problem(500 + seed)
+    if seed % 2:
+        for t in d["subtasks"]:
+            t["duration"] = {m: round(v * rng.uniform(0.6, 1.4), 3) for m, v in t["duration"].items()}
+    if seed % 3 == 0:
+        for t in d["subtasks"]:
+            if rng.random() < 0.3:
+                t["release"] = rng.randint(0, 6)
+    if seed % 4 == 1:
+        total = sum(min(t["duration"].values()) for t in d["subtasks"])
+        d["deadlines"] = [{"subtask": t["id"], "finish_by": rng.uniform(0.4, 1.0) * total}
+                          for t in d["subtasks"] if rng.random() < 0.3]
+    return d
+
+
+@pytest.mark.parametrize("seed", [35, 241, 267, 293, 1, 3, 5, 9, 21, 23])
+def test_allocation_search_matches_joint_search_without_integral_data(seed):
+    """The allocation-first search against the joint exact search (branch_and_bound over
+    allocation and orders together) with non-integral durations, release times and deadlines; the
+    seeds include instances where a bound once cut off the optimum (an offload bound taken as a
+    threshold, start-conflict candidates missing the one-machine bound) and an infeasible one."""
+    import time as _t
+    from planner.engine.exact import allocation_branch_and_bound, branch_and_bound
+    from planner.engine.improve import make_solution
+    from planner.engine.model import compile_problem
+    from planner.engine.tercio import build_schedule
+    p = problem_from_dict(noisy_problem(seed))
+    cp = compile_problem(p)
+    a0, _s0, z0, pr0 = branch_and_bound(cp, _t.perf_counter() + 20.0, integral=False)
+    a, seqs, z, proven = allocation_branch_and_bound(cp, _t.perf_counter() + 20.0, integral=False)
+    assert pr0 and proven
+    assert (z is None) == (z0 is None)
+    if z is not None:
+        assert z == pytest.approx(z0, abs=1e-6)
+        sch = build_schedule(cp, make_solution(cp, a, seqs), z, 0.0, 0)
+        assert not check(p, sch.assignments, sch.makespan)
+
+
 @pytest.mark.parametrize("name,seed", [("Mk01", 0), ("Mk04", 1), ("Mk06", 2)])
 def test_disjunctive_tabu_moves_are_checked(name, seed):
     """The flexible job-shop tabu search (M&G insertion neighbourhood with reassignment of critical
