@@ -124,23 +124,23 @@ def evaluate(cp: Compiled, assign: list[int], seqs: list[list[int]], want_order:
 
 def tails(cp: Compiled, ev: Eval) -> list[float]:
     """q[i] = longest path from the start of i to the end, including p_i (windows ignored)."""
-    n = cp.n
-    p = ev.dur
-    q = [0.0] * n
-    psucc = cp.psucc
-    msucc, rsucc = ev.msucc, ev.rsucc
-    for u in reversed(ev.order):
+    return longest_tails(ev.order, ev.dur, cp.psucc, (ev.msucc, ev.rsucc))
+
+
+def longest_tails(order, p, psucc, next_on) -> list[float]:
+    """Tails over a topological ``order``: precedence successors (with lags) and, for each sequence in
+    ``next_on`` (member, resource), the next subtask on it (-1: none)."""
+    q = [0.0] * len(p)
+    for u in reversed(order):
         t = 0.0
         for v, c in psucc[u]:
             x = q[v] + c
             if x > t:
                 t = x
-        v = msucc[u]
-        if v >= 0 and q[v] > t:
-            t = q[v]
-        v = rsucc[u]
-        if v >= 0 and q[v] > t:
-            t = q[v]
+        for succ in next_on:
+            v = succ[u]
+            if v >= 0 and q[v] > t:
+                t = q[v]
         q[u] = t + p[u]
     return q
 

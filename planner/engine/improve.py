@@ -15,7 +15,7 @@ import random
 import time
 from bisect import bisect_left, bisect_right
 
-from .graph import EPS, evaluate, objective, pref_ok, tails
+from .graph import EPS, evaluate, longest_tails, objective, pref_ok, tails
 from .model import INF, Compiled
 
 
@@ -288,19 +288,7 @@ def dag_times(cp: Compiled, assign, seqs, want_tails: bool = True):
     if len(order) < n:
         return None
     cmax = max((r[i] + p[i] for i in range(n)), default=0.0)
-    q = None
-    if want_tails:
-        q = [0.0] * n
-        for u in reversed(order):
-            t = 0.0
-            for v, c in psucc[u]:
-                x = q[v] + c
-                if x > t:
-                    t = x
-            v = msucc[u]
-            if v >= 0 and q[v] > t:
-                t = q[v]
-            q[u] = t + p[u]
+    q = longest_tails(order, p, psucc, (msucc,)) if want_tails else None
     return cmax, r, q, p, order, mpred, msucc
 
 
