@@ -238,21 +238,33 @@ def kick(cp: Compiled, sol: Solution, rng: random.Random, size: int | None = Non
 
 
 # ---------------------------------------------------------------------------------------------
-# Pure disjunctive case (no windows, deadlines, unary resources or preference terms: flexible
-# job-shop and the like): a leaner tabu search in the style of Mastrolilli & Gambardella (2000).
-# Each iteration computes heads and tails once on the DAG (job arcs with lags + member orders), and
-# for every critical subtask v and every member k allowed to do it, only the insertion positions of
-# M&G's neighbourhood (after every subtask of k that must precede v, before every one that must
-# follow it) are ranked by the estimated longest path through v; the best few are evaluated exactly.
+# Makespan case (no objective term; preference bounds of eqs. 16-17 allowed): a leaner tabu search
+# in the style of Mastrolilli & Gambardella (2000), extended to the second order a subtask sits in
+# (its unary resource, eqs. 12-13) and to windows and deadlines. Each iteration computes heads and
+# tails once, and for every critical subtask v it ranks, by the estimated longest path through v,
+# the best insertion of M&G's range (after every subtask that must precede v, before every one that
+# must follow it) on each member allowed to do v (v keeps its place on its resource) and on v's
+# resource (v keeps its member); the best few are evaluated exactly, windows, deadlines and cycles
+# included.
 
 def plain_disjunctive(cp: Compiled) -> bool:
     return (not cp.has_windows and not cp.has_deadlines and not cp.resources
             and cp.problem.preferences is None)
 
 
-def dag_times(cp: Compiled, assign, seqs, want_tails: bool = True):
-    """(makespan, heads, tails incl. own duration, p, order, mpred, msucc) of the DAG fixed by the
-    member orders, or None when the orders close a cycle."""
+class Times:
+    """Heads r, tails q (incl. own duration, windows ignored), durations p, makespan and the
+    neighbours of every subtask on its member and resource orders (-1: none)."""
+    __slots__ = ("cmax", "r", "q", "p", "mpred", "msucc", "rpred", "rsucc")
+
+    def __init__(self, cmax, r, q, p, mpred, msucc, rpred, rsucc):
+        self.cmax, self.r, self.q, self.p = cmax, r, q, p
+        self.mpred, self.msucc, self.rpred, self.rsucc = mpred, msucc, rpred, rsucc
+
+
+def dag_times(cp: Compiled, assign, seqs, want_tails: bool = True) -> Times | None:
+    """Times of the DAG fixed by the member orders (the pure disjunctive case), or None when the
+    orders close a cycle."""
     n = cp.n
     dur = cp.dur
     p = [dur[i][assign[i]] for i in range(n)]
@@ -289,20 +301,66 @@ def dag_times(cp: Compiled, assign, seqs, want_tails: bool = True):
         return None
     cmax = max((r[i] + p[i] for i in range(n)), default=0.0)
     q = longest_tails(order, p, psucc, (msucc,)) if want_tails else None
-    return cmax, r, q, p, order, mpred, msucc
+    none = [-1] * n
+    return Times(cmax, r, q, p, mpred, msucc, none, none)
 
 
-def _mg_moves(cp: Compiled, assign, seqs, T, rng: random.Random):
-    """Candidate moves (estimate, tiebreak, v, k, pos) for the critical subtasks: for each critical
-    v and each member k allowed to do it, the best-estimated insertion position of M&G's range."""
-    cmax, r, q, p = T[0], T[1], T[2], T[3]
-    dur, release, ppred, psucc, cap = cp.dur, cp.release, cp.ppred, cp.psucc, cp.cap
+def network_times(cp: Compiled, assign, seqs) -> Times | None:
+    """Times on the full temporal network (graph.evaluate: windows, deadlines, resource orders), or
+    None when the orders are infeasible."""
+    ev = evaluate(cp, assign, seqs)
+    if not ev.ok:
+        return None
+    q = longest_tails(ev.order, ev.dur, cp.psucc, (ev.msucc, ev.rsucc))
+    return Times(ev.makespan, ev.start, q, ev.dur, ev.mpred, ev.msucc, ev.rpred, ev.rsucc)
+
+
+def _best_insertion(E, NQ, rv, qv, skip):
+    """Best position for v in an order with ends E and negated tails NQ (both nondecreasing) given
+    v's own head rv and tail qv: positions in M&G's range [L_k, R_k], ranked by head + tail."""
+    nL = len(E)
+    # L_k (end > rv) is a suffix, R_k (tail > qv) a prefix of the order
+    a = bisect_right(E, rv + EPS)
+    b = bisect_left(NQ, -qv - EPS)
+    lo, hi = (a, b) if a <= b else (b, a)
+    bestv, bp = INF, -1
+    for pos in range(lo, hi + 1):
+        if pos == skip:
+            continue
+        s = E[pos - 1] if pos > 0 else rv
+        if s < rv:
+            s = rv
+        t = -NQ[pos] if pos < nL else qv
+        if t < qv:
+            t = qv
+        x = s + t
+        if x < bestv - EPS:
+            bestv, bp = x, pos
+    return bestv, bp
+
+
+def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
+    """Candidate moves (estimate, tiebreak, v, k, pos) for the critical subtasks: k < m moves v to
+    member k (position pos of its order), k >= m moves v within its resource's order."""
+    r, q, p = T.r, T.q, T.p
+    dur, release, ppred, psucc, cap, res = cp.dur, cp.release, cp.ppred, cp.psucc, cp.cap, cp.res
     ends = [[r[x] + p[x] for x in L] for L in seqs]
     negq = [[-q[x] for x in L] for L in seqs]
     out = []
     rnd = rng.random
+
+    def through(v, hv, tv, k, pv):
+        # best insertion of v (head hv, tail tv without order k) in order k
+        E, NQ, idx = ends[k], negq[k], -1
+        if k == assign[v] or k == res[v]:
+            idx = seqs[k].index(v)
+            E, NQ = E[:idx] + E[idx + 1:], NQ[:idx] + NQ[idx + 1:]
+        val, pos = _best_insertion(E, NQ, hv, tv, idx)
+        if pos >= 0:
+            out.append((val + pv, rnd(), v, k, pos))
+
     for v in range(cp.n):
-        if r[v] + q[v] < cmax - EPS:
+        if r[v] + q[v] < T.cmax - EPS:
             continue
         rv = release[v]
         for u, c in ppred[v]:
@@ -314,44 +372,27 @@ def _mg_moves(cp: Compiled, assign, seqs, T, rng: random.Random):
             x = q[y] + c
             if x > qv:
                 qv = x
-        cur = assign[v]
-        for k in cap[v]:
-            E, NQ = ends[k], negq[k]
-            idx = -1
-            if k == cur:
-                idx = seqs[k].index(v)
-                E = E[:idx] + E[idx + 1:]
-                NQ = NQ[:idx] + NQ[idx + 1:]
-            nL = len(E)
-            # L_k (r + p > rv) is a suffix, R_k (tail > qv) a prefix of the order
-            a = bisect_right(E, rv + EPS)
-            b = bisect_left(NQ, -qv - EPS)
-            lo, hi = (a, b) if a <= b else (b, a)
-            pv = dur[v][k]
-            bestv = INF
-            bp = -1
-            for pos in range(lo, hi + 1):
-                if pos == idx:
-                    continue
-                s = E[pos - 1] if pos > 0 else rv
-                if s < rv:
-                    s = rv
-                t = -NQ[pos] if pos < nL else qv
-                if t < qv:
-                    t = qv
-                x = s + t
-                if x < bestv - EPS or (x < bestv + EPS and rnd() < 0.5):
-                    bestv, bp = x, pos
-            if bp >= 0:
-                out.append((bestv + pv, rnd(), v, k, bp))
+        # member moves: v keeps its place on its resource
+        u, w = T.rpred[v], T.rsucc[v]
+        hv = rv if u < 0 else max(rv, r[u] + p[u])
+        tv = qv if w < 0 else max(qv, q[w])
+        for a in cap[v]:
+            through(v, hv, tv, a, dur[v][a])
+        if res[v] >= 0:  # resource move: v keeps its member
+            u, w = T.mpred[v], T.msucc[v]
+            hv = rv if u < 0 else max(rv, r[u] + p[u])
+            tv = qv if w < 0 else max(qv, q[w])
+            through(v, hv, tv, res[v], p[v])
     out.sort()
     return out
 
 
-def _move(seqs, assign, v, k, pos):
-    old = assign[v]
+def _move(seqs, assign, v, k, pos, m):
+    """Insert v at position pos of order k: of member k (v changes member when k is another one) or,
+    k >= m, of v's resource."""
     seqs = list(seqs)
-    if k == old:
+    old = assign[v]
+    if k == old or k >= m:
         L = [x for x in seqs[k] if x != v]
         L.insert(pos, v)
         seqs[k] = L
@@ -365,19 +406,20 @@ def _move(seqs, assign, v, k, pos):
     return assign, seqs
 
 
-def disjunctive_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: float = 0.0,
-                     rng: random.Random | None = None, top: int = 2, stall: int | None = None,
-                     max_iters: int | None = None) -> Solution:
-    """Tabu search for the pure disjunctive case (see plain_disjunctive); returns a Solution checked
-    by graph.evaluate."""
+def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: float = 0.0,
+                  rng: random.Random | None = None, top: int = 2, stall: int | None = None,
+                  max_iters: int | None = None) -> Solution:
+    """Tabu search on the makespan (no objective term); returns a Solution checked by
+    graph.evaluate, never worse than `sol`."""
     rng = rng or random.Random(0)
-    n = cp.n
+    n, m = cp.n, cp.m
+    times = dag_times if plain_disjunctive(cp) else network_times
+    prefs = cp.problem.preferences is not None
     assign, seqs = list(sol.assign), [list(s) for s in sol.seqs]
-    T = dag_times(cp, assign, seqs)
+    T = times(cp, assign, seqs)
     if T is None:
         return sol
-    best = (T[0], assign, seqs)
-    cur_obj = T[0]
+    best = (T.cmax, assign, seqs)
     tabu: dict[tuple[int, int, int], int] = {}
     stall = stall or max(200, 4 * n)
     it = since = 0
@@ -388,55 +430,63 @@ def disjunctive_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: 
         since += 1
         cand = _mg_moves(cp, assign, seqs, T, rng)
         chosen = None
-        tried = 0
+        tried = attempts = 0
         for est, _tb, v, k, pos in cand:
-            if tried >= top:
+            if tried >= top or attempts >= 4 * top:
                 break
             L = seqs[k] if k != assign[v] else [x for x in seqs[k] if x != v]
             prev = L[pos - 1] if pos > 0 else -1
             is_tabu = tabu.get((v, k, prev), -1) >= it
             if is_tabu and est >= best[0] - EPS:
                 continue
-            a2, s2 = _move(seqs, assign, v, k, pos)
-            T2 = dag_times(cp, a2, s2)
-            if T2 is None:
+            a2, s2 = _move(seqs, assign, v, k, pos, m)
+            if prefs and a2 is not assign and not pref_ok(cp, a2):
+                continue
+            attempts += 1
+            T2 = times(cp, a2, s2)
+            if T2 is None:  # a cycle, or a window or deadline broken
                 continue
             tried += 1
-            if is_tabu and T2[0] >= best[0] - EPS:
+            if is_tabu and T2.cmax >= best[0] - EPS:
                 continue
             # lexicographic: makespan, then how many subtasks are critical (plateaus are common)
-            c2, r2, q2 = T2[0], T2[1], T2[2]
+            c2, r2, q2 = T2.cmax, T2.r, T2.q
             key = (c2, sum(1 for i in range(n) if r2[i] + q2[i] >= c2 - EPS))
             if chosen is None or key < chosen[4]:
-                chosen = (T2, a2, s2, v, key)
+                chosen = (T2, a2, s2, (v, k), key)
         if chosen is None or since > stall:
-            # restart from the best with a random perturbation of a few critical subtasks
-            assign, seqs = list(best[1]), [list(s) for s in best[2]]
-            T = dag_times(cp, assign, seqs)
-            for _ in range(rng.randint(2, 5)):
-                crit = [i for i in range(n) if T[1][i] + T[2][i] >= T[0] - EPS]
-                v = rng.choice(crit)
-                k = rng.choice(cp.cap[v])
-                L = [x for x in seqs[k] if x != v]
-                a2, s2 = _move(seqs, assign, v, k, rng.randint(0, len(L)))
-                T2 = dag_times(cp, a2, s2)
-                if T2 is not None:
-                    assign, seqs, T = a2, s2, T2
-            cur_obj = T[0]
+            assign, seqs, T = _perturb(cp, best, times, rng, prefs)
             tabu.clear()
             since = 0
             continue
-        T2, a2, s2, v, _key = chosen
-        oldk = assign[v]
+        T2, a2, s2, (v, k), _key = chosen
+        oldk = assign[v] if k < m else k
         oldL = seqs[oldk]
         i0 = oldL.index(v)
         tabu[(v, oldk, oldL[i0 - 1] if i0 > 0 else -1)] = it + rng.randint(8, 16) + len(cand) // 20
         assign, seqs, T = a2, s2, T2
-        cur_obj = T[0]
-        if cur_obj < best[0] - EPS:
-            best = (cur_obj, assign, seqs)
+        if T.cmax < best[0] - EPS:
+            best = (T.cmax, assign, seqs)
             since = 0
         if len(tabu) > 5000:
             tabu = {key: t for key, t in tabu.items() if t >= it}
     out = make_solution(cp, best[1], best[2])
     return out if out is not None and out.obj <= sol.obj + EPS else sol
+
+
+def _perturb(cp: Compiled, best, times, rng: random.Random, prefs: bool):
+    """Restart from the best with a few random feasible moves of critical subtasks."""
+    assign, seqs = list(best[1]), [list(s) for s in best[2]]
+    T = times(cp, assign, seqs)
+    for _ in range(rng.randint(2, 5)):
+        crit = [i for i in range(cp.n) if T.r[i] + T.q[i] >= T.cmax - EPS]
+        v = rng.choice(crit)
+        k = rng.choice(cp.cap[v] + ([cp.res[v]] if cp.res[v] >= 0 else []))
+        L = [x for x in seqs[k] if x != v]
+        a2, s2 = _move(seqs, assign, v, k, rng.randint(0, len(L)), cp.m)
+        if prefs and not pref_ok(cp, a2):
+            continue
+        T2 = times(cp, a2, s2)
+        if T2 is not None:
+            assign, seqs, T = a2, s2, T2
+    return assign, seqs, T

@@ -12,7 +12,7 @@ import msgspec
 
 from .allocation import AllocationMILP, static_heads_tails
 from .graph import objective, pref_ok
-from .improve import Solution, disjunctive_tabu, make_solution, plain_disjunctive, tabu_search
+from .improve import Solution, critical_tabu, make_solution, plain_disjunctive, tabu_search
 from .model import Compiled, Problem, ProblemError, compile_problem
 from .sequencer import sequence
 from .exact import allocation_branch_and_bound, branch_and_bound, small_enough
@@ -164,10 +164,10 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
         if proven and pref_ok(cp, best.assign) and cp.problem.preferences is None:
             lb = max(lb, best.obj)
     if improve and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
-        if plain_disjunctive(cp):
-            best = disjunctive_tabu(cp, best, deadline, lower_bound=lb, rng=rng)
-        else:
-            best = tabu_search(cp, best, deadline, lower_bound=lb if plain else -math.inf, rng=rng)
+        if plain:
+            best = critical_tabu(cp, best, deadline, lower_bound=lb, rng=rng)
+        else:  # an objective term (eqs. 15, 18-19): moves off the critical path count too
+            best = tabu_search(cp, best, deadline, lower_bound=-math.inf, rng=rng)
     return build_schedule(cp, best, lb, time.perf_counter() - t0, it, plain)
 
 

@@ -374,38 +374,60 @@ def test_allocation_search_matches_joint_search_without_integral_data(seed):
         assert not check(p, sch.assignments, sch.makespan)
 
 
-@pytest.mark.parametrize("name,seed", [("Mk01", 0), ("Mk04", 1), ("Mk06", 2)])
-def test_disjunctive_tabu_moves_are_checked(name, seed):
-    """The flexible job-shop tabu search (M&G insertion neighbourhood with reassignment of critical
-    subtasks): every move it takes keeps the orders acyclic, its result improves the start and
-    passes the independent checker, and its DAG times agree with graph.evaluate."""
+def _tabu_moves_are_checked(p, seed, times_name):
     import time as _t
+    from planner.engine import improve
     from planner.engine.graph import evaluate
-    from planner.engine.improve import (_mg_moves, _move, dag_times, disjunctive_tabu, make_solution,
-                                        plain_disjunctive)
+    from planner.engine.improve import _mg_moves, _move, critical_tabu, make_solution
     from planner.engine.model import compile_problem
     from planner.engine.sequencer import sequence
     from planner.engine.tercio import build_schedule, greedy_allocations
-    p = read_problem(FJSP / f"{name}.fjs")
     cp = compile_problem(p)
-    assert plain_disjunctive(cp)
+    times = getattr(improve, times_name)
     rng = random.Random(seed)
-    assign = next(greedy_allocations(cp, rng, 1))
-    ev, seqs = sequence(cp, assign)
+    for assign in greedy_allocations(cp, rng, 20):
+        ev, seqs = sequence(cp, assign)
+        if ev is not None:
+            break
     sol = make_solution(cp, assign, seqs)
-    T = dag_times(cp, assign, seqs)
-    assert T[0] == pytest.approx(sol.obj)
+    T = times(cp, assign, seqs)
+    assert T.cmax == pytest.approx(sol.obj)
     moves = _mg_moves(cp, assign, seqs, T, rng)
     assert moves
-    for est, _tb, v, k, pos in moves[:20]:
-        a2, s2 = _move(seqs, assign, v, k, pos)
-        assert a2[v] == k and s2[k][pos] == v and sorted(x for s in s2 for x in s) == list(range(cp.n))
-        T2 = dag_times(cp, a2, s2)
+    kinds = set()
+    for est, _tb, v, k, pos in moves[:40]:
+        a2, s2 = _move(seqs, assign, v, k, pos, cp.m)
+        kinds.add("resource" if k >= cp.m else "member")
+        assert s2[k][pos] == v and (k >= cp.m or a2[v] == k)
+        assert sorted(x for s in s2[:cp.m] for x in s) == list(range(cp.n))
+        T2 = times(cp, a2, s2)
         ev2 = evaluate(cp, a2, s2)
         assert (T2 is None) == (not ev2.ok)
         if T2 is not None:
-            assert T2[0] == pytest.approx(ev2.makespan)
-    best = disjunctive_tabu(cp, sol, _t.perf_counter() + 1.0, rng=rng, max_iters=300)
-    assert best.obj <= sol.obj
+            assert T2.cmax == pytest.approx(ev2.makespan)
+    best = critical_tabu(cp, sol, _t.perf_counter() + 1.0, rng=rng, max_iters=300)
+    assert best.obj < sol.obj
     sch = build_schedule(cp, best, 0.0, 0.0, 0)
     assert not check(p, sch.assignments, sch.makespan)
+    return kinds
+
+
+@pytest.mark.parametrize("name,seed", [("Mk01", 0), ("Mk04", 1), ("Mk06", 2)])
+def test_disjunctive_tabu_moves_are_checked(name, seed):
+    """The flexible job-shop case of the tabu search (M&G insertion neighbourhood with reassignment
+    of critical subtasks, times on the DAG): every move keeps the orders acyclic, its DAG times
+    agree with graph.evaluate, and the result improves the start and passes the checker."""
+    from planner.engine.improve import plain_disjunctive
+    from planner.engine.model import compile_problem
+    p = read_problem(FJSP / f"{name}.fjs")
+    assert plain_disjunctive(compile_problem(p))
+    assert _tabu_moves_are_checked(p, seed, "dag_times") == {"member"}
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_station_tabu_moves_are_checked(seed):
+    """With stations and windows the same search also moves critical fetches within their station's
+    order; times on the full temporal network agree with graph.evaluate, and the result improves
+    the start and passes the checker (windows and station orders included)."""
+    p = fetchbuild_instance(5, 50, seed)
+    assert _tabu_moves_are_checked(p, seed, "network_times") == {"member", "resource"}
