@@ -317,13 +317,14 @@ def network_times(cp: Compiled, assign, seqs) -> Times | None:
 
 def _best_insertion(E, NQ, rv, qv, skip):
     """Best position for v in an order with ends E and negated tails NQ (both nondecreasing) given
-    v's own head rv and tail qv: positions in M&G's range [L_k, R_k], ranked by head + tail."""
+    v's own head rv and tail qv: positions in M&G's range [L_k, R_k], ranked by head + tail.
+    Returns (head + tail, position, head, tail), position -1 when the range is empty."""
     nL = len(E)
     # L_k (end > rv) is a suffix, R_k (tail > qv) a prefix of the order
     a = bisect_right(E, rv + EPS)
     b = bisect_left(NQ, -qv - EPS)
     lo, hi = (a, b) if a <= b else (b, a)
-    bestv, bp = INF, -1
+    best = (INF, -1, 0.0, 0.0)
     for pos in range(lo, hi + 1):
         if pos == skip:
             continue
@@ -333,15 +334,21 @@ def _best_insertion(E, NQ, rv, qv, skip):
         t = -NQ[pos] if pos < nL else qv
         if t < qv:
             t = qv
-        x = s + t
-        if x < bestv - EPS:
-            bestv, bp = x, pos
-    return bestv, bp
+        if s + t < best[0] - EPS:
+            best = (s + t, pos, s, t)
+    return best
+
+
+_JOINT = True
+_TRACE = False
+_SWAP = True
 
 
 def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
-    """Candidate moves (estimate, tiebreak, v, k, pos) for the critical subtasks: k < m moves v to
-    member k (position pos of its order), k >= m moves v within its resource's order."""
+    """Candidate moves (estimate, tiebreak, v, k, pos, rpos, w) for the critical subtasks: k < m
+    moves v to position pos of member k's order, k >= m moves v within its resource's order;
+    rpos >= 0 (joint move) also re-inserts v at that position of its resource's order; w >= 0
+    (swap) puts v in w's place on member k and w in v's place."""
     r, q, p = T.r, T.q, T.p
     dur, release, ppred, psucc, cap, res = cp.dur, cp.release, cp.ppred, cp.psucc, cp.cap, cp.res
     ends = [[r[x] + p[x] for x in L] for L in seqs]
@@ -349,15 +356,37 @@ def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
     out = []
     rnd = rng.random
 
-    def through(v, hv, tv, k, pv):
-        # best insertion of v (head hv, tail tv without order k) in order k
+    own: dict[int, tuple[float, float]] = {}
+
+    def head_tail(v):
+        # v's head and tail from outside its member order (precedence, release, resource order)
+        if v in own:
+            return own[v]
+        h = release[v]
+        for u, c in ppred[v]:
+            x = r[u] + p[u] + c
+            if x > h:
+                h = x
+        t = 0.0
+        for y, c in psucc[v]:
+            x = q[y] + c
+            if x > t:
+                t = x
+        u, w = T.rpred[v], T.rsucc[v]
+        if u >= 0 and r[u] + p[u] > h:
+            h = r[u] + p[u]
+        if w >= 0 and q[w] > t:
+            t = q[w]
+        own[v] = (h, t)
+        return h, t
+
+    def insertion(v, k, hv, tv):
+        # best insertion of v (head hv and tail tv from outside order k) in order k
         E, NQ, idx = ends[k], negq[k], -1
         if k == assign[v] or k == res[v]:
             idx = seqs[k].index(v)
             E, NQ = E[:idx] + E[idx + 1:], NQ[:idx] + NQ[idx + 1:]
-        val, pos = _best_insertion(E, NQ, hv, tv, idx)
-        if pos >= 0:
-            out.append((val + pv, rnd(), v, k, pos))
+        return _best_insertion(E, NQ, hv, tv, idx)
 
     for v in range(cp.n):
         if r[v] + q[v] < T.cmax - EPS:
@@ -377,22 +406,77 @@ def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
         hv = rv if u < 0 else max(rv, r[u] + p[u])
         tv = qv if w < 0 else max(qv, q[w])
         for a in cap[v]:
-            through(v, hv, tv, a, dur[v][a])
-        if res[v] >= 0:  # resource move: v keeps its member
-            u, w = T.mpred[v], T.msucc[v]
-            hv = rv if u < 0 else max(rv, r[u] + p[u])
-            tv = qv if w < 0 else max(qv, q[w])
-            through(v, hv, tv, res[v], p[v])
+            val, pos, _, _ = insertion(v, a, hv, tv)
+            if pos >= 0:
+                out.append((val + dur[v][a], rnd(), v, a, pos, -1, -1))
+        if _SWAP:
+            # swaps: v takes w's place on another member b and w takes v's place (load balance)
+            a = assign[v]
+            u0, x0 = T.mpred[v], T.msucc[v]
+            ea = r[u0] + p[u0] if u0 >= 0 else 0.0
+            qa = q[x0] if x0 >= 0 else 0.0
+            cmax = T.cmax + EPS
+            for b in cap[v]:
+                if b == a:
+                    continue
+                Lb, Eb, NQb = seqs[b], ends[b], negq[b]
+                pv = dur[v][b]
+                if hv + pv + tv > cmax:
+                    continue
+                # w's place j is in range when v there fits: end of Lb[j-1] and tail of Lb[j+1]
+                # within the makespan (ends rise and tails fall along the order)
+                lo = max(0, bisect_left(NQb, hv + pv - cmax) - 1)
+                hi = min(len(Lb) - 1, bisect_right(Eb, cmax - pv - tv))
+                for j in range(lo, hi + 1):
+                    w = Lb[j]
+                    pw = dur[w][a]
+                    if pw is None:
+                        continue
+                    h = Eb[j - 1] if j > 0 and Eb[j - 1] > hv else hv
+                    t = -NQb[j + 1] if j + 1 < len(Lb) and -NQb[j + 1] > tv else tv
+                    e1 = h + pv + t
+                    if e1 > cmax:
+                        continue
+                    hw, tw = head_tail(w)
+                    e2 = (hw if hw > ea else ea) + pw + (tw if tw > qa else qa)
+                    if e2 > cmax:
+                        continue
+                    out.append((e1 if e1 > e2 else e2, rnd(), v, b, j, -1, w))
+        k = res[v]
+        if k < 0:
+            continue
+        # resource move: v keeps its member
+        u, w = T.mpred[v], T.msucc[v]
+        hv = rv if u < 0 else max(rv, r[u] + p[u])
+        tv = qv if w < 0 else max(qv, q[w])
+        val, rpos, sr, tr = insertion(v, k, hv, tv)
+        if rpos >= 0:
+            out.append((val + p[v], rnd(), v, k, rpos, -1, -1))
+        if not _JOINT:
+            continue
+        # joint moves: v to another member and to the resource position its own head suggests
+        _, rpos, sr, tr = insertion(v, k, rv, qv)
+        if rpos < 0:
+            continue
+        for a in cap[v]:
+            if a != assign[v]:
+                _, pos, sm, tm = insertion(v, a, rv, qv)
+                if pos >= 0:
+                    out.append((max(sm, sr) + dur[v][a] + max(tm, tr), rnd(), v, a, pos, rpos, -1))
     out.sort()
     return out
 
 
-def _move(seqs, assign, v, k, pos, m):
+def _move(cp: Compiled, seqs, assign, v, k, pos, rpos=-1):
     """Insert v at position pos of order k: of member k (v changes member when k is another one) or,
-    k >= m, of v's resource."""
+    k >= m, of v's resource; rpos >= 0 also moves v to that position of its resource's order."""
     seqs = list(seqs)
+    if rpos >= 0:
+        L = [x for x in seqs[cp.res[v]] if x != v]
+        L.insert(rpos, v)
+        seqs[cp.res[v]] = L
     old = assign[v]
-    if k == old or k >= m:
+    if k == old or k >= cp.m:
         L = [x for x in seqs[k] if x != v]
         L.insert(pos, v)
         seqs[k] = L
@@ -403,6 +487,17 @@ def _move(seqs, assign, v, k, pos, m):
     seqs[k] = L
     assign = list(assign)
     assign[v] = k
+    return assign, seqs
+
+
+def _swap(seqs, assign, v, w):
+    """v and w exchange their members and places."""
+    a, b = assign[v], assign[w]
+    seqs = list(seqs)
+    seqs[a] = [w if x == v else x for x in seqs[a]]
+    seqs[b] = [v if x == w else x for x in seqs[b]]
+    assign = list(assign)
+    assign[v], assign[w] = b, a
     return assign, seqs
 
 
@@ -431,42 +526,55 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
         cand = _mg_moves(cp, assign, seqs, T, rng)
         chosen = None
         tried = attempts = 0
-        for est, _tb, v, k, pos in cand:
+        for est, _tb, v, k, pos, rpos, w in cand:
             if tried >= top or attempts >= 4 * top:
                 break
-            L = seqs[k] if k != assign[v] else [x for x in seqs[k] if x != v]
-            prev = L[pos - 1] if pos > 0 else -1
-            is_tabu = tabu.get((v, k, prev), -1) >= it
+            if w >= 0:
+                a = assign[v]
+                j = seqs[a].index(v)
+                is_tabu = (tabu.get((v, k, seqs[k][pos - 1] if pos > 0 else -1), -1) >= it
+                           or tabu.get((w, a, seqs[a][j - 1] if j > 0 else -1), -1) >= it)
+            else:
+                L = seqs[k] if k != assign[v] else [x for x in seqs[k] if x != v]
+                prev = L[pos - 1] if pos > 0 else -1
+                is_tabu = tabu.get((v, k, prev), -1) >= it
             if is_tabu and est >= best[0] - EPS:
                 continue
-            a2, s2 = _move(seqs, assign, v, k, pos, m)
+            a2, s2 = _swap(seqs, assign, v, w) if w >= 0 else _move(cp, seqs, assign, v, k, pos, rpos)
             if prefs and a2 is not assign and not pref_ok(cp, a2):
                 continue
             attempts += 1
             T2 = times(cp, a2, s2)
             if T2 is None:  # a cycle, or a window or deadline broken
                 continue
-            tried += 1
             if is_tabu and T2.cmax >= best[0] - EPS:
                 continue
+            tried += 1
             # lexicographic: makespan, then how many subtasks are critical (plateaus are common)
             c2, r2, q2 = T2.cmax, T2.r, T2.q
             key = (c2, sum(1 for i in range(n) if r2[i] + q2[i] >= c2 - EPS))
             if chosen is None or key < chosen[4]:
-                chosen = (T2, a2, s2, (v, k), key)
+                chosen = (T2, a2, s2, (v, k, w), key)
         if chosen is None or since > stall:
+            if _TRACE:
+                print("restart", it, chosen is None, len(cand), tried, attempts, flush=True)
             assign, seqs, T = _perturb(cp, best, times, rng, prefs)
             tabu.clear()
             since = 0
             continue
-        T2, a2, s2, (v, k), _key = chosen
-        oldk = assign[v] if k < m else k
-        oldL = seqs[oldk]
-        i0 = oldL.index(v)
-        tabu[(v, oldk, oldL[i0 - 1] if i0 > 0 else -1)] = it + rng.randint(8, 16) + len(cand) // 20
+        T2, a2, s2, (v, k, w), _key = chosen
+        # forbid putting v (and w, after a swap) back where it came from
+        tenure = it + rng.randint(8, 16) + len(cand) // 20
+        for x in (v, w) if w >= 0 else (v,):
+            oldk = assign[x] if k < m else k
+            oldL = seqs[oldk]
+            i0 = oldL.index(x)
+            tabu[(x, oldk, oldL[i0 - 1] if i0 > 0 else -1)] = tenure
         assign, seqs, T = a2, s2, T2
         if T.cmax < best[0] - EPS:
             best = (T.cmax, assign, seqs)
+            if _TRACE:
+                print("best", it, round(T.cmax), "swap" if w >= 0 else "res" if k >= m else "member", flush=True)
             since = 0
         if len(tabu) > 5000:
             tabu = {key: t for key, t in tabu.items() if t >= it}
@@ -483,7 +591,7 @@ def _perturb(cp: Compiled, best, times, rng: random.Random, prefs: bool):
         v = rng.choice(crit)
         k = rng.choice(cp.cap[v] + ([cp.res[v]] if cp.res[v] >= 0 else []))
         L = [x for x in seqs[k] if x != v]
-        a2, s2 = _move(seqs, assign, v, k, rng.randint(0, len(L)), cp.m)
+        a2, s2 = _move(cp, seqs, assign, v, k, rng.randint(0, len(L)))
         if prefs and not pref_ok(cp, a2):
             continue
         T2 = times(cp, a2, s2)

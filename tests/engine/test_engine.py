@@ -395,10 +395,11 @@ def _tabu_moves_are_checked(p, seed, times_name):
     moves = _mg_moves(cp, assign, seqs, T, rng)
     assert moves
     kinds = set()
-    for est, _tb, v, k, pos in moves[:40]:
-        a2, s2 = _move(seqs, assign, v, k, pos, cp.m)
-        kinds.add("resource" if k >= cp.m else "member")
+    for est, _tb, v, k, pos, rpos in moves[:60]:
+        a2, s2 = _move(cp, seqs, assign, v, k, pos, rpos)
+        kinds.add("resource" if k >= cp.m else "joint" if rpos >= 0 else "member")
         assert s2[k][pos] == v and (k >= cp.m or a2[v] == k)
+        assert rpos < 0 or s2[cp.res[v]][rpos] == v
         assert sorted(x for s in s2[:cp.m] for x in s) == list(range(cp.n))
         T2 = times(cp, a2, s2)
         ev2 = evaluate(cp, a2, s2)
@@ -427,7 +428,7 @@ def test_disjunctive_tabu_moves_are_checked(name, seed):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_station_tabu_moves_are_checked(seed):
     """With stations and windows the same search also moves critical fetches within their station's
-    order; times on the full temporal network agree with graph.evaluate, and the result improves
+    order, and to another member and station position at once (joint moves); times on the full temporal network agree with graph.evaluate, and the result improves
     the start and passes the checker (windows and station orders included)."""
     p = fetchbuild_instance(5, 50, seed)
-    assert _tabu_moves_are_checked(p, seed, "network_times") == {"member", "resource"}
+    assert _tabu_moves_are_checked(p, seed, "network_times") == {"member", "resource", "joint"}
