@@ -378,7 +378,7 @@ def _tabu_moves_are_checked(p, seed, times_name):
     import time as _t
     from planner.engine import improve
     from planner.engine.graph import evaluate
-    from planner.engine.improve import _mg_moves, _move, critical_tabu, make_solution
+    from planner.engine.improve import _mg_moves, _move, _swap, critical_tabu, make_solution
     from planner.engine.model import compile_problem
     from planner.engine.sequencer import sequence
     from planner.engine.tercio import build_schedule, greedy_allocations
@@ -395,11 +395,15 @@ def _tabu_moves_are_checked(p, seed, times_name):
     moves = _mg_moves(cp, assign, seqs, T, rng)
     assert moves
     kinds = set()
-    for est, _tb, v, k, pos, rpos in moves[:60]:
-        a2, s2 = _move(cp, seqs, assign, v, k, pos, rpos)
-        kinds.add("resource" if k >= cp.m else "joint" if rpos >= 0 else "member")
-        assert s2[k][pos] == v and (k >= cp.m or a2[v] == k)
-        assert rpos < 0 or s2[cp.res[v]][rpos] == v
+    for est, _tb, v, k, pos, rpos, w in moves[:80]:
+        if w >= 0:
+            a2, s2 = _swap(seqs, assign, v, w)
+            assert (a2[v], a2[w]) == (assign[w], assign[v]) and s2[k][pos] == v
+        else:
+            a2, s2 = _move(cp, seqs, assign, v, k, pos, rpos)
+            assert s2[k][pos] == v and (k >= cp.m or a2[v] == k)
+            assert rpos < 0 or s2[cp.res[v]][rpos] == v
+        kinds.add("swap" if w >= 0 else "resource" if k >= cp.m else "joint" if rpos >= 0 else "member")
         assert sorted(x for s in s2[:cp.m] for x in s) == list(range(cp.n))
         T2 = times(cp, a2, s2)
         ev2 = evaluate(cp, a2, s2)
@@ -422,7 +426,7 @@ def test_disjunctive_tabu_moves_are_checked(name, seed):
     from planner.engine.model import compile_problem
     p = read_problem(FJSP / f"{name}.fjs")
     assert plain_disjunctive(compile_problem(p))
-    assert _tabu_moves_are_checked(p, seed, "dag_times") == {"member"}
+    assert "member" in _tabu_moves_are_checked(p, seed, "dag_times") <= {"member", "swap"}
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -431,4 +435,4 @@ def test_station_tabu_moves_are_checked(seed):
     order, and to another member and station position at once (joint moves); times on the full temporal network agree with graph.evaluate, and the result improves
     the start and passes the checker (windows and station orders included)."""
     p = fetchbuild_instance(5, 50, seed)
-    assert _tabu_moves_are_checked(p, seed, "network_times") == {"member", "resource", "joint"}
+    assert {"member", "resource", "joint"} <= _tabu_moves_are_checked(p, seed, "network_times")
