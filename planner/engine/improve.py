@@ -339,46 +339,43 @@ def _best_insertion(E, NQ, rv, qv, skip):
     return best
 
 
-_JOINT = True
-_TRACE = False
-_SWAP = True
+# move kinds: INSERT v at position pos of member k's order (another member: reassignment); REORDER
+# v to position pos of its resource's order k; JOINT = INSERT to another member plus REORDER to
+# position x; SWAP v with subtask x of member k (each takes the other's member and place)
+INSERT, REORDER, JOINT, SWAP = range(4)
 
 
 def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
-    """Candidate moves (estimate, tiebreak, v, k, pos, rpos, w) for the critical subtasks: k < m
-    moves v to position pos of member k's order, k >= m moves v within its resource's order;
-    rpos >= 0 (joint move) also re-inserts v at that position of its resource's order; w >= 0
-    (swap) puts v in w's place on member k and w in v's place."""
+    """Candidate moves (estimate, tiebreak, kind, v, k, pos, x) for the critical subtasks v, sorted
+    by the estimated longest path through the moved subtasks (M&G: heads and tails of the current
+    schedule, the best insertion position of M&G's range for each subtask and order)."""
     r, q, p = T.r, T.q, T.p
-    dur, release, ppred, psucc, cap, res = cp.dur, cp.release, cp.ppred, cp.psucc, cp.cap, cp.res
+    dur, cap, res = cp.dur, cp.cap, cp.res
+    mpred, msucc = T.mpred, T.msucc
     ends = [[r[x] + p[x] for x in L] for L in seqs]
     negq = [[-q[x] for x in L] for L in seqs]
-    out = []
+    cmax = T.cmax + EPS
     rnd = rng.random
+    memo: dict[tuple[int, bool], tuple[float, float]] = {}
 
-    own: dict[int, tuple[float, float]] = {}
-
-    def head_tail(v):
-        # v's head and tail from outside its member order (precedence, release, resource order)
-        if v in own:
-            return own[v]
-        h = release[v]
-        for u, c in ppred[v]:
-            x = r[u] + p[u] + c
-            if x > h:
-                h = x
-        t = 0.0
-        for y, c in psucc[v]:
-            x = q[y] + c
-            if x > t:
-                t = x
-        u, w = T.rpred[v], T.rsucc[v]
-        if u >= 0 and r[u] + p[u] > h:
-            h = r[u] + p[u]
-        if w >= 0 and q[w] > t:
-            t = q[w]
-        own[v] = (h, t)
-        return h, t
+    def head_tail(v, with_resource=True):
+        # v's head and tail from outside its member order: release, precedence with lags and,
+        # unless v moves on it too, its resource order
+        key = (v, with_resource)
+        if key not in memo:
+            h = cp.release[v]
+            for u, c in cp.ppred[v]:
+                h = max(h, r[u] + p[u] + c)
+            t = 0.0
+            for y, c in cp.psucc[v]:
+                t = max(t, q[y] + c)
+            u, w = T.rpred[v], T.rsucc[v]
+            if with_resource and u >= 0:
+                h = max(h, r[u] + p[u])
+            if with_resource and w >= 0:
+                t = max(t, q[w])
+            memo[key] = (h, t)
+        return memo[key]
 
     def insertion(v, k, hv, tv):
         # best insertion of v (head hv and tail tv from outside order k) in order k
@@ -388,116 +385,102 @@ def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
             E, NQ = E[:idx] + E[idx + 1:], NQ[:idx] + NQ[idx + 1:]
         return _best_insertion(E, NQ, hv, tv, idx)
 
+    out = []
     for v in range(cp.n):
         if r[v] + q[v] < T.cmax - EPS:
             continue
-        rv = release[v]
-        for u, c in ppred[v]:
-            x = r[u] + p[u] + c
-            if x > rv:
-                rv = x
-        qv = 0.0
-        for y, c in psucc[v]:
-            x = q[y] + c
-            if x > qv:
-                qv = x
-        # member moves: v keeps its place on its resource
-        u, w = T.rpred[v], T.rsucc[v]
-        hv = rv if u < 0 else max(rv, r[u] + p[u])
-        tv = qv if w < 0 else max(qv, q[w])
-        for a in cap[v]:
-            val, pos, _, _ = insertion(v, a, hv, tv)
+        a = assign[v]
+        hv, tv = head_tail(v)
+        for b in cap[v]:
+            val, pos, _, _ = insertion(v, b, hv, tv)
             if pos >= 0:
-                out.append((val + dur[v][a], rnd(), v, a, pos, -1, -1))
-        if _SWAP:
-            # swaps: v takes w's place on another member b and w takes v's place (load balance)
-            a = assign[v]
-            u0, x0 = T.mpred[v], T.msucc[v]
-            ea = r[u0] + p[u0] if u0 >= 0 else 0.0
-            qa = q[x0] if x0 >= 0 else 0.0
-            cmax = T.cmax + EPS
-            for b in cap[v]:
-                if b == a:
-                    continue
-                Lb, Eb, NQb = seqs[b], ends[b], negq[b]
-                pv = dur[v][b]
-                if hv + pv + tv > cmax:
-                    continue
-                # w's place j is in range when v there fits: end of Lb[j-1] and tail of Lb[j+1]
-                # within the makespan (ends rise and tails fall along the order)
-                lo = max(0, bisect_left(NQb, hv + pv - cmax) - 1)
-                hi = min(len(Lb) - 1, bisect_right(Eb, cmax - pv - tv))
-                for j in range(lo, hi + 1):
-                    w = Lb[j]
-                    pw = dur[w][a]
-                    if pw is None:
-                        continue
-                    h = Eb[j - 1] if j > 0 and Eb[j - 1] > hv else hv
-                    t = -NQb[j + 1] if j + 1 < len(Lb) and -NQb[j + 1] > tv else tv
-                    e1 = h + pv + t
-                    if e1 > cmax:
-                        continue
-                    hw, tw = head_tail(w)
-                    e2 = (hw if hw > ea else ea) + pw + (tw if tw > qa else qa)
-                    if e2 > cmax:
-                        continue
-                    out.append((e1 if e1 > e2 else e2, rnd(), v, b, j, -1, w))
+                out.append((val + dur[v][b], rnd(), INSERT, v, b, pos, -1))
+            if b != a and hv + dur[v][b] + tv <= cmax:
+                for move in _swaps(v, a, b, hv, tv, seqs, dur, ends, negq, mpred, msucc, r, p, q, cmax,
+                                   head_tail):
+                    out.append((move[0], rnd()) + move[1:])
         k = res[v]
         if k < 0:
             continue
         # resource move: v keeps its member
-        u, w = T.mpred[v], T.msucc[v]
-        hv = rv if u < 0 else max(rv, r[u] + p[u])
-        tv = qv if w < 0 else max(qv, q[w])
-        val, rpos, sr, tr = insertion(v, k, hv, tv)
+        h, t = head_tail(v, with_resource=False)
+        u, w = mpred[v], msucc[v]
+        hk = h if u < 0 else max(h, r[u] + p[u])
+        tk = t if w < 0 else max(t, q[w])
+        val, rpos, _, _ = insertion(v, k, hk, tk)
         if rpos >= 0:
-            out.append((val + p[v], rnd(), v, k, rpos, -1, -1))
-        if not _JOINT:
-            continue
+            out.append((val + p[v], rnd(), REORDER, v, k, rpos, -1))
         # joint moves: v to another member and to the resource position its own head suggests
-        _, rpos, sr, tr = insertion(v, k, rv, qv)
+        _, rpos, sr, tr = insertion(v, k, h, t)
         if rpos < 0:
             continue
-        for a in cap[v]:
-            if a != assign[v]:
-                _, pos, sm, tm = insertion(v, a, rv, qv)
+        for b in cap[v]:
+            if b != a:
+                _, pos, sm, tm = insertion(v, b, h, t)
                 if pos >= 0:
-                    out.append((max(sm, sr) + dur[v][a] + max(tm, tr), rnd(), v, a, pos, rpos, -1))
+                    out.append((max(sm, sr) + dur[v][b] + max(tm, tr), rnd(), JOINT, v, b, pos, rpos))
     out.sort()
     return out
 
 
-def _move(cp: Compiled, seqs, assign, v, k, pos, rpos=-1):
-    """Insert v at position pos of order k: of member k (v changes member when k is another one) or,
-    k >= m, of v's resource; rpos >= 0 also moves v to that position of its resource's order."""
+def _swaps(v, a, b, hv, tv, seqs, dur, ends, negq, mpred, msucc, r, p, q, cmax, head_tail):
+    """Swaps of v (member a) with a subtask w of member b whose estimate is within the makespan:
+    v takes w's place on b, w takes v's place on a. Yields (estimate, SWAP, v, b, place, w)."""
+    u0, x0 = mpred[v], msucc[v]
+    ea = r[u0] + p[u0] if u0 >= 0 else 0.0
+    qa = q[x0] if x0 >= 0 else 0.0
+    Lb, Eb, NQb = seqs[b], ends[b], negq[b]
+    pv = dur[v][b]
+    # w's place j is in range when v fits there: the end of Lb[j-1] and the tail of Lb[j+1]
+    # within the makespan (ends rise and tails fall along an order)
+    lo = max(0, bisect_left(NQb, hv + pv - cmax) - 1)
+    hi = min(len(Lb) - 1, bisect_right(Eb, cmax - pv - tv))
+    for j in range(lo, hi + 1):
+        w = Lb[j]
+        pw = dur[w][a]
+        if pw is None:
+            continue
+        h = Eb[j - 1] if j > 0 and Eb[j - 1] > hv else hv
+        t = -NQb[j + 1] if j + 1 < len(Lb) and -NQb[j + 1] > tv else tv
+        e1 = h + pv + t
+        if e1 > cmax:
+            continue
+        hw, tw = head_tail(w)
+        e2 = (hw if hw > ea else ea) + pw + (tw if tw > qa else qa)
+        if e2 <= cmax:
+            yield (e1 if e1 > e2 else e2, SWAP, v, b, j, w)
+
+
+def _reinsert(L, v, pos):
+    L = [x for x in L if x != v]
+    L.insert(pos, v)
+    return L
+
+
+def apply_mg_move(cp: Compiled, seqs, assign, kind, v, k, pos, x):
+    """The (assign, seqs) after a move of _mg_moves; the inputs are not changed."""
     seqs = list(seqs)
-    if rpos >= 0:
-        L = [x for x in seqs[cp.res[v]] if x != v]
-        L.insert(rpos, v)
-        seqs[cp.res[v]] = L
-    old = assign[v]
-    if k == old or k >= cp.m:
-        L = [x for x in seqs[k] if x != v]
-        L.insert(pos, v)
-        seqs[k] = L
+    a = assign[v]
+    if kind == REORDER:
+        seqs[k] = _reinsert(seqs[k], v, pos)
         return assign, seqs
-    seqs[old] = [x for x in seqs[old] if x != v]
+    if kind == SWAP:
+        seqs[a] = [x if y == v else y for y in seqs[a]]
+        seqs[k] = [v if y == x else y for y in seqs[k]]
+        assign = list(assign)
+        assign[v], assign[x] = k, a
+        return assign, seqs
+    if kind == JOINT:
+        seqs[cp.res[v]] = _reinsert(seqs[cp.res[v]], v, pos=x)
+    if k == a:
+        seqs[k] = _reinsert(seqs[k], v, pos)
+        return assign, seqs
+    seqs[a] = [y for y in seqs[a] if y != v]
     L = list(seqs[k])
     L.insert(pos, v)
     seqs[k] = L
     assign = list(assign)
     assign[v] = k
-    return assign, seqs
-
-
-def _swap(seqs, assign, v, w):
-    """v and w exchange their members and places."""
-    a, b = assign[v], assign[w]
-    seqs = list(seqs)
-    seqs[a] = [w if x == v else x for x in seqs[a]]
-    seqs[b] = [v if x == w else x for x in seqs[b]]
-    assign = list(assign)
-    assign[v], assign[w] = b, a
     return assign, seqs
 
 
@@ -526,21 +509,13 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
         cand = _mg_moves(cp, assign, seqs, T, rng)
         chosen = None
         tried = attempts = 0
-        for est, _tb, v, k, pos, rpos, w in cand:
+        for est, _tb, kind, v, k, pos, x in cand:
             if tried >= top or attempts >= 4 * top:
                 break
-            if w >= 0:
-                a = assign[v]
-                j = seqs[a].index(v)
-                is_tabu = (tabu.get((v, k, seqs[k][pos - 1] if pos > 0 else -1), -1) >= it
-                           or tabu.get((w, a, seqs[a][j - 1] if j > 0 else -1), -1) >= it)
-            else:
-                L = seqs[k] if k != assign[v] else [x for x in seqs[k] if x != v]
-                prev = L[pos - 1] if pos > 0 else -1
-                is_tabu = tabu.get((v, k, prev), -1) >= it
+            is_tabu = any(tabu.get(key, -1) >= it for key in _arrivals(seqs, assign, kind, v, k, pos, x))
             if is_tabu and est >= best[0] - EPS:
                 continue
-            a2, s2 = _swap(seqs, assign, v, w) if w >= 0 else _move(cp, seqs, assign, v, k, pos, rpos)
+            a2, s2 = apply_mg_move(cp, seqs, assign, kind, v, k, pos, x)
             if prefs and a2 is not assign and not pref_ok(cp, a2):
                 continue
             attempts += 1
@@ -553,33 +528,41 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
             # lexicographic: makespan, then how many subtasks are critical (plateaus are common)
             c2, r2, q2 = T2.cmax, T2.r, T2.q
             key = (c2, sum(1 for i in range(n) if r2[i] + q2[i] >= c2 - EPS))
-            if chosen is None or key < chosen[4]:
-                chosen = (T2, a2, s2, (v, k, w), key)
+            if chosen is None or key < chosen[3]:
+                chosen = (T2, a2, s2, key, kind, v, k, x)
         if chosen is None or since > stall:
-            if _TRACE:
-                print("restart", it, chosen is None, len(cand), tried, attempts, flush=True)
             assign, seqs, T = _perturb(cp, best, times, rng, prefs)
             tabu.clear()
             since = 0
             continue
-        T2, a2, s2, (v, k, w), _key = chosen
-        # forbid putting v (and w, after a swap) back where it came from
+        T2, a2, s2, _key, kind, v, k, x = chosen
+        # forbid putting the moved subtasks back where they came from
         tenure = it + rng.randint(8, 16) + len(cand) // 20
-        for x in (v, w) if w >= 0 else (v,):
-            oldk = assign[x] if k < m else k
-            oldL = seqs[oldk]
-            i0 = oldL.index(x)
-            tabu[(x, oldk, oldL[i0 - 1] if i0 > 0 else -1)] = tenure
+        for y in (v, x) if kind == SWAP else (v,):
+            oldk = k if kind == REORDER else assign[y]
+            L = seqs[oldk]
+            i0 = L.index(y)
+            tabu[(y, oldk, L[i0 - 1] if i0 > 0 else -1)] = tenure
         assign, seqs, T = a2, s2, T2
         if T.cmax < best[0] - EPS:
             best = (T.cmax, assign, seqs)
-            if _TRACE:
-                print("best", it, round(T.cmax), "swap" if w >= 0 else "res" if k >= m else "member", flush=True)
             since = 0
         if len(tabu) > 5000:
             tabu = {key: t for key, t in tabu.items() if t >= it}
     out = make_solution(cp, best[1], best[2])
     return out if out is not None and out.obj <= sol.obj + EPS else sol
+
+
+def _arrivals(seqs, assign, kind, v, k, pos, x):
+    """Tabu keys (subtask, order, predecessor) of the places a move puts subtasks in."""
+    if kind == SWAP:
+        a = assign[v]
+        j = seqs[a].index(v)
+        return ((v, k, seqs[k][pos - 1] if pos > 0 else -1), (x, a, seqs[a][j - 1] if j > 0 else -1))
+    L = seqs[k]
+    if k == assign[v] or kind == REORDER:
+        L = [y for y in L if y != v]
+    return ((v, k, L[pos - 1] if pos > 0 else -1),)
 
 
 def _perturb(cp: Compiled, best, times, rng: random.Random, prefs: bool):
@@ -591,7 +574,8 @@ def _perturb(cp: Compiled, best, times, rng: random.Random, prefs: bool):
         v = rng.choice(crit)
         k = rng.choice(cp.cap[v] + ([cp.res[v]] if cp.res[v] >= 0 else []))
         L = [x for x in seqs[k] if x != v]
-        a2, s2 = _move(cp, seqs, assign, v, k, rng.randint(0, len(L)))
+        kind = REORDER if k >= cp.m else INSERT
+        a2, s2 = apply_mg_move(cp, seqs, assign, kind, v, k, rng.randint(0, len(L)), -1)
         if prefs and not pref_ok(cp, a2):
             continue
         T2 = times(cp, a2, s2)

@@ -4,6 +4,7 @@ improvement (tabu search + ruin-and-recreate kicks) for the remaining time. Retu
 schedule with its lower bound; status "optimal" when the two meet."""
 from __future__ import annotations
 
+import gc
 import math
 import random
 import time
@@ -81,8 +82,23 @@ def greedy_allocations(cp: Compiled, rng: random.Random, count: int):
 
 def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int = 25, seed: int = 0,
           improve: bool = True, alloc_share: float | None = None) -> Schedule:
+    # the search makes many short-lived lists and no reference cycles: a collector pause would only
+    # overrun the time limit
+    collecting = gc.isenabled()
+    gc.disable()
     t0 = time.perf_counter()
-    deadline = t0 + 0.98 * time_limit  # the last move and the schedule's build finish within the limit
+    try:
+        schedule = _solve(problem, time_limit, iterations, seed, improve, alloc_share)
+        schedule.solve_seconds = time.perf_counter() - t0  # all of it, the schedule's build included
+        return schedule
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _solve(problem, time_limit, iterations, seed, improve, alloc_share) -> Schedule:
+    t0 = time.perf_counter()
+    deadline = t0 + 0.97 * time_limit  # the last move and the schedule's build finish within the limit
     cp = problem if isinstance(problem, Compiled) else compile_problem(problem)
     rng = random.Random(seed)
     plain = cp.problem.preferences is None or (cp.problem.preferences.alpha is None and

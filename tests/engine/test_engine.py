@@ -378,7 +378,8 @@ def _tabu_moves_are_checked(p, seed, times_name):
     import time as _t
     from planner.engine import improve
     from planner.engine.graph import evaluate
-    from planner.engine.improve import _mg_moves, _move, _swap, critical_tabu, make_solution
+    from planner.engine.improve import (INSERT, JOINT, REORDER, SWAP, _mg_moves, apply_mg_move,
+                                        critical_tabu, make_solution)
     from planner.engine.model import compile_problem
     from planner.engine.sequencer import sequence
     from planner.engine.tercio import build_schedule, greedy_allocations
@@ -392,19 +393,20 @@ def _tabu_moves_are_checked(p, seed, times_name):
     sol = make_solution(cp, assign, seqs)
     T = times(cp, assign, seqs)
     assert T.cmax == pytest.approx(sol.obj)
-    moves = _mg_moves(cp, assign, seqs, T, rng)
+    moves = _mg_moves(cp, assign, seqs, T, rng)[:80]
     assert moves
     kinds = set()
-    for est, _tb, v, k, pos, rpos, w in moves[:80]:
-        if w >= 0:
-            a2, s2 = _swap(seqs, assign, v, w)
-            assert (a2[v], a2[w]) == (assign[w], assign[v]) and s2[k][pos] == v
-        else:
-            a2, s2 = _move(cp, seqs, assign, v, k, pos, rpos)
-            assert s2[k][pos] == v and (k >= cp.m or a2[v] == k)
-            assert rpos < 0 or s2[cp.res[v]][rpos] == v
-        kinds.add("swap" if w >= 0 else "resource" if k >= cp.m else "joint" if rpos >= 0 else "member")
-        assert sorted(x for s in s2[:cp.m] for x in s) == list(range(cp.n))
+    names = {INSERT: "member", REORDER: "resource", JOINT: "joint", SWAP: "swap"}
+    for est, _tb, kind, v, k, pos, x in moves:
+        a2, s2 = apply_mg_move(cp, seqs, assign, kind, v, k, pos, x)
+        kinds.add(names[kind])
+        assert s2[k][pos] == v
+        if kind == SWAP:
+            assert (a2[v], a2[x]) == (assign[x], assign[v])
+        elif kind != REORDER:
+            assert a2[v] == k
+        assert kind != JOINT or s2[cp.res[v]][x] == v
+        assert sorted(y for s in s2[:cp.m] for y in s) == list(range(cp.n))
         T2 = times(cp, a2, s2)
         ev2 = evaluate(cp, a2, s2)
         assert (T2 is None) == (not ev2.ok)
