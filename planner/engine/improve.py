@@ -15,7 +15,7 @@ import random
 import time
 from bisect import bisect_left, bisect_right
 
-from .graph import EPS, evaluate, longest_tails, objective, pref_ok, tails
+from .graph import EPS, evaluate, longest_tails, machine_links, objective, pref_ok, tails
 from .model import INF, Compiled
 
 
@@ -306,13 +306,68 @@ def dag_times(cp: Compiled, assign, seqs, want_tails: bool = True) -> Times | No
 
 
 def network_times(cp: Compiled, assign, seqs) -> Times | None:
-    """Times on the full temporal network (graph.evaluate: windows, deadlines, resource orders), or
-    None when the orders are infeasible."""
-    ev = evaluate(cp, assign, seqs)
-    if not ev.ok:
+    """Times on the full temporal network (member and resource orders, windows, deadlines), or
+    None when the orders are infeasible: one pass over the DAG, then label correcting from the
+    subtasks that broken windows push later."""
+    n = cp.n
+    dur = cp.dur
+    p = [dur[i][assign[i]] for i in range(n)]
+    mpred, msucc, rpred, rsucc = machine_links(cp, seqs)
+    ppred, psucc = cp.ppred, cp.psucc
+    indeg = [len(ppred[i]) + (mpred[i] >= 0) + (rpred[i] >= 0) for i in range(n)]
+    order = [i for i in range(n) if indeg[i] == 0]
+    r = list(cp.release)
+    k = 0
+    while k < len(order):
+        u = order[k]
+        k += 1
+        fu = r[u] + p[u]
+        for v, c in psucc[u]:
+            if fu + c > r[v]:
+                r[v] = fu + c
+            indeg[v] -= 1
+            if indeg[v] == 0:
+                order.append(v)
+        for v in (msucc[u], rsucc[u]):
+            if v >= 0:
+                if fu > r[v]:
+                    r[v] = fu
+                indeg[v] -= 1
+                if indeg[v] == 0:
+                    order.append(v)
+    if len(order) < n:
         return None
-    q = longest_tails(ev.order, ev.dur, cp.psucc, (ev.msucc, ev.rsucc))
-    return Times(ev.makespan, ev.start, q, ev.dur, ev.mpred, ev.msucc, ev.rpred, ev.rsucc)
+    if cp.has_windows and not _push_windows(cp, r, p, msucc, rsucc):
+        return None
+    if cp.has_deadlines and any(r[i] + p[i] > cp.deadline[i] + EPS for i in range(n)):
+        return None
+    cmax = max((r[i] + p[i] for i in range(n)), default=0.0)
+    q = longest_tails(order, p, psucc, (msucc, rsucc))
+    return Times(cmax, r, q, p, mpred, msucc, rpred, rsucc)
+
+
+def _push_windows(cp: Compiled, r, p, msucc, rsucc) -> bool:
+    """Raise the heads r (the DAG's, in place) until every window holds: a window f_j - s_i <= D
+    is the edge s_i >= f_j - D; False when the edges close a positive cycle."""
+    stack = []
+    for i, j, D in cp.win:
+        if r[j] + p[j] - D > r[i] + EPS:
+            r[i] = r[j] + p[j] - D
+            stack.append(i)
+    limit = 2 * cp.horizon
+    budget = cp.n * cp.n + len(stack)  # label correcting settles within n rounds without a cycle
+    psucc, wout = cp.psucc, cp.wout
+    while stack:
+        x = stack.pop()
+        fx = r[x] + p[x]
+        for y, c in psucc[x] + wout[x] + [(msucc[x], 0.0), (rsucc[x], 0.0)]:
+            if y >= 0 and fx + c > r[y] + EPS:
+                r[y] = fx + c
+                budget -= 1
+                if r[y] > limit or budget < 0:
+                    return False
+                stack.append(y)
+    return True
 
 
 def _best_insertion(E, NQ, rv, qv, skip):
@@ -377,13 +432,18 @@ def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
             memo[key] = (h, t)
         return memo[key]
 
+    found: dict = {}
+
     def insertion(v, k, hv, tv):
         # best insertion of v (head hv and tail tv from outside order k) in order k
-        E, NQ, idx = ends[k], negq[k], -1
-        if k == assign[v] or k == res[v]:
-            idx = seqs[k].index(v)
-            E, NQ = E[:idx] + E[idx + 1:], NQ[:idx] + NQ[idx + 1:]
-        return _best_insertion(E, NQ, hv, tv, idx)
+        key = (v, k, hv, tv)
+        if key not in found:
+            E, NQ, idx = ends[k], negq[k], -1
+            if k == assign[v] or k == res[v]:
+                idx = seqs[k].index(v)
+                E, NQ = E[:idx] + E[idx + 1:], NQ[:idx] + NQ[idx + 1:]
+            found[key] = _best_insertion(E, NQ, hv, tv, idx)
+        return found[key]
 
     out = []
     for v in range(cp.n):
@@ -392,6 +452,8 @@ def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
         a = assign[v]
         hv, tv = head_tail(v)
         for b in cap[v]:
+            if hv + dur[v][b] + tv > cmax:
+                continue  # v alone on b would already pass the makespan
             val, pos, _, _ = insertion(v, b, hv, tv)
             if pos >= 0:
                 out.append((val + dur[v][b], rnd(), INSERT, v, b, pos, -1))
@@ -415,7 +477,7 @@ def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
         if rpos < 0:
             continue
         for b in cap[v]:
-            if b != a:
+            if b != a and max(h, sr) + dur[v][b] + max(t, tr) <= cmax:
                 _, pos, sm, tm = insertion(v, b, h, t)
                 if pos >= 0:
                     out.append((max(sm, sr) + dur[v][b] + max(tm, tr), rnd(), JOINT, v, b, pos, rpos))

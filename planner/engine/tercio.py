@@ -13,7 +13,7 @@ import msgspec
 
 from .allocation import AllocationMILP, static_heads_tails
 from .graph import objective, pref_ok
-from .improve import Solution, critical_tabu, make_solution, plain_disjunctive, tabu_search
+from .improve import Solution, critical_tabu, make_solution, tabu_search
 from .model import Compiled, Problem, ProblemError, compile_problem
 from .sequencer import sequence
 from .exact import allocation_branch_and_bound, branch_and_bound, small_enough
@@ -117,9 +117,8 @@ def _solve(problem, time_limit, iterations, seed, improve, alloc_share) -> Sched
                     return build_schedule(cp, sol, max(lb, sol.obj), time.perf_counter() - t0, 0, plain)
                 best = sol
     if alloc_share is None:
-        # the pure disjunctive case (flexible job-shop) gains more from the tabu search than from
-        # further next-best allocations
-        alloc_share = 0.1 if plain_disjunctive(cp) else 0.35
+        # the makespan case gains more from the tabu search than from further next-best allocations
+        alloc_share = 0.1 if plain else 0.35
     milp = AllocationMILP(cp)
     it = 0
     t1 = time.perf_counter()
