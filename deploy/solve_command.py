@@ -18,7 +18,10 @@ import click
 @click.option("--iterations", type=int, default=25, show_default=True,
               help="Tercio iterations over next-best allocations before improvement.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed of the improvement phase.")
-def solve(problem: Path, time_limit: float, out: Path | None, gantt: Path | None, iterations: int, seed: int) -> None:
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Processes for the improvement phase (a portfolio of tabu searches; makespan problems).")
+def solve(problem: Path, time_limit: float, out: Path | None, gantt: Path | None, iterations: int, seed: int,
+          workers: int) -> None:
     """Schedule PROBLEM (a JSON problem file, or a Brandimarte .fjs flexible job-shop file).
 
     \b
@@ -48,7 +51,7 @@ def solve(problem: Path, time_limit: float, out: Path | None, gantt: Path | None
 
     try:
         prob = read_problem(problem)
-        sched = run_solve(prob, time_limit=time_limit, iterations=iterations, seed=seed)
+        sched = run_solve(prob, time_limit=time_limit, iterations=iterations, seed=seed, workers=workers)
     except ProblemError as exc:
         raise click.ClickException(f"{problem}: {exc}") from None
     doc = json.loads(msgspec.json.encode(sched))

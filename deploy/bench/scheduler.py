@@ -25,6 +25,10 @@ ROOT = Path(__file__).resolve().parents[2]
 FJSP = Path(os.environ.get("MIXTEAM_FJSP_DIR", ROOT / "deploy" / "problems" / "fjsp"))
 FETCHBUILD = ROOT / "deploy" / "problems" / "fetchbuild.json"
 
+# processes for our improvement phase (a tabu portfolio), as many as CP-SAT's workers; the random
+# cases also report one process
+WORKERS = 2
+
 TARGETS = {
     "fetchbuild": "proven optimal in < 0.05 s",
     "5x50": "within 2% of CP-SAT (60 s) in <= 1 s",
@@ -85,8 +89,8 @@ def _cpsat(problem, time_limit: float = 10.0, workers: int = 2) -> dict:
     return {"makespan": None, "bound": None, "status": sol.StatusName(st), "seconds": round(secs, 3)}
 
 
-def _ours(problem, time_limit: float) -> dict:
-    s = solve(problem, time_limit=time_limit)
+def _ours(problem, time_limit: float, workers: int = WORKERS) -> dict:
+    s = solve(problem, time_limit=time_limit, workers=workers)
     errs = check(problem, s.assignments, s.makespan) if s.makespan is not None else ["no schedule"]
     return {"makespan": s.makespan, "lower_bound": s.lower_bound, "seconds": round(s.solve_seconds, 3),
             "status": s.status, "checker_violations": len(errs)}
@@ -115,7 +119,7 @@ def run(progress: Callable[[str], None] | None = None, quick: bool = False,
             time_limit = min(time_limit, cpsat_cap)
         return _cpsat(problem, time_limit, workers)
 
-    out: dict = {"targets": TARGETS, "cpsat_workers": 2, "ours_threads": "1 (Python) + HiGHS default",
+    out: dict = {"targets": TARGETS, "cpsat_workers": 2, "ours_workers": WORKERS,
                  "quick": quick, "sections": sorted(want), "cpsat_cap": cpsat_cap}
     # 1. fetch/build of the papers ------------------------------------------------------------
     if "fetchbuild" in want:
@@ -155,10 +159,13 @@ def _random_cases(out, say, cpsat_solve, quick, want):
         for seed in (seeds if key != "10x500" or quick else [0, 1]):
             prob = fetchbuild_instance(mm, nn, seed)
             ours = _ours(prob, tl)
+            one = _ours(prob, tl, workers=1) if key != "10x500" else None
             ref = cpsat_solve(prob, tc)
-            rows.append({"seed": seed, "ours": ours, "cpsat": ref, "ratio": _ratio(ours["makespan"], ref["makespan"])})
-            say(f"{key} seed {seed}: ours {ours['makespan']} in {ours['seconds']}s, cpsat({tc:g}s) {ref['makespan']} "
-                f"-> ratio {rows[-1]['ratio']}")
+            rows.append({"seed": seed, "ours": ours, "cpsat": ref, "ratio": _ratio(ours["makespan"], ref["makespan"]),
+                         "ours_1_worker": one,
+                         "ratio_1_worker": _ratio(one["makespan"], ref["makespan"]) if one else None})
+            say(f"{key} seed {seed}: ours {ours['makespan']} in {ours['seconds']}s ({WORKERS} workers; 1 worker: "
+                f"{one['makespan'] if one else '-'}), cpsat({tc:g}s) {ref['makespan']} -> ratio {rows[-1]['ratio']}")
         ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
         worst = max(ratios) if ratios else None
         feas = all(r["ours"]["makespan"] is not None and r["ours"]["checker_violations"] == 0 for r in rows)
@@ -166,8 +173,10 @@ def _random_cases(out, say, cpsat_solve, quick, want):
         if key == "10x500":
             met = feas and tmax <= 10.5 and all(r["cpsat"]["makespan"] is None or r["ratio"] <= 1.0 for r in rows)
         else:
-            met = feas and tmax <= 1.05 and worst is not None and worst <= 1.02
+            met = feas and tmax <= 1.0 and worst is not None and worst <= 1.02
+        ones = [r["ratio_1_worker"] for r in rows if r["ratio_1_worker"] is not None]
         out[key] = {"instances": rows, "cpsat_seconds": tc, "ours_seconds": tl, "worst_ratio": worst,
+                    "worst_ratio_1_worker": max(ones) if ones else None,
                     "mean_ratio": round(statistics.mean(ratios), 4) if ratios else None, "ours_max_seconds": tmax,
                     "all_feasible_and_checked": feas, "target": TARGETS[key], "met": met}
 

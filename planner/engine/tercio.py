@@ -13,7 +13,8 @@ import msgspec
 
 from .allocation import AllocationMILP, static_heads_tails
 from .graph import objective, pref_ok
-from .improve import Solution, critical_tabu, make_solution, tabu_search
+from .improve import Solution, make_solution, tabu_search
+from .portfolio import portfolio_tabu
 from .model import Compiled, Problem, ProblemError, compile_problem
 from .sequencer import sequence
 from .exact import allocation_branch_and_bound, branch_and_bound, small_enough
@@ -81,14 +82,16 @@ def greedy_allocations(cp: Compiled, rng: random.Random, count: int):
 
 
 def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int = 25, seed: int = 0,
-          improve: bool = True, alloc_share: float | None = None) -> Schedule:
+          improve: bool = True, alloc_share: float | None = None, workers: int = 1) -> Schedule:
+    """Schedule `problem` within `time_limit` seconds. `workers` > 1 runs the makespan case's tabu
+    search as a portfolio of that many processes (portfolio.py)."""
     # the search makes many short-lived lists and no reference cycles: a collector pause would only
     # overrun the time limit
     collecting = gc.isenabled()
     gc.disable()
     t0 = time.perf_counter()
     try:
-        schedule = _solve(problem, time_limit, iterations, seed, improve, alloc_share)
+        schedule = _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers)
         schedule.solve_seconds = time.perf_counter() - t0  # all of it, the schedule's build included
         return schedule
     finally:
@@ -96,7 +99,7 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
             gc.enable()
 
 
-def _solve(problem, time_limit, iterations, seed, improve, alloc_share) -> Schedule:
+def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers) -> Schedule:
     t0 = time.perf_counter()
     deadline = t0 + 0.97 * time_limit  # the last move and the schedule's build finish within the limit
     cp = problem if isinstance(problem, Compiled) else compile_problem(problem)
@@ -180,7 +183,7 @@ def _solve(problem, time_limit, iterations, seed, improve, alloc_share) -> Sched
             lb = max(lb, best.obj)
     if improve and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
         if plain:
-            best = critical_tabu(cp, best, deadline, lower_bound=lb, rng=rng)
+            best = portfolio_tabu(cp, best, deadline, lb, rng, workers)
         else:  # an objective term (eqs. 15, 18-19): moves off the critical path count too
             best = tabu_search(cp, best, deadline, lower_bound=-math.inf, rng=rng)
     return build_schedule(cp, best, lb, time.perf_counter() - t0, it, plain)

@@ -438,3 +438,40 @@ def test_station_tabu_moves_are_checked(seed):
     the start and passes the checker (windows and station orders included)."""
     p = fetchbuild_instance(5, 50, seed)
     assert {"member", "resource", "joint"} <= _tabu_moves_are_checked(p, seed, "network_times")
+
+
+def test_the_portfolio_takes_a_better_schedule_from_another_process(monkeypatch):
+    """With two workers, a better schedule found by the forked worker wins over this process's own
+    result (here made to return its start unchanged), is re-checked, and no process is left."""
+    import multiprocessing as mp
+    import os
+    import time as _t
+    from planner.engine import portfolio
+    from planner.engine.improve import critical_tabu, make_solution
+    from planner.engine.model import compile_problem
+    from planner.engine.sequencer import sequence
+    from planner.engine.tercio import build_schedule, greedy_allocations
+    if "fork" not in mp.get_all_start_methods():
+        pytest.skip("no fork on this platform: one worker only")
+    p = fetchbuild_instance(5, 50, 1)
+    cp = compile_problem(p)
+    assign = next(a for a in greedy_allocations(cp, random.Random(0), 20) if sequence(cp, a)[0] is not None)
+    start = make_solution(cp, assign, sequence(cp, assign)[1])
+    here = os.getpid()
+    monkeypatch.setattr(portfolio, "critical_tabu",
+                        lambda cp, sol, deadline, lower_bound, rng: sol if os.getpid() == here
+                        else critical_tabu(cp, sol, deadline, lower_bound=lower_bound, rng=rng))
+    best = portfolio.portfolio_tabu(cp, start, _t.perf_counter() + 0.4, 0.0, random.Random(0), workers=2)
+    assert best.obj < start.obj
+    sch = build_schedule(cp, best, 0.0, 0.0, 0)
+    assert not check(p, sch.assignments, sch.makespan)
+    assert mp.active_children() == []
+
+
+def test_solve_with_two_workers_returns_a_checked_schedule_and_leaves_no_process():
+    import multiprocessing as mp
+    p = fetchbuild_instance(5, 50, 2)
+    s = solve(p, time_limit=0.5, workers=2)
+    assert s.status in ("feasible", "optimal") and not check(p, s.assignments, s.makespan)
+    assert s.makespan >= s.lower_bound
+    assert mp.active_children() == []
