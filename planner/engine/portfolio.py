@@ -1,4 +1,4 @@
-"""A parallel portfolio of the tabu search (improve.critical_tabu): `workers` copies run from the
+"""A parallel portfolio of the tabu search (critical_tabu.py): `workers` copies run from the
 same schedule with different random seeds, each in its own process (forked, so nothing is sent
 but the result), and the best schedule wins. CP-SAT's workers are a portfolio of the same kind;
 the benchmark gives both the same number of cores."""
@@ -9,7 +9,8 @@ import random
 import time
 
 from .graph import EPS
-from .improve import Solution, critical_tabu, make_solution
+from .critical_tabu import critical_tabu
+from .improve import Solution, make_solution
 from .model import Compiled
 
 
@@ -24,7 +25,7 @@ def portfolio_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: fl
     for _ in range(workers - 1):
         recv, send = ctx.Pipe(duplex=False)
         # the others stop a little earlier, so that their result waits in the pipe at the deadline
-        proc = ctx.Process(target=_worker, args=(cp, sol, deadline - 0.01, lower_bound, rng.getrandbits(32),
+        proc = ctx.Process(target=_worker, args=(cp, sol, deadline - 0.02, lower_bound, rng.getrandbits(32),
                                                  send), daemon=True)
         proc.start()
         send.close()
@@ -32,7 +33,8 @@ def portfolio_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: fl
     best = critical_tabu(cp, sol, deadline, lower_bound=lower_bound, rng=rng)
     for proc, recv in others:
         try:
-            if recv.poll(max(0.0, deadline - time.perf_counter()) + 0.05):
+            # a result not there by the deadline is dropped: the time limit holds
+            if recv.poll(max(0.0, deadline - time.perf_counter()) + 0.005):
                 obj, assign, seqs = recv.recv()
                 if obj < best.obj - EPS:
                     found = make_solution(cp, assign, seqs)  # checked here, not trusted
@@ -42,10 +44,10 @@ def portfolio_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: fl
             pass  # a worker that died leaves the others' result
         finally:
             recv.close()
-            proc.join(0.05)
+            proc.join(0.005)
             if proc.is_alive():
                 proc.terminate()
-                proc.join()
+                proc.join(1.0)
     return best
 
 

@@ -376,15 +376,15 @@ def test_allocation_search_matches_joint_search_without_integral_data(seed):
 
 def _tabu_moves_are_checked(p, seed, times_name):
     import time as _t
-    from planner.engine import improve
+    from planner.engine import critical_tabu as module
     from planner.engine.graph import evaluate
-    from planner.engine.improve import (INSERT, JOINT, REORDER, SWAP, _mg_moves, apply_mg_move,
-                                        critical_tabu, make_solution)
+    from planner.engine.critical_tabu import INSERT, JOINT, REORDER, SWAP, _mg_moves, apply_mg_move, critical_tabu
+    from planner.engine.improve import make_solution
     from planner.engine.model import compile_problem
     from planner.engine.sequencer import sequence
     from planner.engine.tercio import build_schedule, greedy_allocations
     cp = compile_problem(p)
-    times = getattr(improve, times_name)
+    times = getattr(module, times_name)
     rng = random.Random(seed)
     for assign in greedy_allocations(cp, rng, 20):
         ev, seqs = sequence(cp, assign)
@@ -424,7 +424,7 @@ def test_disjunctive_tabu_moves_are_checked(name, seed):
     """The flexible job-shop case of the tabu search (M&G insertion neighbourhood with reassignment
     of critical subtasks, times on the DAG): every move keeps the orders acyclic, its DAG times
     agree with graph.evaluate, and the result improves the start and passes the checker."""
-    from planner.engine.improve import plain_disjunctive
+    from planner.engine.critical_tabu import plain_disjunctive
     from planner.engine.model import compile_problem
     p = read_problem(FJSP / f"{name}.fjs")
     assert plain_disjunctive(compile_problem(p))
@@ -447,7 +447,8 @@ def test_the_portfolio_takes_a_better_schedule_from_another_process(monkeypatch)
     import os
     import time as _t
     from planner.engine import portfolio
-    from planner.engine.improve import critical_tabu, make_solution
+    from planner.engine.critical_tabu import critical_tabu
+    from planner.engine.improve import make_solution
     from planner.engine.model import compile_problem
     from planner.engine.sequencer import sequence
     from planner.engine.tercio import build_schedule, greedy_allocations
