@@ -1,7 +1,8 @@
 """A parallel portfolio of the tabu search (critical_tabu.py): `workers` copies run from the
 same schedule with different random seeds, each in its own process (forked, so nothing is sent
 but the result), and the best schedule wins. CP-SAT's workers are a portfolio of the same kind;
-the benchmark gives both the same number of cores."""
+the benchmark gives both the same number of cores. A fork copies only the calling thread, so the
+peers, which run Zenoh threads, keep the default of one worker."""
 from __future__ import annotations
 
 import multiprocessing as mp

@@ -1,7 +1,10 @@
 """The Tercio loop (001 section 5): allocation MILP (eq. 14) -> fast sequencer with schedulability
-test -> next-best allocation, `iterations` times (25 by default), keeping the best schedule; then
-improvement (tabu search + ruin-and-recreate kicks) for the remaining time. Returns the best
-schedule with its lower bound; status "optimal" when the two meet."""
+test -> next-best allocation, `iterations` times (25 by default) within a share of the time,
+keeping the best schedule; then improvement for the remaining time: on the makespan, the
+critical-path tabu search (critical_tabu.py; with workers > 1 a portfolio of processes,
+portfolio.py), with an objective term the tabu search with ruin-and-recreate kicks (improve.py).
+Small instances go to the exact searches (exact.py) first. Returns the best schedule with its
+lower bound; status "optimal" when the two meet."""
 from __future__ import annotations
 
 import gc
