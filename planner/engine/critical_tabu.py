@@ -207,18 +207,12 @@ def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
             memo[key] = (h, t)
         return memo[key]
 
-    found: dict = {}
-
     def insertion(v, k, hv, tv):
         # best insertion of v (head hv and tail tv from outside order k) in order k
-        key = (v, k, hv, tv)
-        if key not in found:
-            E, NQ, idx = ends[k], negq[k], -1
-            if k == assign[v] or k == res[v]:
-                idx = seqs[k].index(v)
-                E, NQ = E[:idx] + E[idx + 1:], NQ[:idx] + NQ[idx + 1:]
-            found[key] = _best_insertion(E, NQ, hv, tv, idx)
-        return found[key]
+        if k == assign[v] or k == res[v]:
+            idx = seqs[k].index(v)
+            return _best_insertion(ends[k][:idx] + ends[k][idx + 1:], negq[k][:idx] + negq[k][idx + 1:], hv, tv, idx)
+        return _best_insertion(ends[k], negq[k], hv, tv, -1)
 
     out = []
     for v in range(cp.n):
