@@ -7,8 +7,9 @@ estimated longest path through the moved subtasks: v to the best position of M&G
 every subtask that must precede it, before every one that must follow it) on each member allowed
 to do it, v within its resource's order, both at once (joint), and v swapped with a subtask of
 another member (load balance). The best few are timed exactly (cycles, windows and deadlines
-checked); the best non-tabu one is taken even if worse, a move that would put a subtask back where
-it came from being tabu for a few iterations. After `stall` iterations without a new best, the
+checked) in that order: the first that shortens the schedule is taken at once, else the best
+non-tabu one even if worse, a move that would put a subtask back where it came from being tabu
+for a few iterations. After `stall` iterations without a new best, the
 search restarts from the best with a few random moves.
 """
 from __future__ import annotations
@@ -130,7 +131,11 @@ def _push_windows(cp: Compiled, r, p, msucc, rsucc) -> bool:
             r[i] = r[j] + p[j] - D
             stack.append(i)
     limit = 2 * cp.horizon
-    budget = cp.n * cp.n + len(stack)  # label correcting settles within n rounds without a cycle
+    # a positive cycle only shows as values that keep rising: give up after 16 n updates, which
+    # bounds the time spent on an infeasible move (was up to 40 ms on 10 x 100); pushes that hold
+    # took at most 9 n on fetch/build instances with tight windows, and a push given up on only
+    # makes the search skip that move
+    budget = 16 * cp.n
     psucc, wout = cp.psucc, cp.wout
     while stack:
         x = stack.pop()
@@ -361,6 +366,8 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
             key = (c2, sum(1 for i in range(n) if r2[i] + q2[i] >= c2 - EPS))
             if chosen is None or key < chosen[3]:
                 chosen = (T2, a2, s2, key, kind, v, k, x)
+            if c2 < T.cmax - EPS:
+                break  # an improving move: no need to time the next one
         if chosen is None or since > stall:
             assign, seqs, T = _perturb(cp, best, times, rng, prefs)
             tabu.clear()
