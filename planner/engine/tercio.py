@@ -105,8 +105,8 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
 def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers) -> Schedule:
     t0 = time.perf_counter()
     # the last move and the schedule's build finish within the limit, with room for a pause of the
-    # machine (~20 ms seen)
-    deadline = t0 + time_limit - min(max(0.03 * time_limit, 0.04), 0.1 * time_limit)
+    # machine (20-40 ms seen with two workers on two cores)
+    deadline = t0 + time_limit - min(max(0.03 * time_limit, 0.06), 0.1 * time_limit)
     cp = problem if isinstance(problem, Compiled) else compile_problem(problem)
     rng = random.Random(seed)
     plain = cp.problem.preferences is None or (cp.problem.preferences.alpha is None and
