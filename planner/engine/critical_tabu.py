@@ -18,14 +18,9 @@ import random
 import time
 from bisect import bisect_left, bisect_right
 
-from .graph import EPS, evaluate, longest_tails, machine_links, pref_ok
+from .graph import EPS, longest_tails, machine_links, pref_ok
 from .improve import Solution, make_solution
 from .model import INF, Compiled
-
-
-def plain_disjunctive(cp: Compiled) -> bool:
-    return (not cp.has_windows and not cp.has_deadlines and not cp.resources
-            and cp.problem.preferences is None)
 
 
 class Times:
@@ -36,49 +31,6 @@ class Times:
     def __init__(self, cmax, r, q, p, mpred, msucc, rpred, rsucc):
         self.cmax, self.r, self.q, self.p = cmax, r, q, p
         self.mpred, self.msucc, self.rpred, self.rsucc = mpred, msucc, rpred, rsucc
-
-
-def dag_times(cp: Compiled, assign, seqs, want_tails: bool = True) -> Times | None:
-    """Times of the DAG fixed by the member orders (the pure disjunctive case), or None when the
-    orders close a cycle."""
-    n = cp.n
-    dur = cp.dur
-    p = [dur[i][assign[i]] for i in range(n)]
-    mpred = [-1] * n
-    msucc = [-1] * n
-    for seq in seqs:
-        for a, b in zip(seq, seq[1:]):
-            mpred[b] = a
-            msucc[a] = b
-    ppred, psucc = cp.ppred, cp.psucc
-    indeg = [len(ppred[i]) + (mpred[i] >= 0) for i in range(n)]
-    order = [i for i in range(n) if indeg[i] == 0]
-    r = list(cp.release)
-    k = 0
-    while k < len(order):
-        u = order[k]
-        k += 1
-        fu = r[u] + p[u]
-        for v, c in psucc[u]:
-            x = fu + c
-            if x > r[v]:
-                r[v] = x
-            indeg[v] -= 1
-            if indeg[v] == 0:
-                order.append(v)
-        v = msucc[u]
-        if v >= 0:
-            if fu > r[v]:
-                r[v] = fu
-            indeg[v] -= 1
-            if indeg[v] == 0:
-                order.append(v)
-    if len(order) < n:
-        return None
-    cmax = max((r[i] + p[i] for i in range(n)), default=0.0)
-    q = longest_tails(order, p, psucc, (msucc,)) if want_tails else None
-    none = [-1] * n
-    return Times(cmax, r, q, p, mpred, msucc, none, none)
 
 
 def network_times(cp: Compiled, assign, seqs) -> Times | None:
@@ -327,10 +279,9 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
     graph.evaluate, never worse than `sol`."""
     rng = rng or random.Random(0)
     n, m = cp.n, cp.m
-    times = dag_times if plain_disjunctive(cp) else network_times
     prefs = cp.problem.preferences is not None
     assign, seqs = list(sol.assign), [list(s) for s in sol.seqs]
-    T = times(cp, assign, seqs)
+    T = network_times(cp, assign, seqs)
     if T is None:
         return sol
     best = (T.cmax, assign, seqs)
@@ -355,7 +306,7 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
             if prefs and a2 is not assign and not pref_ok(cp, a2):
                 continue
             attempts += 1
-            T2 = times(cp, a2, s2)
+            T2 = network_times(cp, a2, s2)
             if T2 is None:  # a cycle, or a window or deadline broken
                 continue
             if is_tabu and T2.cmax >= best[0] - EPS:
@@ -369,7 +320,7 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
             if c2 < T.cmax - EPS:
                 break  # an improving move: no need to time the next one
         if chosen is None or since > stall:
-            assign, seqs, T = _perturb(cp, best, times, rng, prefs)
+            assign, seqs, T = _perturb(cp, best, rng, prefs)
             tabu.clear()
             since = 0
             continue
@@ -403,10 +354,10 @@ def _arrivals(seqs, assign, kind, v, k, pos, x):
     return ((v, k, L[pos - 1] if pos > 0 else -1),)
 
 
-def _perturb(cp: Compiled, best, times, rng: random.Random, prefs: bool):
+def _perturb(cp: Compiled, best, rng: random.Random, prefs: bool):
     """Restart from the best with a few random feasible moves of critical subtasks."""
     assign, seqs = list(best[1]), [list(s) for s in best[2]]
-    T = times(cp, assign, seqs)
+    T = network_times(cp, assign, seqs)
     for _ in range(rng.randint(2, 5)):
         crit = [i for i in range(cp.n) if T.r[i] + T.q[i] >= T.cmax - EPS]
         v = rng.choice(crit)
@@ -416,7 +367,7 @@ def _perturb(cp: Compiled, best, times, rng: random.Random, prefs: bool):
         a2, s2 = apply_mg_move(cp, seqs, assign, kind, v, k, rng.randint(0, len(L)), -1)
         if prefs and not pref_ok(cp, a2):
             continue
-        T2 = times(cp, a2, s2)
+        T2 = network_times(cp, a2, s2)
         if T2 is not None:
             assign, seqs, T = a2, s2, T2
     return assign, seqs, T

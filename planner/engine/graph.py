@@ -8,7 +8,7 @@ or a missed deadline means the orders are infeasible).
 """
 from __future__ import annotations
 
-from .model import INF, Compiled
+from .model import Compiled
 
 EPS = 1e-9
 

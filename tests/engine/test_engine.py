@@ -374,24 +374,23 @@ def test_allocation_search_matches_joint_search_without_integral_data(seed):
         assert not check(p, sch.assignments, sch.makespan)
 
 
-def _tabu_moves_are_checked(p, seed, times_name):
+def _tabu_moves_are_checked(p, seed):
     import time as _t
-    from planner.engine import critical_tabu as module
     from planner.engine.graph import evaluate
-    from planner.engine.critical_tabu import INSERT, JOINT, REORDER, SWAP, _mg_moves, apply_mg_move, critical_tabu
+    from planner.engine.critical_tabu import (INSERT, JOINT, REORDER, SWAP, _mg_moves, apply_mg_move, critical_tabu,
+                                              network_times)
     from planner.engine.improve import make_solution
     from planner.engine.model import compile_problem
     from planner.engine.sequencer import sequence
     from planner.engine.tercio import build_schedule, greedy_allocations
     cp = compile_problem(p)
-    times = getattr(module, times_name)
     rng = random.Random(seed)
     for assign in greedy_allocations(cp, rng, 20):
         ev, seqs = sequence(cp, assign)
         if ev is not None:
             break
     sol = make_solution(cp, assign, seqs)
-    T = times(cp, assign, seqs)
+    T = network_times(cp, assign, seqs)
     assert T.cmax == pytest.approx(sol.obj)
     moves = _mg_moves(cp, assign, seqs, T, rng)[:80]
     assert moves
@@ -407,7 +406,7 @@ def _tabu_moves_are_checked(p, seed, times_name):
             assert a2[v] == k
         assert kind != JOINT or s2[cp.res[v]][x] == v
         assert sorted(y for s in s2[:cp.m] for y in s) == list(range(cp.n))
-        T2 = times(cp, a2, s2)
+        T2 = network_times(cp, a2, s2)
         ev2 = evaluate(cp, a2, s2)
         assert (T2 is None) == (not ev2.ok)
         if T2 is not None:
@@ -424,20 +423,21 @@ def test_disjunctive_tabu_moves_are_checked(name, seed):
     """The flexible job-shop case of the tabu search (M&G insertion neighbourhood with reassignment
     of critical subtasks, times on the DAG): every move keeps the orders acyclic, its DAG times
     agree with graph.evaluate, and the result improves the start and passes the checker."""
-    from planner.engine.critical_tabu import plain_disjunctive
     from planner.engine.model import compile_problem
     p = read_problem(FJSP / f"{name}.fjs")
-    assert plain_disjunctive(compile_problem(p))
-    assert "member" in _tabu_moves_are_checked(p, seed, "dag_times") <= {"member", "swap"}
+    cp = compile_problem(p)
+    assert not (cp.resources or cp.has_windows or cp.has_deadlines)  # the pure disjunctive case
+    assert "member" in _tabu_moves_are_checked(p, seed) <= {"member", "swap"}
 
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_station_tabu_moves_are_checked(seed):
     """With stations and windows the same search also moves critical fetches within their station's
-    order, and to another member and station position at once (joint moves); times on the full temporal network agree with graph.evaluate, and the result improves
+    order, and to another member and station position at once (joint moves); times on the full
+    temporal network agree with graph.evaluate, and the result improves
     the start and passes the checker (windows and station orders included)."""
     p = fetchbuild_instance(5, 50, seed)
-    assert {"member", "resource", "joint"} <= _tabu_moves_are_checked(p, seed, "network_times")
+    assert {"member", "resource", "joint"} <= _tabu_moves_are_checked(p, seed)
 
 
 def test_the_portfolio_takes_a_better_schedule_from_another_process(monkeypatch):
