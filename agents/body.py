@@ -6,7 +6,7 @@ from typing import Literal
 
 import msgspec
 
-from planner.kitting_tasks import KittingTiming
+from protocols.kitting import KittingTiming
 
 
 class BodySettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):

@@ -21,7 +21,7 @@ from typing import Any, Literal
 
 import msgspec
 
-from planner.sagat import QUESTIONS, truth as sagat_truth
+from protocols.sagat import QUESTIONS, truth as sagat_truth
 from protocols.messages import (AckFinish, AckStart, AllocationChoice, AllocationRequest, Dispatch, Envelope, Fault,
                                 Rejection, SagatAnswer, SagatFreeze, SagatResponse, Schedule, SkillRequest, Tick,
                                 WorldEvent)

@@ -10,7 +10,7 @@ import random
 from typing import Any
 
 
-from planner.patterns import Pattern, pattern
+from protocols.patterns import Pattern, pattern
 from protocols import actions as A
 from protocols import subtask as st
 from protocols.messages import AckFinish, Envelope, Rejection, SkillRequest, Tick, WorldEvent

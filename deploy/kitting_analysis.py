@@ -16,7 +16,7 @@ from scipy import stats
 from planner.belief import Belief
 
 GROUP_ORDER = ("lead", "collaborative-lead", "collaborative-follow", "follow")  # most leading first
-COLORS = ("orange", "pink", "green", "blue")
+from protocols.actions import COLORS
 
 
 def overall_preference(trace, completion: float, degree: int = 4, t0: float = 0.2, samples: int = 201) -> float:

@@ -24,7 +24,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from .highs_milp import RowBuilder, solve_milp
-from .kitting_tasks import HUMAN, ROBOT
+from protocols.kitting import HUMAN, ROBOT
 
 
 @dataclass(frozen=True)

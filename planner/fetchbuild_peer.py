@@ -38,7 +38,7 @@ from protocols.messages import (AckFinish, AckStart, AllocationChoice, Allocatio
 from protocols.peer import Peer
 
 from . import fetchbuild_measures as M
-from . import sagat as SA
+from protocols import sagat as SA
 from .engine import (Dispatcher, Duration, Problem, ProblemError, check, read_problem, solve, with_authority,
                      with_preference_setting)
 from .engine.stn import remaining_problem

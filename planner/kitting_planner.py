@@ -16,7 +16,7 @@ from typing import Mapping, Sequence
 
 from .allocation import AllocationItem, AllocationParams, AllocationResult, solve_allocation
 from .belief import Belief, BeliefParams, ErrorObs, FollowObs
-from .kitting_tasks import (
+from protocols.kitting import (
     ASSIGN,
     FIX,
     HUMAN,

@@ -19,7 +19,7 @@ from protocols import subtask as st
 
 from .belief import Belief, ErrorObs, FollowObs
 from .kitting_planner import Busy, BoardState, PlannerParams, PlanResult, RobotAction, plan
-from .kitting_tasks import FIX, HUMAN, PLACE, ROBOT
+from protocols.kitting import FIX, HUMAN, PLACE, ROBOT
 
 C = A.ActionCode
 PLACING = (C.H1, C.H4, C.R1, C.R4)

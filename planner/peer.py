@@ -19,10 +19,10 @@ from protocols.peer import Peer
 
 from .belief import GRID
 from .kitting_planner import PlannerParams
-from .kitting_tasks import KittingTiming
+from protocols.kitting import KittingTiming
 from .loop import KittingLoop
-from .patterns import make_pattern
-from .patterns import pattern as study_pattern
+from protocols.patterns import make_pattern
+from protocols.patterns import pattern as study_pattern
 from .recovery import rebuild
 
 

@@ -40,7 +40,7 @@ import numpy as np
 
 from .highs_milp import RowBuilder, solve_milp
 from .kitting_bnb import branch_and_bound
-from .kitting_tasks import ASSIGN, HUMAN, ROBOT, ScheduledTask
+from protocols.kitting import ASSIGN, HUMAN, ROBOT, ScheduledTask
 
 EPS = 1e-6
 

@@ -15,16 +15,10 @@ from .actions import (
 )
 from .subtask import TaskBoard
 
+from .base import Name, Seconds, Share, SubtaskRef, _Body
+from .events import WORLD_EVENT_TYPES, WorldEvent
+
 SCHEMA_VERSION = 1
-
-Name = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9_.\-]+$", min_length=1, max_length=64)]
-Seconds = Annotated[float, msgspec.Meta(ge=0.0)]
-Share = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
-SubtaskRef = Annotated[int, msgspec.Meta(ge=0)] | Annotated[str, msgspec.Meta(min_length=1, max_length=64)]
-
-
-class _Body(msgspec.Struct, frozen=True, tag_field="kind", kw_only=True):
-    pass
 
 
 # --- planner to members ----------------------------------------------------
@@ -105,7 +99,7 @@ SkillName = Literal["pick_and_place", "return_block", "place", "remove", "naviga
 
 class SkillRequest(_Body, frozen=True, tag="skill_request"):
     """A member asks its embodiment (the world's simulated body, or a real robot's driver) to act.
-    Sent as a query on ``skill/<member>``; the reply is a SkillReply, the end a WorldEvent."""
+    Sent as a query on ``skill/<member>``; the reply is a SkillReply, the end a SkillDone or SkillFailed world event."""
 
     member: Name
     skill: SkillName
@@ -119,19 +113,6 @@ class SkillReply(_Body, frozen=True, tag="skill_reply"):
     accepted: bool
     reason: str = ""
     expected_duration: Seconds = 0.0
-
-
-class WorldEvent(_Body, frozen=True, tag="world_event"):
-    """A physical fact: block_picked, block_placed, block_removed, block_on_conveyor, block_delivered,
-    light_on, light_off, skill_done, skill_failed, zone_check, zone_violation."""
-
-    event: str
-    member: str = ""
-    subtask: SubtaskRef | None = None
-    color: str | None = None
-    block: str | None = None
-    detail: str = ""
-    value: float = 0.0
 
 
 class Pose(msgspec.Struct, frozen=True, array_like=True):
@@ -321,7 +302,7 @@ class Envelope(msgspec.Struct, frozen=True):
 __all__ = [
     "SCHEMA_VERSION", "Envelope", "Body", "BODY_TYPES", "KINDS", "Command", "Rejection", "Dispatch",
     "AckStart", "AckFinish", "ScheduledSubtask", "Schedule", "Belief", "Tick", "TickAck", "SessionEnd",
-    "Fault", "EmergencyStop", "Probe", "Sent", "SkillRequest", "SkillReply", "WorldEvent",
+    "Fault", "EmergencyStop", "Probe", "Sent", "SkillRequest", "SkillReply", "WorldEvent", "WORLD_EVENT_TYPES",
     "WorldState", "Pose", "TaskBoard", "TeamAction", "Role", "ClockMode",
     "AllocationRequest", "AllocationChoice", "AllocationItem", "MemberDurations", "SagatFreeze", "SagatAnswer",
     "SagatResponse",

@@ -5,7 +5,7 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
-from planner.kitting_tasks import FAR, NEAR, KittingTiming
+from protocols.kitting import FAR, NEAR, KittingTiming
 
 from .avatar import human_task_durations
 from .lab import DEFAULT_SCENARIO, load_lab

@@ -15,13 +15,14 @@ from typing import Literal
 
 import msgspec
 
+from protocols.actions import COLORS
+
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
 
 N_WORKSPACES = 4
 SPOTS_PER_WORKSPACE = 5
 N_SPOTS = N_WORKSPACES * SPOTS_PER_WORKSPACE
-COLORS = ("orange", "pink", "green", "blue")
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "deploy" / "scenarios" / "kitting-lab.toml"
 

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import msgspec
 
+from protocols.actions import COLORS
 from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldEvent, WorldState
 from protocols.peer import Peer
 
 from . import events as E
 from .lab import DEFAULT_SCENARIO, N_SPOTS, load_lab
 
-COLORS = ("orange", "pink", "green", "blue")
 SKILLS = {"robot": ("pick_and_place", "return_block", "navigate"), "human": ("place", "remove")}
 
 

@@ -20,7 +20,9 @@ from planner.belief import Belief, ErrorObs, FollowObs
 from planner.kitting_planner import (
     R1_SELECT, R2_ASSIGN, R3_RETURN, R4_PERFORM, R5_CANCEL, R6_REJECT, BoardState, Busy, PlannerParams, decide,
 )
-from planner.kitting_tasks import COLORS, FIX, HUMAN, PLACE, ROBOT, SUBTASK_IDS, chain_predecessor
+from protocols.kitting import FIX, HUMAN, PLACE, ROBOT, SUBTASK_IDS, chain_predecessor
+
+DRAW_ORDER = ("green", "pink", "orange", "blue")  # the order the bench's patterns were drawn in (same instances)
 
 TARGET_P95_MS = 100.0
 TARGET_PROVEN_SHARE = 0.95
@@ -95,7 +97,7 @@ def _semi_active_makespan(nodes, starts) -> float:
 
 # -- a crude random simulation of the team, to produce realistic decision steps -----------------------------
 def _random_board(rng: random.Random) -> tuple[BoardState, Belief]:
-    pattern = tuple(rng.choice(COLORS) for _ in SUBTASK_IDS)
+    pattern = tuple(rng.choice(DRAW_ORDER) for _ in SUBTASK_IDS)
     states = {i: S_INIT for i in SUBTASK_IDS}
     fill = rng.random()
     for w in range(4):

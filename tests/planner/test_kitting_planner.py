@@ -5,7 +5,7 @@ from .kitting_checker import check_schedule
 
 from planner.belief import Belief
 from planner.kitting_planner import BoardState, Busy, PlannerParams, decide, plan
-from planner.kitting_tasks import SUBTASK_IDS
+from protocols.kitting import SUBTASK_IDS
 
 PATTERN = ("green", "pink", "orange", "blue", "green") * 4
 

@@ -4,7 +4,8 @@ import random
 import pytest
 from .kitting_checker import check_schedule
 
-from planner.kitting_tasks import COLORS, HUMAN, ROBOT, KittingTiming, ScheduledTask, build_tau_new, make_subtasks
+from protocols.kitting import HUMAN, ROBOT, KittingTiming, ScheduledTask, build_tau_new, make_subtasks
+DRAW_ORDER = ("green", "pink", "orange", "blue")  # the order these random instances were drawn in
 from planner.scheduling import ScheduleParams, jackson_preemptive_bound, solve_schedule
 
 
@@ -47,7 +48,7 @@ def brute_force(nodes, robot_must_start):
 def random_nodes(rng, n_spots):
     """tau_new of a random small board: a few spots spread over workspaces, random allocation and fixes."""
     timing = KittingTiming()
-    subtasks = make_subtasks([rng.choice(COLORS) for _ in range(20)], timing)
+    subtasks = make_subtasks([rng.choice(DRAW_ORDER) for _ in range(20)], timing)
     spots = sorted(rng.sample(range(1, 21), n_spots))
     alloc = {i: rng.choice([HUMAN, ROBOT]) for i in spots}
     misplaced = {i for i in spots if rng.random() < 0.2}
@@ -173,7 +174,7 @@ def test_node_limit_makes_the_search_deterministic():
     """With node_limit the branch and bound stops on its node budget, not on time: repeated runs agree."""
     rng = random.Random(7)
     timing = KittingTiming()
-    subtasks = make_subtasks([rng.choice(COLORS) for _ in range(20)], timing)
+    subtasks = make_subtasks([rng.choice(DRAW_ORDER) for _ in range(20)], timing)
     spots = list(range(1, 21))
     alloc = {i: ROBOT if rng.random() < 0.6 else HUMAN for i in spots}
     nodes = build_tau_new(spots, alloc, subtasks, timing, needs_assign={i: alloc[i] == HUMAN for i in spots})

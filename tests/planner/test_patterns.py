@@ -6,7 +6,7 @@ from collections import Counter
 
 import pytest
 
-from planner.patterns import PARTIAL_SPOTS, PATTERNS, pattern
+from protocols.patterns import PARTIAL_SPOTS, PATTERNS, pattern
 
 
 def _chains(colors):

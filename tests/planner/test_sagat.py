@@ -1,7 +1,7 @@
 """The SA score of 001 section 3.1.3 (eqs. 1-2) and the truth of the SAGAT questions."""
 from __future__ import annotations
 
-from planner.sagat import agent_score, paper_label, sa_score, team_score, truth
+from protocols.sagat import agent_score, paper_label, sa_score, team_score, truth
 
 
 def test_worked_example_of_section_3_1_3_scores_6():

@@ -23,7 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
-from protocols.subtask import SubtaskState  # the Fig. 6 states: one definition for the whole project
+from .actions import COLORS
+from .subtask import SubtaskState  # the Fig. 6 states: one definition for the whole project
 
 N_WORKSPACES = 4
 SPOTS_PER_WORKSPACE = 5
@@ -36,7 +37,6 @@ HUMAN = "human"
 ROBOT = "robot"
 MEMBERS = (HUMAN, ROBOT)
 
-COLORS = ("green", "pink", "orange", "blue")
 NEAR = "near"
 FAR = "far"
 
