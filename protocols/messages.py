@@ -132,6 +132,8 @@ class WorldState(_Body, frozen=True, tag="world_state"):
 
 
 # --- decision authority and situation awareness (the fetch/build team, 001 sections 3.1 / 5.1, 003 III.A) ---
+AuthorityMode = Literal["manual", "semi", "autonomous"]  # who allocates the work (001 5.1, 003 III.A)
+AUTHORITY_MODES: tuple[str, ...] = AuthorityMode.__args__  # type: ignore[attr-defined]
 AllocationMode = Literal["manual", "semi", "preference"]
 TaskKind = Literal["fetch", "build"]
 
@@ -304,6 +306,6 @@ __all__ = [
     "AckStart", "AckFinish", "ScheduledSubtask", "Schedule", "Belief", "Tick", "TickAck", "SessionEnd",
     "Fault", "EmergencyStop", "Probe", "Sent", "SkillRequest", "SkillReply", "WorldEvent", "WORLD_EVENT_TYPES",
     "WorldState", "Pose", "TaskBoard", "TeamAction", "Role", "ClockMode",
-    "AllocationRequest", "AllocationChoice", "AllocationItem", "MemberDurations", "SagatFreeze", "SagatAnswer",
+    "AuthorityMode", "AUTHORITY_MODES", "AllocationRequest", "AllocationChoice", "AllocationItem", "MemberDurations", "SagatFreeze", "SagatAnswer",
     "SagatResponse",
 ]
