@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from protocols.messages import AUTHORITY_MODES
+
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 def main() -> None:
@@ -31,7 +33,7 @@ def main() -> None:
                                                "lead, collaborative-lead, collaborative-follow, follow, ...).")
 @click.option("--pattern", type=click.Choice(["A", "B", "C", "D"]), default=None,
               help="The study's color pattern (A-D: 9, 12, 6, 9 partially known spots).")
-@click.option("--authority", type=click.Choice(["manual", "semi", "autonomous"]), default=None,
+@click.option("--authority", type=click.Choice(AUTHORITY_MODES), default=None,
               help="Fetch/build team: who allocates the work (manual: the participant allocates everything; "
                    "semi: the participant picks its own subtasks; autonomous: the robot). Default: the team file's.")
 @click.option("--preference", type=click.Choice(["positive", "neutral", "negative"]), default=None,

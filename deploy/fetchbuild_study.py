@@ -20,8 +20,11 @@ from typing import Any
 
 import msgspec
 
-REPO = Path(__file__).resolve().parent.parent
-CONDITIONS = ("manual", "semi", "autonomous")
+from protocols.messages import AUTHORITY_MODES
+
+from .paths import data_path
+
+CONDITIONS = AUTHORITY_MODES
 MEASURES = ("assembly_time", "rescheduling_time")
 
 
@@ -148,13 +151,13 @@ def analyse(rows: list[dict], conditions=CONDITIONS) -> dict:
     return out
 
 
-def run_study(study_file: str | Path, participants: int | None = None, seed: int | None = None,
+def run_fetchbuild_study(study_file: str | Path, participants: int | None = None, seed: int | None = None,
               out: str | Path | None = None, jobs: int | None = None, console=None) -> dict:
     """Run (or resume) the study of ``study_file`` and write DIR/summary.json and DIR/figures/;
     returns that summary."""
     from rich.console import Console
 
-    from .study import SessionSpec, default_jobs, run_sessions, session_dir
+    from .sessions import SessionSpec, default_jobs, run_sessions, session_dir
 
     study = load_study(study_file)
     n = participants if participants is not None else study.participants
@@ -163,7 +166,7 @@ def run_study(study_file: str | Path, participants: int | None = None, seed: int
     root.mkdir(parents=True, exist_ok=True)
     console = console or Console(stderr=True)
     plan = sessions(study, n, seed)
-    team = Path(study.team) if Path(study.team).is_absolute() else REPO / study.team
+    team = data_path(study.team)
     specs = [SessionSpec(name=s["name"], team_file=str(team), seed=s["seed"], clock_mode=study.clock,
                          choices={"authority": s["condition"], "preference": study.preference, "persona": s["persona"]})
              for s in plan]

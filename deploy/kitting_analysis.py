@@ -13,7 +13,7 @@ from itertools import combinations
 import numpy as np
 from scipy import stats
 
-from planner.belief import Belief
+from planner.kitting.belief import BeliefState
 
 GROUP_ORDER = ("lead", "collaborative-lead", "collaborative-follow", "follow")  # most leading first
 from protocols.actions import COLORS
@@ -23,7 +23,7 @@ def overall_preference(trace, completion: float, degree: int = 4, t0: float = 0.
     """op = integral from t0 to 1 of f, the degree-``degree`` polynomial fitted to the estimated
     following preference over normalised completion time (V.B.1). The estimate is a step
     function (the prior until the first belief), sampled evenly so a long hold weighs its length."""
-    prior = Belief.initial().p_follow
+    prior = BeliefState.initial().p_follow
     t = np.linspace(0.0, 1.0, samples)
     if completion <= 0:
         return float(prior * (1.0 - t0))

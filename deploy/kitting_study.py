@@ -20,7 +20,8 @@ import msgspec
 from rich.console import Console
 from rich.table import Table
 
-from .study import SessionSpec, default_jobs, run_sessions
+from .paths import KITTING_PERSONAS
+from .sessions import SessionSpec, default_jobs, run_sessions
 
 JITTERED = ("follow", "assign", "wait_for_robot", "recall", "defer_unsure")  # what differs within a group
 
@@ -80,9 +81,9 @@ def group_sizes(study: KittingStudy, n: int) -> dict[str, int]:
 
 def design(study: KittingStudy, n: int, seed: int) -> list[dict]:
     """Every participant: id, group, persona, pattern order and persona parameters."""
-    from agents.personas import load_personas
+    from agents.kitting.persona import load_kitting_personas
 
-    presets = load_personas()
+    presets = load_kitting_personas(KITTING_PERSONAS)
     for name in [*study.groups, *study.other]:
         if name not in presets:
             raise ValueError(f"the study names persona {name!r}; presets: {', '.join(presets)}")

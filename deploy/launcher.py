@@ -29,6 +29,7 @@ from protocols.peer import PeerSettings, ZenohSettings, free_endpoint, open_sess
 
 from .recorder import open_db
 from .registry import peer_class
+from .resolve import member_params
 from .teamfile import ClockSettings, PeerEntry, TeamFile
 
 GRACE_SECONDS = 5.0
@@ -119,7 +120,10 @@ class Launcher:
 
     # --- processes ---------------------------------------------------------------------
     def _spawn(self, entry: PeerEntry, endpoint: str, instance: int = 0) -> PeerProcess:
-        params = dict(entry.params)
+        try:
+            params = member_params(entry.kind, entry.name, entry.params, dict(self.team.scenario_params))
+        except (OSError, ValueError) as e:
+            raise LaunchError(f"{entry.name}: cannot resolve its params ({entry.kind}): {e}") from None
         if entry.kind == "recorder":
             params.setdefault("path", str(self.out / "session.sqlite"))
         net = self.team.zenoh

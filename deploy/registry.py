@@ -5,15 +5,15 @@ import importlib
 
 PEER_KINDS: dict[str, str] = {
     "recorder": "deploy.recorder:Recorder",
-    "planner": "planner.peer:PlannerPeer",
-    "human": "agents.human_proxy:SimulatedHuman",
-    "fetch": "agents.fetch:FetchMember",
+    "planner": "planner.kitting.peer:PlannerPeer",
+    "human": "agents.kitting.participant:SimulatedHuman",
+    "fetch": "agents.kitting.fetch:FetchMember",
     "world": "world.peer:WorldPeer",
     "fetchbuild-world": "world.fetchbuild_peer:FetchBuildWorldPeer",
     "echo": "deploy.bench.echo:EchoPeer",
     "fetchbuild-planner": "planner.fetchbuild_peer:FetchBuildPlanner",
-    "pr2": "agents.fetchbuild_member:PR2Member",
-    "fb-human": "agents.fetchbuild_member:FBHumanMember",
+    "pr2": "agents.fetchbuild.member:PR2Member",
+    "fb-human": "agents.fetchbuild.participant:FetchBuildHuman",
 }
 
 

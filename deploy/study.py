@@ -1,150 +1,13 @@
-"""Studies: many team sessions, each its own run folder, run in parallel and resumable.
-
-A study file says which study it is (``study = "kitting"`` or ``"fetchbuild"``); the
-study's own module designs the sessions and analyses them. This module only runs
-sessions: each one a full launcher run (its own router and peer processes) in a
-worker process, into ``DIR/sessions/<name>/``. A session whose summary.json says it
-completed is not run again, so an interrupted study resumes where it stopped."""
+"""Studies: a study file says which study it is (``study = "kitting"`` or ``"fetchbuild"``); that study's
+module designs its sessions (run by ``deploy.sessions``) and analyses them."""
 from __future__ import annotations
 
-import json
-import os
-import shutil
-import signal
 import time
 import tomllib
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
-from multiprocessing import active_children, get_context
 from pathlib import Path
 from typing import Any
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-DONE = ("completed",)
-
-
-@dataclass(frozen=True)
-class SessionSpec:
-    """One session of a study: the team file, its seed, and what differs from the file."""
-
-    name: str  # the folder under DIR/sessions
-    team_file: str
-    seed: int
-    choices: dict[str, Any] = field(default_factory=dict)  # with_choices: persona, pattern, authority...
-    params: dict[str, dict[str, Any]] = field(default_factory=dict)  # peer name -> params merged into its own
-    clock_mode: str | None = None  # realtime | fast | lockstep; default: the team file's
-
-
-def default_jobs() -> int:
-    """Sessions at once: one per core (measured on 2 cores, 6 kitting sessions in physics: 1 at
-    once 59 s, 2 at once 34 s, 3 at once 32 s with each session much slower)."""
-    return max(1, os.cpu_count() or 1)
-
-
-def session_dir(out: Path, spec: SessionSpec) -> Path:
-    return out / "sessions" / spec.name
-
-
-def finished_summary(out: Path, spec: SessionSpec) -> dict | None:
-    """The summary of a session that ran to its end before, else None."""
-    path = session_dir(out, spec) / "summary.json"
-    try:
-        summary = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    return summary if summary.get("outcome") in DONE else None
-
-
-def run_session(spec: SessionSpec, folder: str) -> dict:
-    """Run one session (in a worker process) and return its summary."""
-    import msgspec
-
-    if _stopping:  # the pool hands a queued session to a worker that was told to stop: start nothing
-        raise KeyboardInterrupt("the study is stopping")
-
-    from .launcher import Launcher
-    from .teamfile import load_team, with_choices
-
-    team = with_choices(load_team(Path(spec.team_file)), **spec.choices)
-    peers = tuple(msgspec.structs.replace(p, params={**p.params, **spec.params[p.name]}) if p.name in spec.params else p
-                  for p in team.peers)
-    team = msgspec.structs.replace(team, peers=peers)
-    clock = msgspec.structs.replace(team.clock, mode=spec.clock_mode) if spec.clock_mode else team.clock
-    signal.signal(signal.SIGTERM, _interrupt)  # the launcher then stops this session's peers
-    out = Path(folder)
-    if out.exists():
-        shutil.rmtree(out)  # an unfinished earlier try of this very session
-    out.mkdir(parents=True)
-    with open(out / "launcher.log", "w") as log:
-        result = Launcher(team, out, seed=spec.seed, clock=clock, progress=False, console=Console(file=log, width=100)).run()
-    return result.summary
-
-
-_stopping = False  # set by SIGTERM in a worker: it finishes its session's shutdown and runs no other
-
-
-def _interrupt(signum, frame) -> None:
-    global _stopping
-    _stopping = True
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
-def run_sessions(specs: list[SessionSpec], out: Path, jobs: int | None = None, *, console: Console | None = None,
-                 label: str = "sessions") -> dict[str, dict]:
-    """Run every session not finished before; return name -> summary for all of them."""
-    console = console or Console(stderr=True)
-    names = [s.name for s in specs]
-    if len(set(names)) != len(names):
-        raise ValueError("two sessions of the study share a name")
-    summaries = {s.name: sm for s in specs if (sm := finished_summary(out, s)) is not None}
-    todo = [s for s in specs if s.name not in summaries]
-    if summaries:
-        console.print(f"resuming: {len(summaries)} of {len(specs)} sessions finished before, {len(todo)} to run")
-    jobs = max(1, min(jobs or default_jobs(), len(todo) or 1))
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-               TextColumn("eta"), TimeRemainingColumn())
-    previous = signal.signal(signal.SIGTERM, _interrupt)  # a terminated study stops its sessions too
-    with Progress(*columns, console=console, transient=False) as bar, \
-            ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-        task = bar.add_task(f"{label} ({jobs} at once)", total=len(specs), completed=len(summaries))
-        t0, finished_before = time.monotonic(), len(summaries)
-        running = {pool.submit(run_session, s, str(session_dir(out, s))): s for s in todo}
-        try:
-            while running:
-                done, _ = wait(running, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    spec = running.pop(fut)
-                    try:
-                        summary = fut.result()
-                    except Exception as e:  # a session that could not even start: say which, go on
-                        summary = {"outcome": "failed", "reason": f"{type(e).__name__}: {e}"}
-                    if summary.get("outcome") not in DONE:
-                        console.print(f"[red]{spec.name}[/]: {summary.get('outcome')}: {summary.get('reason', '')} "
-                                      f"(see {session_dir(out, spec)})")
-                    summaries[spec.name] = summary
-                    bar.advance(task)
-                    if not console.is_terminal:  # a log file gets a line now and then instead of the bar
-                        _log_progress(console, len(summaries), len(specs), len(summaries) - finished_before, t0)
-        except KeyboardInterrupt:
-            for fut in running:
-                fut.cancel()
-            for worker in active_children():  # each stops its session's peers, then exits
-                worker.terminate()
-            console.print("interrupted: run the same command again to resume")
-            raise
-        finally:
-            signal.signal(signal.SIGTERM, previous)
-    return summaries
-
-
-def _log_progress(console: Console, done: int, total: int, ran: int, t0: float) -> None:
-    if ran % max(1, total // 20) and done != total:
-        return
-    elapsed = time.monotonic() - t0
-    eta = elapsed / ran * (total - done) if ran else 0.0
-    console.print(f"{done}/{total} sessions, {elapsed:.0f} s, eta {eta:.0f} s")
 
 
 def load_study_file(path: Path) -> dict[str, Any]:
@@ -169,7 +32,7 @@ def run_study(path: Path, *, participants: int | None, seed: int | None, out: Pa
         return out, run_kitting_study(path, raw, participants=participants, seed=seed, out=out, jobs=jobs,
                                       console=console)
     if kind == "fetchbuild":
-        from .fetchbuild_study import run_study as run_fetchbuild
+        from .fetchbuild_study import run_fetchbuild_study
 
-        return out, run_fetchbuild(path, participants=participants, seed=seed, out=out, jobs=jobs, console=console)
+        return out, run_fetchbuild_study(path, participants=participants, seed=seed, out=out, jobs=jobs, console=console)
     raise ValueError(f"{path}: unknown study {kind!r}; known studies: kitting, fetchbuild")

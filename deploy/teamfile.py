@@ -13,7 +13,8 @@ from typing import Any, Literal
 import msgspec
 
 from protocols.keys import check_name
-from protocols.messages import ClockMode
+from protocols.messages import AUTHORITY_MODES, ClockMode
+from .paths import FETCHBUILD_PERSONAS, KITTING_PERSONAS, data_path
 
 
 class ClockSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -175,9 +176,9 @@ def with_choices(team: TeamFile, *, persona: str | None = None, pattern: str | N
     if persona is not None:
         fb = [p for p in team.peers if p.kind == "fb-human" and not p.external]
         if fb:  # the fetch/build team: the participant among its human members (not the confederate)
-            from agents.fetchbuild_member import PERSONAS_FILE, load_personas as load_fb
+            from agents.fetchbuild.persona import load_fetchbuild_personas
 
-            presets = load_fb(fb[0].params.get("personas", PERSONAS_FILE))
+            presets = load_fetchbuild_personas(data_path(fb[0].params.get("personas", FETCHBUILD_PERSONAS)))
             if persona not in presets:
                 raise ValueError(f"unknown fetch/build persona {persona!r}; presets: {', '.join(presets)}")
 
@@ -188,11 +189,13 @@ def with_choices(team: TeamFile, *, persona: str | None = None, pattern: str | N
             if not humans:
                 raise ValueError("--persona: this team has no simulated participant among its fb-human members")
         else:
-            from agents.personas import load_personas
+            from agents.kitting.persona import load_kitting_personas
 
-            if persona not in load_personas():
-                raise ValueError(f"unknown persona {persona!r}; presets: {', '.join(load_personas())}")
             humans = [p for p in team.peers if p.kind == "human" and not p.external]
+            presets = load_kitting_personas(data_path(humans[0].params.get("personas", KITTING_PERSONAS)
+                                                      if humans else KITTING_PERSONAS))
+            if persona not in presets:
+                raise ValueError(f"unknown persona {persona!r}; presets: {', '.join(presets)}")
             if not humans:
                 raise ValueError("--persona: this team has no simulated participant (a peer of kind 'human')")
         peers = tuple(msgspec.structs.replace(p, params={**p.params, "persona": persona}) if p in humans else p
@@ -200,7 +203,7 @@ def with_choices(team: TeamFile, *, persona: str | None = None, pattern: str | N
         team = msgspec.structs.replace(team, peers=peers)
     if pattern is not None:
         team = msgspec.structs.replace(team, scenario_params={**team.scenario_params, "pattern": pattern})
-    for key, value, allowed in (("authority", authority, ("manual", "semi", "autonomous")),
+    for key, value, allowed in (("authority", authority, AUTHORITY_MODES),
                                 ("preference", preference, ("positive", "neutral", "negative"))):
         if value is None:
             continue

@@ -16,8 +16,8 @@ from typing import Callable
 
 import numpy as np
 
-from planner.belief import Belief, ErrorObs, FollowObs
-from planner.kitting_planner import (
+from planner.kitting.belief import BeliefState, ErrorObs, FollowObs
+from planner.kitting.planner import (
     R1_SELECT, R2_ASSIGN, R3_RETURN, R4_PERFORM, R5_CANCEL, R6_REJECT, BoardState, Busy, PlannerParams, decide,
 )
 from protocols.kitting import FIX, HUMAN, PLACE, ROBOT, SUBTASK_IDS, chain_predecessor
@@ -96,7 +96,7 @@ def _semi_active_makespan(nodes, starts) -> float:
 
 
 # -- a crude random simulation of the team, to produce realistic decision steps -----------------------------
-def _random_board(rng: random.Random) -> tuple[BoardState, Belief]:
+def _random_board(rng: random.Random) -> tuple[BoardState, BeliefState]:
     pattern = tuple(rng.choice(DRAW_ORDER) for _ in SUBTASK_IDS)
     states = {i: S_INIT for i in SUBTASK_IDS}
     fill = rng.random()
@@ -116,7 +116,7 @@ def _random_board(rng: random.Random) -> tuple[BoardState, Belief]:
         for i in range(w * 5 + k + 1, w * 5 + 6):
             if states[i] == S_INIT and rng.random() < 0.2:
                 states[i] = S_AH
-    belief = Belief.initial()
+    belief = BeliefState.initial()
     for _ in range(rng.randrange(0, 12)):
         belief = belief.observe(rng.choice(list(FollowObs)), rng.choice([None, ErrorObs.CORRECT, ErrorObs.CORRECT,
                                                                          ErrorObs.ERROR]))

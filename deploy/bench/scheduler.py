@@ -21,9 +21,10 @@ from typing import Callable
 from planner.engine import check, read_problem, solve
 from planner.engine.generate import fetchbuild_instance
 
-ROOT = Path(__file__).resolve().parents[2]
-FJSP = Path(os.environ.get("MIXTEAM_FJSP_DIR", ROOT / "deploy" / "problems" / "fjsp"))
-FETCHBUILD = ROOT / "deploy" / "problems" / "fetchbuild.json"
+from ..paths import FETCHBUILD_PROBLEM, PROBLEMS
+
+FJSP = Path(os.environ.get("MIXTEAM_FJSP_DIR", PROBLEMS / "fjsp"))
+FETCHBUILD = FETCHBUILD_PROBLEM
 
 # processes for our improvement phase (a tabu portfolio), as many as CP-SAT's workers; the random
 # cases also report one process

@@ -5,10 +5,11 @@ world, a stand-in that takes the scenario's nominal time."""
 from __future__ import annotations
 
 from protocols import actions as A
-from protocols.messages import AckFinish, AckStart, Command, Envelope, Fault, SkillRequest, Tick, WorldEvent
+from protocols.events import SkillDone, SkillEnd
+from protocols.messages import AckFinish, AckStart, Command, Envelope, SkillRequest, Tick
 from protocols.peer import Peer
 
-from .body import BodySettings
+from ..body import BodySettings, InjectedFaults
 
 
 class FetchSettings(BodySettings, frozen=True, forbid_unknown_fields=True):
@@ -22,9 +23,9 @@ class FetchMember(Peer):
     def setup(self) -> None:
         self.current: A.TeamAction | None = None
         self.done_at: float | None = None  # nominal body: when the current action ends
-        self.fail_next = False
+        self.faults = InjectedFaults()
         self.subscribe(self.keys.command(self.name), self.on_command)
-        self.subscribe(self.keys.fault(self.name), self.on_fault)
+        self.subscribe(self.keys.fault(self.name), self.faults.hear)
         if self.params.body == "world":
             self.subscribe(self.keys.world_event, self.on_world)
 
@@ -56,21 +57,15 @@ class FetchMember(Peer):
 
     def on_world(self, env: Envelope) -> None:
         ev = env.body
-        if (isinstance(ev, WorldEvent) and ev.member == self.name and self.current is not None
-                and ev.event in ("skill_done", "skill_failed")):
-            self._finish(ev.event == "skill_done", ev.detail if ev.event == "skill_failed" else "")
-
-    def on_fault(self, env: Envelope) -> None:
-        if isinstance(env.body, Fault) and env.body.fault == "fail_task":
-            self.fail_next = True
+        if isinstance(ev, SkillEnd) and ev.member == self.name and self.current is not None:
+            self._finish(isinstance(ev, SkillDone), "" if isinstance(ev, SkillDone) else ev.reason)
 
     def on_tick(self, tick: Tick) -> None:
         if self.current is not None and self.done_at is not None and self.now >= self.done_at:
             self._finish(True, "")
 
     def _finish(self, ok: bool, detail: str) -> None:
-        if self.fail_next:
-            ok, detail, self.fail_next = False, "injected failure", False
+        ok, detail = self.faults.outcome(ok, detail)
         self.publish(self.keys.action(self.name),
                      AckFinish(member=self.name, subtask=self.current.subtask, ok=ok, detail=detail))
         self.current, self.done_at = None, None

@@ -1,4 +1,4 @@
-"""The human member as a simulated participant. A persona (agents.personas) decides
+"""The human member as a simulated participant. A persona (agents.kitting.persona) decides
 over H1-H6 from the board it last saw, with its own following preference, the
 memory of the pattern the study gives (the partially known sheet: two colors on
 some spots, recall imperfect there), fatigue and late performance drops; it takes
@@ -13,19 +13,20 @@ from typing import Any
 from protocols.patterns import Pattern, pattern
 from protocols import actions as A
 from protocols import subtask as st
-from protocols.messages import AckFinish, Envelope, Rejection, SkillRequest, Tick, WorldEvent
+from protocols.events import SkillDone, SkillEnd
+from protocols.messages import AckFinish, Envelope, Rejection, SkillRequest, Tick
 from protocols.peer import Peer
 
-from .body import BodySettings
-from .personas import PRESETS_FILE, Persona, persona
+from ..body import BodySettings
+from .persona import KittingPersona, kitting_persona
 
 S = st.SubtaskState
 
 
-class HumanSettings(BodySettings, frozen=True, forbid_unknown_fields=True):
-    persona: str = "collaborative-follow"  # a preset of deploy/personas.toml (or of ``personas``)
+class ParticipantSettings(BodySettings, frozen=True, forbid_unknown_fields=True):
+    persona: str = "collaborative-follow"  # a preset of the ``personas`` file
     overrides: dict[str, Any] = {}  # persona fields to change, e.g. {"follow": 0.3}
-    personas: str = str(PRESETS_FILE)  # a file of one's own presets
+    personas: str = ""  # the presets file (the launcher gives deploy/personas.toml unless the team file names one)
     pattern: str | None = None  # default: the scenario's pattern
     think: float = 1.0  # s between decisions
     max_assigned_to_robot: int = 2  # outstanding H2 assignments before taking spots oneself
@@ -34,11 +35,13 @@ class HumanSettings(BodySettings, frozen=True, forbid_unknown_fields=True):
 
 class SimulatedHuman(Peer):
     kind = "human"
-    settings_type = HumanSettings
+    settings_type = ParticipantSettings
 
     def setup(self) -> None:
         p = self.params
-        self.persona: Persona = persona(p.persona, p.overrides, p.personas)
+        if not p.personas:
+            raise ValueError("no presets file: give params.personas (the launcher fills in deploy/personas.toml)")
+        self.persona: KittingPersona = kitting_persona(p.persona, p.overrides, p.personas)
         self.sheet: Pattern = pattern(p.pattern or self.settings.scenario.get("pattern", "A"))
         self.rng = random.Random(f"{self.settings.seed}:{self.name}")
         self.board: st.TaskBoard | None = None
@@ -86,9 +89,8 @@ class SimulatedHuman(Peer):
 
     def on_world(self, env: Envelope) -> None:
         ev = env.body
-        if isinstance(ev, WorldEvent) and ev.member == self.name and self.working is not None \
-                and ev.event in ("skill_done", "skill_failed"):
-            self._report_done(ev.event == "skill_done", ev.detail if ev.event == "skill_failed" else "")
+        if isinstance(ev, SkillEnd) and ev.member == self.name and self.working is not None:
+            self._report_done(isinstance(ev, SkillDone), "" if isinstance(ev, SkillDone) else ev.reason)
 
     def _report_done(self, ok: bool, detail: str) -> None:
         self.publish(self.keys.action(self.name), AckFinish(member=self.name, subtask=self.working.subtask,
