@@ -1,4 +1,4 @@
-"""The analyses of V.B of 000_e3b834a61fe2d239.txt, on the records of a kitting study.
+"""The analyses of V.B of 000, on the records of a kitting study.
 
 Input: one record per participant (group, persona, pattern order and, per task, the
 session's figures, colors and belief trace). Output: plain data for summary.json and

@@ -1,4 +1,4 @@
-"""Figures 10-15 of 000_e3b834a61fe2d239.txt, drawn from a kitting study's summary."""
+"""Figures 10-15 of 000, drawn from a kitting study's summary."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -1,4 +1,4 @@
-"""The kitting study of 000_e3b834a61fe2d239.txt on simulated participants.
+"""The kitting study of 000 on simulated participants.
 
 IV.A.2 / IV.D: each participant runs Tasks 1-3 on patterns B, C and D in one of the
 six orders (balanced); V.A.3: the groups lead / collaborative-lead /

@@ -1,4 +1,4 @@
-"""The action sets of Table II (000_e3b834a61fe2d239.txt): H1-H6 and R1-R6.
+"""The action sets of Table II (000): H1-H6 and R1-R6.
 
 The two members have the same six actions, so each action is one Struct with an
 ``actor`` (human or robot); its Table II ``code`` is a field, filled in from the

@@ -135,9 +135,12 @@ KEY_TABLE: list[tuple[str, str, str, str]] = [
     ("belief", "planner", "recorder, dashboards", "Belief over following preference and error-proneness"),
     ("world/state", "world", "members, recorder", "WorldState: poses of what moves, and the light"),
     ("world/event", "world", "planner, members, recorder",
-     "WorldEvent: block picked/placed/returned, light on/off, skill done, zone checks and violations"),
+     "the world events, one kind each: skill_done / skill_failed (a skill's end), zone_violation, block_picked, "
+     "block_placed, block_stored, block_on_conveyor, block_delivered, light_changed (kitting), station_entered, "
+     "station_left, station_queued, kit_fetched, kit_built (fetch/build)"),
     ("skill/<member>", "the member (query)", "world, or a real robot's driver (queryable)",
-     "SkillRequest (pick_and_place, return_block, place, remove, navigate), answered by a SkillReply"),
+     "SkillRequest (pick_and_place, return_block, place, remove, navigate; fetch, build), answered by a SkillReply; "
+     "the skill's end comes as skill_done or skill_failed on world/event"),
     ("clock/tick", "world, or the launcher before a world exists", "every peer", "Tick: simulation time"),
     ("clock/ack/<member>", "each simulated member", "clock owner", "TickAck: the member has done all its work for a tick (lockstep)"),
     ("session", "any peer that decides the session is over", "launcher, recorder", "SessionEnd: the outcome and the scenario's figures"),

@@ -1,4 +1,4 @@
-"""Task model of the kitting study (000_e3b834a61fe2d239.txt, Sec. IV.A-B, Fig. 8, Fig. 9, Table I).
+"""Task model of the kitting study (000, Sec. IV.A-B, Fig. 8, Fig. 9, Table I).
 
 Twenty placement subtasks tau_1..tau_20 fill four workspaces W1..W4 of five ordered spots each:
 subtask ``i`` is spot ``(i - 1) % 5 + 1`` of workspace ``(i - 1) // 5 + 1``. Spot k of a workspace must be

@@ -1,4 +1,4 @@
-"""The color patterns of the kitting study (Fig. 5 of 000_e3b834a61fe2d239.txt).
+"""The color patterns of the kitting study (Fig. 5 of 000).
 
 Each pattern fills 4 workspaces x 5 spots with five blocks of each color. Its
 partially known version marks some spots with two colors, only one of them right:

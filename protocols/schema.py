@@ -55,6 +55,12 @@ def protocol_markdown() -> str:
         info = msgspec.inspect.type_info(t)
         fields = ", ".join(f"`{f.name}`" for f in info.fields if f.name != "kind")
         lines.append(f"| `{info.tag}` | {_first_line(t.__doc__)} | {fields} |")
+    lines += ["", "## World events",
+              "A world, or a real robot's driver, answers a `skill_request` at once with a `skill_reply` (accepted, or "
+              "why not) and reports the skill's end as `skill_done` or `skill_failed` on `world/event`, naming the "
+              "member whose body did it; the physical facts it sees come on the same key, one kind each (the table "
+              "above). `t` is the simulation time the fact happened at, within the tick the envelope's `time` closes.",
+              ""]
     lines += ["", "## Table II actions", "| code | kind | meaning |", "|---|---|---|"]
     from .actions import ACTION_BY_NUMBER
     for code in ActionCode:

@@ -1,4 +1,4 @@
-"""The subtask state graph of Fig. 6 (000_e3b834a61fe2d239.txt) and the task board.
+"""The subtask state graph of Fig. 6 (000) and the task board.
 
 A subtask is a spot of a workspace (Fig. 8: W1-W4 of five numbered spots; a spot
 is filled only after the spot before it in the same workspace). The board holds

@@ -4,9 +4,10 @@ from __future__ import annotations
 from protocols import actions as A
 from protocols.messages import (
     AckFinish, AckStart, Belief, Command, Dispatch, EmergencyStop, Fault, Pose, Probe, Rejection, Schedule,
-    ScheduledSubtask, Sent, SessionEnd, SkillReply, SkillRequest, Tick, TickAck, WorldEvent, WorldState,
+    ScheduledSubtask, Sent, SessionEnd, SkillReply, SkillRequest, Tick, TickAck, WorldState,
     AllocationChoice, AllocationItem, AllocationRequest, MemberDurations, SagatAnswer, SagatFreeze, SagatResponse,
 )
+from protocols import events as E
 from protocols.subtask import TaskBoard, start
 
 PATTERN = ("pink", "orange", "green", "blue", "green") * 4
@@ -39,7 +40,20 @@ def sample_bodies() -> list:
         Probe(n=1, action=A.AssignTask(actor="human", subtask=7, color="pink")),
         SkillRequest(member="fetch", skill="pick_and_place", subtask=3, color="green"),
         SkillReply(accepted=False, reason="no green block left on the robot's tables"),
-        WorldEvent(event="block_placed", member="fetch", subtask=3, color="green", block="green-r02"),
+        E.SkillDone(t=12.5, member="fetch", skill="pick_and_place", subtask=3, color="green", duration=18.2),
+        E.SkillFailed(member="pr2", skill="fetch", reason="station held", subtask="fetch3"),
+        E.ZoneViolation(t=3.0, member="fetch", zone="human_area", depth=0.02, part="gripper_link"),
+        E.BlockPicked(member="fetch", block="green-r02", color="green", source="near_table"),
+        E.BlockPlaced(t=12.4, member="fetch", spot=3, color="green", block="green-r02"),
+        E.BlockStored(member="participant", block="pink-h01", color="pink", table="far_table"),
+        E.BlockOnConveyor(block="blue-r01", color="blue", spot=7),
+        E.BlockDelivered(block="blue-r01", color="blue"),
+        E.LightChanged(on=True),
+        E.StationEntered(member="robot", station="fetch_station_1"),
+        E.StationLeft(member="robot", station="fetch_station_1"),
+        E.StationQueued(member="subject", station="fetch_station_1"),
+        E.KitFetched(member="robot", kit=3),
+        E.KitBuilt(member="subject", kit=3, station="build_station_1"),
         WorldState(poses=(Pose("fetch", 1.0, 2.0, 0.0, 1.57),), light=True),
         AllocationRequest(member="subject", mode="manual", members=("subject", "robot", "assistant"),
                           items=(AllocationItem(subtask="fetch1", kind="fetch",

@@ -44,8 +44,7 @@ def test_every_persona_fills_the_pattern_in_physics(sessions, persona):
                                    "LIMIT 1").fetchone()[0])["spots"]
     board = json.loads(con.execute("SELECT body FROM messages WHERE kind = 'task_board' ORDER BY time DESC, seq DESC "
                                    "LIMIT 1").fetchone()[0])
-    placed = con.execute("SELECT count(*) FROM messages WHERE kind = 'world_event' "
-                         "AND json_extract(body, '$.event') = 'block_placed'").fetchone()[0]
+    placed = con.execute("SELECT count(*) FROM messages WHERE kind = 'block_placed'").fetchone()[0]
     con.close()
     assert len(pids) == len(set(pids)) == 5 and not any(pid_alive(p) for p in pids)
     assert spots == board["pattern"]  # physics agrees with the board: every block on its spot
@@ -64,8 +63,7 @@ def test_error_prone_blocks_are_returned_by_the_robot(sessions):
     assert len(sloppy["misplaced"]) >= 2
     assert any(m["fixed_by"] == "fetch" for m in sloppy["misplaced"])
     con = sqlite3.connect(out / "session.sqlite")
-    delivered = con.execute("SELECT count(*) FROM messages WHERE kind = 'world_event' "
-                            "AND json_extract(body, '$.event') = 'block_delivered'").fetchone()[0]
+    delivered = con.execute("SELECT count(*) FROM messages WHERE kind = 'block_delivered'").fetchone()[0]
     con.close()
     assert delivered >= 1  # a returned block rode the conveyor to the human's side
     careful, careful_out = sessions["collaborative-follow"]  # the same persona but for its memory of the pattern

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import pytest
 
-from agents.personas import load_personas, persona
+from agents.kitting.persona import kitting_persona, load_kitting_personas
+from deploy.paths import KITTING_PERSONAS
 from deploy.teamfile import load_team, with_choices
 
 from .conftest import DEMO, run_team
@@ -26,14 +27,14 @@ def sessions(tmp_path_factory):
 
 
 def test_presets_exist_and_validate():
-    presets = load_personas()
+    presets = load_kitting_personas(KITTING_PERSONAS)
     assert {"lead", "collaborative-lead", "collaborative-follow", "follow"} <= set(presets)
     assert presets["lead"].follow < presets["collaborative-lead"].follow < presets["collaborative-follow"].follow \
         < presets["follow"].follow
     with pytest.raises(ValueError, match="follow must be within"):
-        persona("lead", {"follow": 1.5})
+        kitting_persona("lead", {"follow": 1.5}, KITTING_PERSONAS)
     with pytest.raises(ValueError, match="unknown persona"):
-        persona("captain")
+        kitting_persona("captain", None, KITTING_PERSONAS)
 
 
 def test_a_leader_is_estimated_leading_and_receives_fewer_assignments(sessions):
