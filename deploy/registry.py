@@ -8,10 +8,10 @@ PEER_KINDS: dict[str, str] = {
     "planner": "planner.kitting.peer:PlannerPeer",
     "human": "agents.kitting.participant:SimulatedHuman",
     "fetch": "agents.kitting.fetch:FetchMember",
-    "world": "world.peer:WorldPeer",
-    "fetchbuild-world": "world.fetchbuild_peer:FetchBuildWorldPeer",
+    "world": "world.kitting.peer:WorldPeer",
+    "fetchbuild-world": "world.fetchbuild.peer:FetchBuildWorldPeer",
     "echo": "deploy.bench.echo:EchoPeer",
-    "fetchbuild-planner": "planner.fetchbuild_peer:FetchBuildPlanner",
+    "fetchbuild-planner": "planner.fetchbuild.peer:FetchBuildPlanner",
     "pr2": "agents.fetchbuild.member:PR2Member",
     "fb-human": "agents.fetchbuild.participant:FetchBuildHuman",
 }

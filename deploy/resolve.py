@@ -85,11 +85,12 @@ def _kitting_participant(name: str, p: Params, scenario: Params) -> Params:
 
 
 def _fetchbuild_planner(name: str, p: Params, scenario: Params) -> Params:
-    lab = _path(p, "lab")
+    given, lab = p.get("lab"), _path(p, "lab")
     p = {k: v for k, v in p.items() if k != "lab"}
     p["problem"] = _path(p, "problem", paths.FETCHBUILD_PROBLEM)
     if lab:
         p.setdefault("robot_seconds", _fetch_seconds(lab))
+        p.setdefault("robot_seconds_from", str(given))  # the lab as the team file names it, for the summary
         if p.get("prefetched") is None and scenario.get("prefetched") is None:
             p["prefetched"] = list(_prefetched(lab))
     return p

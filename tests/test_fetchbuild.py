@@ -1,7 +1,7 @@
 """The fetch/build team end to end (issue 7): planner, participant, confederate assistant and PR2,
 each its own process over real Zenoh, with nominal bodies and the lockstep clock; every authority
-mode with every preference setting, an overrun that forces a reschedule, the SAGAT probe, and the
-planner's refusals of invalid or infeasible messages."""
+mode with every preference setting, an overrun that forces a reschedule, and the SAGAT probe (the
+planner's refusals of invalid or infeasible messages: tests/planner/test_fetchbuild_loop.py)."""
 from __future__ import annotations
 
 import json
@@ -13,9 +13,7 @@ import msgspec
 import pytest
 
 from planner.engine import Duration, check, read_problem
-from planner.fetchbuild_measures import station_overlaps, window_violations
-from protocols.messages import AckStart, AllocationChoice, AllocationRequest, Dispatch, Envelope, Rejection, Tick
-from protocols.peer import PeerSettings
+from planner.fetchbuild.measures import station_overlaps, window_violations
 
 from .conftest import REPO, pid_alive
 
@@ -160,60 +158,8 @@ def test_sagat_probe_scores_the_participants_answers(overrun):
     assert "Fetch A" not in every and "Fetch D" not in every
 
 
-# --- refusals, in-process (no Zenoh): the planner's handlers with publish captured ---------------------------------
-def _planner(mode: str):
-    from planner.fetchbuild_peer import FetchBuildPlanner
-
-    sent = []
-    pl = FetchBuildPlanner(PeerSettings(name="planner", kind="fetchbuild-planner", team="fb",
-                                        params={"solve_seconds": 0.2}, scenario={"authority": mode}))
-    pl.subscribe = lambda *a, **k: None
-    pl.publish = lambda key, body: sent.append((key, body))
-    pl.setup()
-    return pl, sent
-
-
-def _env(sender: str, body, t: float = 1.0) -> Envelope:
-    return Envelope(v=1, team="fb", sender=sender, seq=7, time=t, body=body)
-
-
-def test_invalid_or_infeasible_messages_are_rejected_and_change_nothing():
-    pl, sent = _planner("manual")
-    pl.on_tick(Tick(tick=0, time=0.0, dt=1.0, mode="lockstep"))
-    assert isinstance(sent[-1][1], AllocationRequest) and sent[-1][1].mode == "manual"
-    sent.clear()
-    # a manual allocation that leaves subtasks out, and one giving the robot a build
-    pl.on_action(_env("subject", AllocationChoice(member="subject", mode="manual", assignments={"fetch1": "robot"})))
-    rej = [b for _, b in sent if isinstance(b, Rejection)]
-    assert rej and "missing" in rej[0].reason and pl.phase == "asking" and pl.attempt == 1
-    assert isinstance(sent[-1][1], AllocationRequest) and sent[-1][1].attempt == 1
-    sent.clear()
-    bad = {t.id: "robot" for t in PROBLEM.subtasks}
-    pl.on_action(_env("subject", AllocationChoice(member="subject", mode="manual", assignments=bad, attempt=1)))
-    assert "cannot do build" in next(b for _, b in sent if isinstance(b, Rejection)).reason
-    sent.clear()
-    # someone else than the participant, and a start of a subtask nobody dispatched
-    pl.on_action(_env("assistant", AllocationChoice(member="assistant", mode="manual", assignments={}, attempt=2)))
-    assert "only the participant" in sent[-1][1].reason
-    pl.on_action(_env("robot", AckStart(member="robot", subtask="fetch1")))
-    assert "not dispatched" in sent[-1][1].reason and pl.started == {}
-    pl.on_action(_env("robot", AckStart(member="subject", subtask="fetch1")))
-    assert "cannot speak for" in sent[-1][1].reason
-    # a good allocation: planned, dispatched, and a start by the wrong member is refused
-    good = {t.id: ("robot" if t.kind == "fetch" else "assistant" if int(t.id[-1]) % 2 else "subject")
-            for t in PROBLEM.subtasks}
-    sent.clear()
-    pl.on_action(_env("subject", AllocationChoice(member="subject", mode="manual", assignments=good, attempt=2),
-                      t=5.0))
-    assert pl.phase == "executing" and pl.decision_seconds == 1.0 + 1.0 + 5.0  # every attempt counts
-    pl.now = 6.0
-    pl.on_tick(Tick(tick=6, time=6.0, dt=1.0, mode="lockstep"))
-    d = next(b for _, b in sent if isinstance(b, Dispatch))
-    wrong = "subject" if d.member != "subject" else "assistant"
-    pl.on_action(_env(wrong, AckStart(member=wrong, subtask=d.subtask), t=7.0))
-    assert isinstance(sent[-1][1], Rejection) and pl.started == {}
-    pl.on_action(_env(d.member, AckStart(member=d.member, subtask=d.subtask), t=7.0))
-    assert pl.started == {d.subtask: (d.member, 7.0)}
+# The planner's refusals of invalid or infeasible messages, in-process: tests/planner/test_fetchbuild_loop.py
+# drives its pure loop (planner.fetchbuild.loop) with scripted messages.
 
 
 @pytest.fixture(scope="module")

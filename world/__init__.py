@@ -1,26 +1,30 @@
-"""mixteam world: the labs of the teams in SAPIEN physics: the kitting lab (000_e3b834a61fe2d239.txt, Sec. IV.A.1) and the fetch/build lab. No networking here.
+"""mixteam world: the teams' labs in SAPIEN physics, the kitting lab (000 IV.A.1) and the fetch/build lab (001
+section 3.1 and Fig. 2; 003 eqs. 1-12). No networking here but the two world peers; world/ imports only
+protocols/ and itself. The lab's scenario file comes in the peer's params (``lab``), never from a path here.
 
-Modules, one job each:
-    lab.py            the layout: frozen msgspec Structs loaded from deploy/scenarios/kitting-lab.toml
-    fetch.py          a Fetch-like mobile manipulator declared ManiSkill3-style (links, joints, limits,
-                      keyframes, controllers), built from primitives as a SAPIEN articulation
-    motion.py         Ruckig segments within Fetch's limits, gripper-down IK, skill plans,
-                      ``robot_task_durations(lab)``
-    zones.py          FCL separation zones, checked every physics step (conservative advancement)
-    avatar.py         the human's kinematic body walking at 1.3 m/s, ``human_task_durations(lab)``
-    events.py         the physical facts the world reports (tagged msgspec Structs)
-    skills.py         skill handles (phase, progress, result)
-    kitting_world.py  ``KittingWorld(lab, seed)``: the scene, ``step(dt)``, robot and human skills
-    bench_session.py  ``python -m world.bench_session``: a scripted 20-placement session, timed
-    peer.py           the kitting world as a team member (skill/<member>, world/event, world/state)
+What both labs use, at the root:
+    skills.py    ``SkillHandle`` (phase, progress, the SkillDone / SkillFailed it ends with), ``SkillError``,
+                 ``RunsUntil``
+    zones.py     FCL separation zones checked every physics step (conservative advancement): ``ZoneMonitor``
+                 (kitting) and ``StationMonitor`` (fetch/build)
+    grasping.py  a robot's hold on a body (a locked drive) and a human's kinematic carry
+    motion.py    Ruckig segments within a robot's limits (``SegmentPlanner``), the Fetch arm's IK
+    avatars.py   the humans' bodies walking polylines at a constant speed
+    robots/      the Fetch and the PR2, declared ManiSkill3-style from primitives
+    geometry.py  ``Pose2`` and quaternion helpers
 
-The fetch/build lab (001_b9fab7a8f7e00d6d.txt Fig. 2, 003_8809bbbfe366f468.txt eqs. 1-12):
-    fetchbuild_lab.py        its layout, from deploy/scenarios/fetchbuild-lab.toml
-    pr2.py                   the PR2 fetcher (holonomic base, torso lift, reach with a suction pad), Ruckig plans
-    fetchbuild_durations.py  the PR2's fetch times and the humans' least walking times, without physics
-    fetchbuild_world.py      ``FetchBuildWorld``: stations, kits, the PR2, two avatars, FCL station monitor
-    fetchbuild_peer.py       that world as a team member (kind "fetchbuild-world")
+A wing a lab (``world/kitting``, ``world/fetchbuild``), each with:
+    lab.py            the layout: frozen msgspec Structs loaded from a scenario TOML (``load_lab``,
+                      ``load_fetchbuild_lab``), no SAPIEN
+    durations.py      how long the tasks take, from the world's own motions, without physics (the launcher
+                      passes them to the planner: ``kitting_timing``, ``robot_fetch_seconds``)
+    motions.py        the robot's motion plans in that lab (``MotionPlanner``, ``PR2Planner``)
+    scene.py          building the scene in SAPIEN and reading it back
+    robot_skills.py   the robot's skills; human_skills.py the humans'
+    world.py          ``KittingWorld`` / ``FetchBuildWorld``: time and skill plumbing, composing the above
+    peer.py           the world as a team member (``skill/<member>``, ``world/event``, ``world/state``)
+and for kitting ``walking.py`` (the avatar's paths) and ``session.py`` (a scripted session, timed:
+``python -m world.kitting.session --lab deploy/scenarios/kitting-lab.toml``).
 
-Importing ``world`` does not import SAPIEN; ``world.lab``, ``world.motion`` and ``world.avatar`` work without it
-(``world.motion`` needs ruckig).
+Importing ``world``, the labs, the durations and the motions does not import SAPIEN (``motion`` needs ruckig).
 """

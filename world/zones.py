@@ -1,4 +1,6 @@
-"""Separation zones as solid FCL boxes: robot links never in the human's work area, the avatar never in the robot's.
+"""Separation zones as solid FCL boxes, checked every physics step: ``ZoneMonitor`` for the kitting lab (robot links
+never in the human's work area, the avatar never in the robot's; 000 IV.B), ``StationMonitor`` for the fetch/build
+lab (one member in a station's zone at a time, 003 eq. 10, and the members' separation distances).
 
 ``ZoneMonitor.step`` is called every physics step. It is exact and cheap by conservative advancement: after an
 exact signed-distance query (FCL, every robot link shape and a held block against the human-area box; the
@@ -7,38 +9,23 @@ move faster than ``Fetch``'s speed bound v (base speed + yaw and joint speeds ti
 next exact query is due only once v * elapsed could have used up d. A penetration is reported the step it is
 detected, as a ``ZoneViolation`` event, once per entry.
 
-Distances to FCL Halfspace / Plane segfault (DESIGN.md): the zones are boxes.
+Distances to FCL Halfspace / Plane segfault: the zones are boxes.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import fcl
 import numpy as np
 
-from world.events import ZoneViolation
-from world.fetch import Fetch, Shape
-from world.lab import Lab
+from protocols.events import StationEntered, StationLeft, ZoneViolation
+from world.geometry import qmul, qrot
+from world.robots.fetch import Fetch, Shape
 
 _Q_Z_TO_X = (math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0)  # FCL capsules/cylinders run along z, SAPIEN's along x
-
-
-def _qmul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
-
-
-def _qrot(q, v):
-    w, x, y, z = q
-    vx, vy, vz = v
-    # v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z)
-    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
-    ccx, ccy, ccz = y * cz - z * cy, z * cx - x * cz, x * cy - y * cx
-    return (vx + 2 * (w * cx + ccx), vy + 2 * (w * cy + ccy), vz + 2 * (w * cz + ccz))
 
 
 def box_object(lo, hi) -> fcl.CollisionObject:
@@ -51,7 +38,7 @@ def _geometry(shape: Shape):
         return fcl.Box(*(2 * np.asarray(shape.size))), shape.quat
     r, h = shape.size
     geom = fcl.Capsule(r, 2 * h) if shape.kind == "capsule" else fcl.Cylinder(r, 2 * h)
-    return geom, _qmul(shape.quat, _Q_Z_TO_X)
+    return geom, qmul(shape.quat, _Q_Z_TO_X)
 
 
 @dataclass(frozen=True)
@@ -65,7 +52,9 @@ class Clearance:
 class ZoneMonitor:
     """FCL separation-zone checks for the Fetch (and what it holds) and the human avatar."""
 
-    def __init__(self, lab: Lab, spec=Fetch):
+    def __init__(self, lab, spec=Fetch, robot: str = "robot", human: str = "human"):
+        """``lab``: a kitting lab; ``robot`` / ``human``: the members whose bodies are the Fetch and the avatar."""
+        self.robot, self.human = robot, human
         z = lab.zones
         self.human_area = box_object(z.human_area_min, z.human_area_max)
         self.robot_area = box_object(z.robot_area_min, z.robot_area_max)
@@ -100,8 +89,8 @@ class ZoneMonitor:
         out = []
         for name, obj, lp, lq in self._shapes:
             p, q = link_poses[name]
-            wp = _qrot(q, lp)
-            obj.setTransform(fcl.Transform(_qmul(q, lq), (p[0] + wp[0], p[1] + wp[1], p[2] + wp[2])))
+            wp = qrot(q, lp)
+            obj.setTransform(fcl.Transform(qmul(q, lq), (p[0] + wp[0], p[1] + wp[1], p[2] + wp[2])))
             out.append((name, obj))
         if held_pose is not None:
             p, q = held_pose
@@ -137,7 +126,7 @@ class ZoneMonitor:
             names = {c.part for c in inside}
             for c in inside:
                 if ("robot", c.part) not in self._inside:
-                    out.append(ZoneViolation(t, "robot", c.part, "human_area", -c.distance))
+                    out.append(ZoneViolation(t=t, member=self.robot, part=c.part, zone="human_area", depth=-c.distance))
             self._update_inside("robot", names)
             self._robot_due = t + max(best.distance, 0.0) / self.robot_speed_bound
         if t >= self._avatar_due:
@@ -145,7 +134,7 @@ class ZoneMonitor:
             self.avatar_checks += 1
             self.min_avatar_clearance = min(self.min_avatar_clearance, c.distance)
             if c.distance < 0 and ("human", "avatar") not in self._inside:
-                out.append(ZoneViolation(t, "human", "avatar", "robot_area", -c.distance))
+                out.append(ZoneViolation(t=t, member=self.human, part="avatar", zone="robot_area", depth=-c.distance))
             self._update_inside("human", {"avatar"} if c.distance < 0 else set())
             self._avatar_due = t + max(c.distance, 0.0) / self.avatar_speed_bound
         self.violations += len(out)
@@ -157,3 +146,127 @@ class ZoneMonitor:
     def invalidate(self) -> None:
         """Force exact queries at the next step (after a teleport)."""
         self._robot_due = self._avatar_due = 0.0
+
+
+class StationMonitor:
+    """FCL checks every physics step: who is in which station's zone, no two members in one zone, and the
+    members' separation distances (the PR2's link shapes and a held kit; the humans' capsules).
+
+    Conservative advancement: after an exact signed-distance query a body's zone membership cannot change
+    before it has moved |d| (the distance to the nearest zone boundary, or the penetration depth inside one), and
+    no point of it moves faster than its speed bound, so the next query is due only then; likewise for pairs."""
+
+    def __init__(self, lab, robot: str, humans: tuple[str, ...], spec):
+        """``lab``: a fetch/build lab; ``spec``: the robot's declaration (its link shapes and speed bound)."""
+        self.zones = {name: box_object(lo, hi) for name, (lo, hi) in lab.zones().items()}
+        self.robot, self.humans = robot, tuple(humans)
+        self.members = (robot, *self.humans)
+        self._shapes = []  # (link name, fcl object, local pos, local quat)
+        for link in spec.links:
+            for s in link.shapes:
+                geom, q = _geometry(s)
+                self._shapes.append((link.name, fcl.CollisionObject(geom, fcl.Transform()), s.pos, q))
+        self._kit = fcl.CollisionObject(fcl.Box(*lab.kit.size), fcl.Transform())
+        h = lab.human
+        self._half_h = h.height / 2
+        self._capsules = {m: fcl.CollisionObject(fcl.Capsule(h.radius, max(h.height - 2 * h.radius, 0.0)), fcl.Transform())
+                          for m in self.humans}
+        self.speed = {robot: spec.max_point_speed(max(lab.kit.size[:2]))}
+        self.speed.update({m: h.speed * 1.05 for m in self.humans})  # straight legs at constant speed
+        self.sep = {}
+        for i, a in enumerate(self.members):
+            for b in self.members[i + 1:]:
+                self.sep[(a, b)] = lab.separation.robot_human if robot in (a, b) else lab.separation.human_human
+        self.inside: dict[str, set[str]] = {m: set() for m in self.members}
+        self._due = {m: 0.0 for m in self.members}
+        self._pair_due = {p: 0.0 for p in self.sep}
+        self._reported: set = set()  # violations being reported: (zone, a, b) or ("separation", a, b)
+        self.checks = 0
+        self.min_distance = {p: math.inf for p in self.sep}
+        self.violations = 0
+
+    @staticmethod
+    def _signed(a, b) -> float:
+        return float(fcl.distance(a, b, fcl.DistanceRequest(enable_signed_distance=True), fcl.DistanceResult()))
+
+    def _robot_objects(self, link_poses, held_pose):
+        out = []
+        for name, obj, lp, lq in self._shapes:
+            p, q = link_poses[name]
+            wp = qrot(q, lp)
+            obj.setTransform(fcl.Transform(qmul(q, lq), (p[0] + wp[0], p[1] + wp[1], p[2] + wp[2])))
+            out.append(obj)
+        if held_pose is not None:
+            p, q = held_pose
+            self._kit.setTransform(fcl.Transform(tuple(map(float, q)), tuple(map(float, p))))
+            out.append(self._kit)
+        return out
+
+    def step(self, t: float, robot_poses: Callable, held_pose: Callable, human_xy: dict) -> list:
+        """Check at sim time ``t``. ``robot_poses()`` gives link name -> (p, q wxyz), ``held_pose()`` the held
+        kit's (p, q) or None; both are only called when a query is due."""
+        out: list = []
+        cache: dict = {}
+
+        def objects(m):
+            if m not in cache:
+                if m == self.robot:
+                    cache[m] = self._robot_objects(robot_poses(), held_pose())
+                else:
+                    x, y = human_xy[m]
+                    c = self._capsules[m]
+                    c.setTransform(fcl.Transform((float(x), float(y), self._half_h)))
+                    cache[m] = [c]
+            return cache[m]
+
+        changed = False
+        for m in self.members:
+            if t < self._due[m]:
+                continue
+            self.checks += 1
+            objs = objects(m)
+            nearest = math.inf
+            now = set()
+            for name, zone in self.zones.items():
+                d = min(self._signed(o, zone) for o in objs)
+                nearest = min(nearest, abs(d))
+                if d < 0:
+                    now.add(name)
+            for z in sorted(now - self.inside[m]):
+                out.append(StationEntered(t=t, member=m, station=z))
+            for z in sorted(self.inside[m] - now):
+                out.append(StationLeft(t=t, member=m, station=z))
+            changed |= now != self.inside[m]
+            self.inside[m] = now
+            self._due[m] = t + nearest / self.speed[m]
+        if changed:
+            out += self._zone_violations(t, objects)
+        for (a, b), sep in self.sep.items():
+            if t < self._pair_due[(a, b)]:
+                continue
+            self.checks += 1
+            d = min(self._signed(oa, ob) for oa in objects(a) for ob in objects(b))
+            self.min_distance[(a, b)] = min(self.min_distance[(a, b)], d)
+            key = ("separation", a, b)
+            if d < sep and key not in self._reported:
+                self._reported.add(key)
+                out.append(ZoneViolation(t=t, member=a, other=b, zone="separation", depth=sep - d))
+            elif d >= sep:
+                self._reported.discard(key)
+            self._pair_due[(a, b)] = t + abs(d - sep) / (self.speed[a] + self.speed[b])
+        self.violations += sum(isinstance(e, ZoneViolation) for e in out)
+        return out
+
+    def _zone_violations(self, t: float, objects) -> list:
+        out = []
+        for z, zone in self.zones.items():
+            occ = [m for m in self.members if z in self.inside[m]]
+            for i, a in enumerate(occ):
+                for b in occ[i + 1:]:
+                    if (z, a, b) not in self._reported:
+                        self._reported.add((z, a, b))
+                        depth = min(-min(self._signed(o, zone) for o in objects(m)) for m in (a, b))
+                        out.append(ZoneViolation(t=t, member=b, other=a, zone=z, depth=depth))
+        self._reported = {k for k in self._reported
+                          if k[0] == "separation" or (k[0] in self.inside[k[1]] and k[0] in self.inside[k[2]])}
+        return out

@@ -85,7 +85,7 @@ def utilization(record: Iterable[Any], members: Sequence[str]) -> dict[str, floa
 def rescheduling_time(participant_seconds: float | Iterable[float] = 0.0,
                       planner_seconds: float | Iterable[float] = 0.0) -> float:
     """The participant's allocation time plus the planner's allocating and scheduling time."""
-    def total(x):
+    def total(x: float | Iterable[float]) -> float:
         return float(x) if isinstance(x, (int, float)) else float(sum(x))
     return total(participant_seconds) + total(planner_seconds)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from planner.engine import read_problem
-from planner.fetchbuild_measures import (assembly_time, fiwa, idle_time, rescheduling_time, station_overlaps,
+from planner.fetchbuild.measures import (assembly_time, fiwa, idle_time, rescheduling_time, station_overlaps,
                                          utilization, window_violations)
 from tests.conftest import REPO
 

@@ -11,12 +11,14 @@ import pytest
 
 from protocols.messages import Envelope, SkillRequest, Tick
 from protocols.peer import PeerSettings
-from world.fetchbuild_durations import plan_walk, robot_fetch_seconds, segment_clear, walking_seconds
-from world.fetchbuild_lab import DEFAULT_SCENARIO, LabError, load_fetchbuild_lab
-from world.fetchbuild_peer import FetchBuildWorldPeer, check_request
-from world.fetchbuild_world import (FetchBuildWorld, KitBuilt, KitFetched, StationEntered, StationLeft, StationQueued,
-                                    ZoneViolation)
-from world.pr2 import PR2, PR2Planner
+from protocols.events import (KitBuilt, KitFetched, SkillDone, StationEntered, StationLeft, StationQueued,
+                              ZoneViolation)
+from world.fetchbuild.durations import plan_walk, robot_fetch_seconds, segment_clear, walking_seconds
+from world.fetchbuild.lab import LabError, load_fetchbuild_lab
+from world.fetchbuild.motions import PR2Planner
+from world.fetchbuild.peer import FetchBuildWorldPeer, check_request
+from world.fetchbuild.world import FetchBuildWorld
+from world.robots.pr2 import PR2
 from world.zones import box_object
 
 
@@ -25,8 +27,8 @@ def kinds(events, cls):
 
 
 @pytest.fixture(scope="module")
-def lab():
-    return load_fetchbuild_lab()
+def lab(fetchbuild_lab):
+    return fetchbuild_lab
 
 
 # ---- the lab and its durations, without physics -------------------------------------------------------------------
@@ -40,8 +42,8 @@ def test_lab_follows_the_papers(lab):
         assert not (lo[0] <= s.queue[0] <= hi[0] and lo[1] <= s.queue[1] <= hi[1])
 
 
-def test_lab_errors_name_the_file_and_the_field(tmp_path):
-    text = Path(DEFAULT_SCENARIO).read_text()
+def test_lab_errors_name_the_file_and_the_field(tmp_path, fetchbuild_lab_path):
+    text = Path(fetchbuild_lab_path).read_text()
     bad = tmp_path / "dup.toml"
     bad.write_text(text.replace("kits = [5, 6, 7, 8]", "kits = [4, 6, 7, 8]"))
     with pytest.raises(LabError, match=r"dup\.toml: fetch_stations\[1\]\.kits: kit 4 is also at station1"):
@@ -96,8 +98,8 @@ def test_planned_paths_pass_no_table(lab):
 
 # ---- the PR2 in physics ---------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def robot_fetch():
-    w = FetchBuildWorld(seed=1)
+def robot_fetch(lab):
+    w = FetchBuildWorld(lab, seed=1)
     h = w.fetch("robot", 1)
     assert w.run_until(h, 200)
     return w, h, w.events()
@@ -110,7 +112,7 @@ def test_pr2_fetch_puts_kit_1_in_the_build_area(robot_fetch, lab):
     sx, sy, sz = lab.slot_center(1)
     assert math.hypot(p[0] - sx, p[1] - sy) < 0.01 and abs(p[2] - sz) < 0.003  # resting on its slot
     assert w.kit_state()[1] == "fetched" and all(s == "at_station" for k, s in w.kit_state().items() if k != 1)
-    assert kinds(events, KitFetched) == [KitFetched(kinds(events, KitFetched)[0].t, 1, "robot")]
+    assert kinds(events, KitFetched) == [KitFetched(t=kinds(events, KitFetched)[0].t, member="robot", kit=1)]
     robot_station = [(type(e), e.station) for e in events
                      if isinstance(e, (StationEntered, StationLeft)) and e.member == "robot"]
     assert robot_station == [(StationEntered, "station1"), (StationLeft, "station1")]
@@ -127,7 +129,7 @@ def test_pr2_fetch_time_in_physics_matches_the_planner(robot_fetch, lab):
 
 # ---- the humans in physics --------------------------------------------------------------------------------------------
 def test_human_fetches_then_builds(lab):
-    w = FetchBuildWorld(seed=2)
+    w = FetchBuildWorld(lab, seed=2)
     f = w.fetch("subject", 2, 60.0)
     assert w.run_until(f, 100)
     assert f.ok and f.result.duration == pytest.approx(60.0, abs=2 * w.h) and f.result.note == ""
@@ -149,24 +151,24 @@ def test_human_fetches_then_builds(lab):
 
 
 def test_too_few_seconds_take_the_walking_time(lab):
-    w = FetchBuildWorld(seed=3)
+    w = FetchBuildWorld(lab, seed=3)
     f = w.fetch("assistant", 7, 3.0)
     assert w.run_until(f, 60)
     need = walking_seconds(lab, "assistant", "fetch7")
     assert f.ok and f.result.duration == pytest.approx(need, abs=3 * w.h)
-    assert f.result.requested_s == 3.0 and "asked 3.0 s" in f.result.note
+    assert f.requested_s == 3.0 and "asked 3.0 s" in f.result.note
 
 
 def test_two_members_at_one_station_never_overlap(lab):
     """The PR2 heads for station1 first; the subject, sent at the same moment and faster, waits at the queue
     point until the PR2 has left the station's zone."""
-    w = FetchBuildWorld(seed=4)
+    w = FetchBuildWorld(lab, seed=4)
     r = w.fetch("robot", 1)
     s = w.fetch("subject", 2, 40.0)
     assert w.run_until(lambda: r.done and s.done, 400)
     assert r.ok and s.ok, (r.result, s.result)
     ev = w.events()
-    assert kinds(ev, StationQueued) == [StationQueued(0.0, "subject", "station1", "robot")]
+    assert kinds(ev, StationQueued) == [StationQueued(t=0.0, member="subject", station="station1")]
     inside = {}
     for e in ev:
         if isinstance(e, (StationEntered, StationLeft)) and e.station == "station1":
@@ -180,7 +182,7 @@ def test_two_members_at_one_station_never_overlap(lab):
 
 def test_monitor_reports_two_bodies_in_one_zone(lab):
     """Physics never lets it happen by itself: put the assistant into station1's zone by hand."""
-    w = FetchBuildWorld(seed=5)
+    w = FetchBuildWorld(lab, seed=5)
     f = w.fetch("subject", 1, 30.0)
     w.step(8.0)  # the subject inspects at station1
     av = w.avatars["assistant"]
@@ -193,9 +195,9 @@ def test_monitor_reports_two_bodies_in_one_zone(lab):
     assert not f.done
 
 
-def test_prefetched_kits_start_in_the_build_area(tmp_path, lab):
+def test_prefetched_kits_start_in_the_build_area(tmp_path, lab, fetchbuild_lab_path):
     path = tmp_path / "pre.toml"
-    path.write_text(Path(DEFAULT_SCENARIO).read_text().replace("prefetched = []", "prefetched = [1, 4]"))
+    path.write_text(Path(fetchbuild_lab_path).read_text().replace("prefetched = []", "prefetched = [1, 4]"))
     w = FetchBuildWorld(load_fetchbuild_lab(path), seed=6)
     w.step(0.5)
     assert {k for k, s in w.kit_state().items() if s == "fetched"} == {1, 4}
@@ -234,9 +236,15 @@ def test_peer_refuses_what_the_world_cannot_do(lab):
     assert _ask(lab, fetched, target="build2") == ""
 
 
-def test_peer_starts_accepted_skills_at_the_next_tick_and_reports_them():
+def test_peer_needs_the_lab():
+    with pytest.raises(ValueError, match="params.lab is missing"):
+        FetchBuildWorldPeer(PeerSettings(name="world", kind="fetchbuild-world", team="t", params={}))
+
+
+def test_peer_starts_accepted_skills_at_the_next_tick_and_reports_them(fetchbuild_lab_path):
     """The peer's request and tick handling, with Zenoh replaced by lists."""
-    peer = FetchBuildWorldPeer(PeerSettings(name="world", kind="fetchbuild-world", team="t", params={"state_every": 5.0}))
+    peer = FetchBuildWorldPeer(PeerSettings(name="world", kind="fetchbuild-world", team="t",
+                                            params={"lab": str(fetchbuild_lab_path), "state_every": 5.0}))
     served, sent = [], []
     peer.serve = lambda key, handler: served.append(key)
     peer.publish = lambda key, body: sent.append((key, body, peer.world.t))
@@ -255,13 +263,13 @@ def test_peer_starts_accepted_skills_at_the_next_tick_and_reports_them():
     for i in range(1, 24):
         peer.on_tick(Tick(tick=i, time=float(i), dt=1.0, mode="fast"))
     events = [b for k, b, _ in sent if k.endswith("world/event")]
-    done = [(e, t) for k, e, t in sent if k.endswith("world/event") and e.event == "skill_done"]
+    done = [(e, t) for k, e, t in sent if k.endswith("world/event") and isinstance(e, SkillDone)]
     assert [(e.member, e.subtask) for e, _ in done] == [("subject", "fetch2")]
-    assert done[0][0].value == pytest.approx(20.0, abs=0.01)
+    assert done[0][0].duration == pytest.approx(20.0, abs=0.01)
     assert done[0][1] == pytest.approx(21.0)  # started with the tick at t = 1, after the request at t = 0
-    assert [e.subtask for e in events if e.event == "kit_fetched"] == ["fetch2"]
-    assert ("station_entered", "station1") in [(e.event, e.detail) for e in events]
-    assert not [e for e in events if e.event == "zone_violation"]
+    assert [e.kit for e in events if isinstance(e, KitFetched)] == [2]
+    assert ("subject", "station1") in [(e.member, e.station) for e in events if isinstance(e, StationEntered)]
+    assert not [e for e in events if isinstance(e, ZoneViolation)]
     states = [b for k, b, _ in sent if k.endswith("world/state")]
     assert states and {p.name for p in states[-1].poses} >= {"robot", "subject", "assistant", "kit2"}
     assert ask("subject", 23.0, skill="build", subtask="build2", seconds=90.0).accepted

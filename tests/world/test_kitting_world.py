@@ -6,19 +6,19 @@ import math
 
 import pytest
 
-from world.avatar import plan_path, path_length
-from world.events import (BlockDelivered, BlockOnConveyor, BlockPicked, BlockPlaced, LightChanged, SkillResult,
-                          ZoneViolation)
-from world.kitting_world import KittingWorld
-from world.lab import Pose2
+from protocols.events import (BlockDelivered, BlockOnConveyor, BlockPicked, BlockPlaced, LightChanged, SkillDone,
+                              SkillEnd, ZoneViolation)
+from world.geometry import Pose2
+from world.kitting.walking import path_length, plan_path
+from world.kitting.world import KittingWorld
 
 
 def kinds(events, cls):
     return [e for e in events if isinstance(e, cls)]
 
 
-def test_scene_builds_headless():
-    w = KittingWorld(seed=0)
+def test_scene_builds_headless(kitting_lab):
+    w = KittingWorld(kitting_lab, seed=0)
     assert len(w.blocks) == 4 * 10 + 4 * 8
     assert "orange-h03" in w.blocks and "pink-r05" in w.blocks and "pink-r09" not in w.blocks
     assert w.robot.dof == 13
@@ -33,9 +33,9 @@ def test_scene_builds_headless():
 
 
 @pytest.fixture(scope="module")
-def placed():
+def placed(kitting_lab):
     """The robot places a pink block on spot 12 (W3, spot 2)."""
-    w = KittingWorld(seed=1)
+    w = KittingWorld(kitting_lab, seed=1)
     h = w.robot_pick_and_place("pink", 12)
     progress = []
     while not h.done and w.t < 60:
@@ -48,7 +48,7 @@ def placed():
 def test_robot_pick_and_place_puts_the_right_block_on_the_spot(placed):
     w, h, progress, events = placed
     assert h.ok, h.result
-    bid = h.result.detail["block"]
+    bid = h.detail["block"]
     assert bid.startswith("pink-r")
     p = w.block_pose(bid).p
     sx, sy, sz = w.lab.spot_position(12)
@@ -57,11 +57,11 @@ def test_robot_pick_and_place_puts_the_right_block_on_the_spot(placed):
     assert w.spot_contents()[12] == "pink"
     assert sum(c is not None for c in w.spot_contents().values()) == 1
     picked = kinds(events, BlockPicked)
-    assert picked[0].block == bid and picked[0].by == "robot" and picked[0].source == "robot_near"
+    assert picked[0].block == bid and picked[0].member == "robot" and picked[0].source == "robot_near"
     placed_ev = kinds(events, BlockPlaced)
-    assert placed_ev == [BlockPlaced(placed_ev[0].t, 12, "pink", bid, "robot")]
+    assert placed_ev == [BlockPlaced(t=placed_ev[0].t, member="robot", spot=12, color="pink", block=bid)]
     # the skill took what the Ruckig plan said, and reported progress on the way
-    assert h.result.duration == pytest.approx(h.result.detail["planned_s"], abs=0.1)
+    assert h.result.duration == pytest.approx(h.detail["planned_s"], abs=0.1)
     assert progress == sorted(progress) and progress[0] < 0.2 and progress[-2] > 0.8
 
 
@@ -81,24 +81,24 @@ def test_light_on_while_robot_works_at_the_shared_table(placed):
     assert lights[1].t == pytest.approx(h.result.t, abs=0.01)  # off when the arm is back
 
 
-def test_far_table_pick_takes_longer_and_uses_the_far_table():
-    w = KittingWorld(seed=2)
+def test_far_table_pick_takes_longer_and_uses_the_far_table(kitting_lab):
+    w = KittingWorld(kitting_lab, seed=2)
     near = w.robot_pick_and_place("green", 1)
     w.run_until(near, 60)
     far = w.robot_pick_and_place("blue", 2)
     w.run_until(far, 60)
     assert near.ok and far.ok, (near.result, far.result)
-    assert far.result.detail["source"] == "robot_far"
+    assert far.detail["source"] == "robot_far"
     assert far.result.duration > near.result.duration
     assert w.spot_contents()[1] == "green" and w.spot_contents()[2] == "blue"
 
 
-def test_return_puts_the_block_on_the_conveyor_to_the_human_side():
-    w = KittingWorld(seed=3)
+def test_return_puts_the_block_on_the_conveyor_to_the_human_side(kitting_lab):
+    w = KittingWorld(kitting_lab, seed=3)
     hp = w.human_place("blue", 4)
     w.run_until(hp, 30)
     assert hp.ok, hp.result
-    bid = hp.result.detail["block"]
+    bid = hp.detail["block"]
     r = w.robot_return(4)
     w.run_until(r, 60)
     assert r.ok, r.result
@@ -106,7 +106,7 @@ def test_return_puts_the_block_on_the_conveyor_to_the_human_side():
     w.step(w.lab.conveyor.ride_time(w.lab.block_size) + 2.0)
     ev = w.events()
     on = kinds(ev, BlockOnConveyor)
-    assert on and on[0].block == bid and on[0].from_spot == 4
+    assert on and on[0].block == bid and on[0].spot == 4
     delivered = kinds(ev, BlockDelivered)
     assert delivered and delivered[0].block == bid
     p = w.block_pose(bid).p
@@ -115,8 +115,8 @@ def test_return_puts_the_block_on_the_conveyor_to_the_human_side():
     assert kinds(ev, ZoneViolation) == []
 
 
-def test_human_walk_time_is_distance_over_walking_speed():
-    w = KittingWorld(seed=4)
+def test_human_walk_time_is_distance_over_walking_speed(kitting_lab):
+    w = KittingWorld(kitting_lab, seed=4)
     lab = w.lab
     start = w.avatar.xy
     table = lab.table("human_far")
@@ -126,15 +126,15 @@ def test_human_walk_time_is_distance_over_walking_speed():
     w.run_until(h, 60)
     assert h.ok, h.result
     walked = path_length(plan_path(lab, start, stand)) + path_length(plan_path(lab, stand, shared))
-    assert h.result.detail["walked_m"] == pytest.approx(walked, rel=1e-6)
+    assert h.detail["walked_m"] == pytest.approx(walked, rel=1e-6)
     expected = walked / 1.3 + lab.human.pick_s + lab.human.place_s
     assert h.result.duration == pytest.approx(expected, abs=2 * w.h + 1e-6)
     assert w.spot_contents()[16] == "pink"
     assert math.dist(w.avatar.xy, shared) < 1e-6
 
 
-def test_human_placement_waits_for_the_light():
-    w = KittingWorld(seed=5)
+def test_human_placement_waits_for_the_light(kitting_lab):
+    w = KittingWorld(kitting_lab, seed=5)
     r = w.robot_pick_and_place("green", 11)
     # start the human when the robot is on its way to the shared table (light on)
     assert w.run_until(lambda: w.light_on, 40)
@@ -148,13 +148,13 @@ def test_human_placement_waits_for_the_light():
     assert saw_wait and h.ok and r.done and r.ok
     ev = w.events()
     off = [e.t for e in kinds(ev, LightChanged) if not e.on]
-    human_placed = [e for e in kinds(ev, BlockPlaced) if e.by == "human"][0]
+    human_placed = [e for e in kinds(ev, BlockPlaced) if e.member == "human"][0]
     assert human_placed.t - w.lab.human.place_s >= off[0] - 1e-6  # it began placing after the light went off
-    assert h.result.duration > h.result.detail["expected_s"] + 0.5
+    assert h.result.duration > h.expected_s + 0.5
 
 
-def test_robot_in_the_human_area_is_a_violation():
-    w = KittingWorld(seed=6)
+def test_robot_in_the_human_area_is_a_violation(kitting_lab):
+    w = KittingWorld(kitting_lab, seed=6)
     w.step(0.1)
     assert w.events() == []
     w.teleport_robot(Pose2(0.0, 0.9, math.pi / 2))  # inside the human's area
@@ -172,8 +172,8 @@ def test_robot_in_the_human_area_is_a_violation():
     assert inside == [] and 0.1 < best.distance < 0.5
 
 
-def test_avatar_in_the_robot_area_is_a_violation():
-    w = KittingWorld(seed=7)
+def test_avatar_in_the_robot_area_is_a_violation(kitting_lab):
+    w = KittingWorld(kitting_lab, seed=7)
     assert w.zones.avatar_clearance(w.avatar.xy).distance > 0.5
     c = w.zones.avatar_clearance((0.0, -1.0))
     assert c.distance < 0
@@ -184,8 +184,8 @@ def test_avatar_in_the_robot_area_is_a_violation():
     assert [(v.member, v.zone) for v in viol] == [("human", "robot_area")]
 
 
-def test_busy_member_rejects_a_second_skill_and_bad_requests_fail():
-    w = KittingWorld(seed=8)
+def test_busy_member_rejects_a_second_skill_and_bad_requests_fail(kitting_lab):
+    w = KittingWorld(kitting_lab, seed=8)
     a = w.robot_pick_and_place("pink", 1)
     b = w.navigate("robot_far")
     assert b.done and not b.ok and "busy" in b.result.reason
@@ -199,12 +199,12 @@ def test_busy_member_rejects_a_second_skill_and_bad_requests_fail():
     e = w.human_remove(2)
     w.step(0.1)
     assert not e.ok and "empty" in e.result.reason
-    results = kinds(w.events(), SkillResult)
-    assert [r.ok for r in results] == [False, True, False, False, False]
+    results = kinds(w.events(), SkillEnd)
+    assert [isinstance(r, SkillDone) for r in results] == [False, True, False, False, False]
 
 
-def test_primitive_skills_compose():
-    w = KittingWorld(seed=9)
+def test_primitive_skills_compose(kitting_lab):
+    w = KittingWorld(kitting_lab, seed=9)
     for step in (lambda: w.navigate("robot_near"), lambda: w.pick("green"), lambda: w.navigate("shared"),
                  lambda: w.place(5)):
         h = step()
@@ -216,18 +216,60 @@ def test_primitive_skills_compose():
     w.run_until(rm, 60)
     assert rm.ok, rm.result
     assert w.spot_contents()[5] is None
-    bid = rm.result.detail["block"]
+    bid = rm.detail["block"]
     assert w._table_under(w.block_pose(bid).p).name == "human_near"
 
 
 def test_events_and_poses_encode_as_msgpack(placed):
     import msgspec
 
-    from world.events import WorldEvent
-    from world.kitting_world import WorldPoses
+    from protocols.events import WorldEvent
+    from world.kitting.scene import WorldPoses
 
     w, _h, _p, events = placed
     data = msgspec.msgpack.encode(events)
     assert msgspec.msgpack.decode(data, type=list[WorldEvent]) == events
     snap = w.poses()
     assert msgspec.msgpack.decode(msgspec.msgpack.encode(snap), type=WorldPoses) == snap
+
+
+def test_world_names_the_bodies_by_their_members(kitting_lab):
+    w = KittingWorld(kitting_lab, seed=10, robot="fetch", human="participant")
+    h = w.human_place("green", 2)
+    assert w.busy("participant") and w.busy("human") and not w.busy("fetch")
+    w.run_until(h, 30)
+    ev = w.events()
+    assert h.ok and {e.member for e in ev if isinstance(e, (BlockPicked, BlockPlaced, SkillDone))} == {"participant"}
+    assert h.result == SkillDone(t=h.result.t, member="participant", skill="human_place", subtask=2, color="green",
+                                 duration=h.result.duration)
+
+
+def test_peer_needs_the_lab_and_publishes_the_events_as_they_are(kitting_lab_path):
+    from protocols.messages import Envelope, SkillRequest, Tick
+    from protocols.peer import PeerSettings
+    from world.kitting.peer import WorldPeer
+
+    with pytest.raises(ValueError, match="params.lab is missing"):
+        WorldPeer(PeerSettings(name="world", kind="world", team="t", params={}))
+    peer = WorldPeer(PeerSettings(name="world", kind="world", team="t", params={"lab": str(kitting_lab_path)}))
+    served, sent = [], []
+    peer.serve = lambda key, handler: served.append(key)
+    peer.publish = lambda key, body: sent.append((key, body))
+    peer.setup()
+    assert served == ["mixteam/t/skill/fetch", "mixteam/t/skill/participant"]
+
+    def ask(sender, t, **kw):
+        return peer.on_skill(Envelope(v=1, team="t", sender=sender, seq=0, time=t, body=SkillRequest(member=sender, **kw)))
+
+    assert ask("participant", 0.0, skill="place", subtask=3, color="green").accepted
+    assert "busy" in ask("participant", 0.5, skill="remove", subtask=3).reason
+    assert "needs a spot" in ask("fetch", 0.5, skill="pick_and_place", subtask=0, color="pink").reason
+    for i in range(1, 20):
+        peer.on_tick(Tick(tick=i, time=float(i), dt=1.0, mode="fast"))
+    events = [b for k, b in sent if k.endswith("world/event")]
+    done = [e for e in events if isinstance(e, SkillEnd)]
+    assert [(type(e), e.member, e.skill, e.subtask, e.color) for e in done] == [
+        (SkillDone, "participant", "human_place", 3, "green")]
+    assert [(e.member, e.spot) for e in events if isinstance(e, BlockPlaced)] == [("participant", 3)]
+    states = [b for k, b in sent if k.endswith("world/state")]
+    assert states[-1].spots[2] == "green"

@@ -7,15 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from world.avatar import human_task_durations, plan_path
-from world.fetch import Fetch
-from world.lab import N_SPOTS, load_lab, workspace_and_index
-from world.motion import ArmIK, MotionPlanner, robot_task_durations
+from world.kitting.lab import N_SPOTS, workspace_and_index
+from world.kitting.motions import MotionPlanner, robot_task_durations
+from world.kitting.walking import human_task_durations, plan_path
+from world.motion import ArmIK
+from world.robots.fetch import Fetch
 
 
 @pytest.fixture(scope="module")
-def lab():
-    return load_lab()
+def lab(kitting_lab):
+    return kitting_lab
 
 
 def test_layout_follows_the_paper(lab):

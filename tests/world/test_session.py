@@ -6,10 +6,10 @@ import pytest
 
 
 @pytest.mark.slow
-def test_scripted_session_fills_the_pattern():
-    from world.bench_session import run_session
+def test_scripted_session_fills_the_pattern(kitting_lab):
+    from world.kitting.session import run_session
 
-    r = run_session(seed=0)
+    r = run_session(kitting_lab, seed=0)
     print(f"session: {r['sim_s']:.1f} s simulated in {r['wall_s']:.2f} s, real-time factor {r['rtf']:.1f}x")
     assert r["correct_spots"] == 20 and r["failed_skills"] == 0 and r["zone_violations"] == 0
     assert r["returns_delivered"] == 1

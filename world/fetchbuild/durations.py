@@ -1,12 +1,13 @@
 """How long fetches and builds take in the fetch/build lab, from the world's own motions, without SAPIEN.
 
-- ``robot_fetch_seconds(lab)``: the PR2's fetch of each kit, from home to home (``world.pr2.PR2Planner``: the
-  same Ruckig segments the world's PR2 tracks, plus the station's inspection time).
+- ``robot_fetch_seconds(lab)``: the PR2's fetch of each kit, from home to home
+  (``world.fetchbuild.motions.PR2Planner``: the same Ruckig segments the world's PR2 tracks, plus the station's
+  inspection time).
 - ``walking_seconds(lab, member, subtask)``: the least time a human needs for a fetch or a build: walking at the
   lab's speed along ``plan_walk`` plus the fixed times to take the kit up and put it down. A human who means to
   take longer spends the rest inspecting (a fetch) or building (a build).
 - ``plan_walk(lab, a, b)``: a human's path: straight when clear of every table, else through one or two of the
-  lab's waypoints (the shortest such path), as ``world.avatar`` walks in the kitting lab.
+  lab's waypoints (the shortest such path), as ``world.kitting.walking`` plans in the kitting lab.
 """
 
 from __future__ import annotations
@@ -15,10 +16,10 @@ import math
 import re
 from functools import lru_cache
 
-from world.fetchbuild_lab import FetchBuildLab
-from world.pr2 import PR2Planner, phases_duration
+from world.fetchbuild.lab import FetchBuildLab
+from world.fetchbuild.motions import PR2Planner, phases_duration
+from world.geometry import Vec2
 
-Vec2 = tuple[float, float]
 _SUBTASK = re.compile(r"^(fetch|build)([1-9][0-9]*)$")
 
 

@@ -1,5 +1,5 @@
-"""The fetch/build lab (001_b9fab7a8f7e00d6d.txt Sec. 3.1 / Fig. 2; 003 Sec. III): frozen msgspec Structs loaded
-from a TOML scenario (deploy/scenarios/fetchbuild-lab.toml).
+"""The fetch/build lab (001 section 3.1 and Fig. 2; 003 III): frozen msgspec Structs loaded from a TOML scenario
+(the world peer's ``lab``, e.g. deploy/scenarios/fetchbuild-lab.toml).
 
 Only geometry and fixed times live here: the two fetching stations with their kits and reserved floor zones, the
 build area with one slot a kit, the build stations, where the PR2 and the humans stand and start. Nothing here
@@ -17,15 +17,11 @@ from typing import Annotated
 
 import msgspec
 
-from world.lab import Pose2
+from world.geometry import Pose2, Vec2, Vec3
 
-Vec2 = tuple[float, float]
-Vec3 = tuple[float, float, float]
 Positive = Annotated[float, msgspec.Meta(gt=0.0)]
 NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
 KitId = Annotated[int, msgspec.Meta(ge=1)]
-
-DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "deploy" / "scenarios" / "fetchbuild-lab.toml"
 
 
 class LabError(ValueError):
@@ -350,7 +346,7 @@ class FetchBuildLab(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
         return self
 
 
-def load_fetchbuild_lab(path: str | Path = DEFAULT_SCENARIO) -> FetchBuildLab:
+def load_fetchbuild_lab(path: str | Path) -> FetchBuildLab:
     """Load and validate a fetch/build lab scenario (TOML). Errors name the file and the field."""
     path = Path(path)
     try:

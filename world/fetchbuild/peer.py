@@ -5,28 +5,31 @@ humans' avatars), and publishes every physical fact (``world/event``) and the po
 is answered at once: accepted with the expected duration, or refused with the reason (``check_request``); an
 accepted skill starts at the first tick after the request, so a lockstep run does not depend on when it came.
 
-World events: ``skill_done`` / ``skill_failed`` (member, subtask = "fetch3", value = duration, detail = why it
-failed or why it took longer than asked), ``station_entered`` / ``station_left`` / ``station_queued`` (detail =
-the station), ``kit_fetched`` (subtask = "fetch3") / ``kit_built`` (subtask = "build3", detail = the build
-station), ``zone_violation`` (detail = zone and the two members, value = depth in m).
+World events (``protocols.events``, published as the world reports them): ``SkillDone`` / ``SkillFailed``
+(subtask = "fetch3", the duration; the note says why it took longer than asked, the reason why it failed),
+``StationEntered`` / ``StationLeft`` / ``StationQueued``, ``KitFetched`` / ``KitBuilt`` (with the build station),
+``ZoneViolation`` (the zone, the two members, the depth in m).
 """
 from __future__ import annotations
 
+import math
 from typing import Mapping
 
 import msgspec
 
-from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldEvent, WorldState
-from protocols.peer import Peer
+from protocols.events import KitBuilt, KitFetched, ZoneViolation
+from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldState
+from protocols.peer import Peer, PeerSettings
 
-from .fetchbuild_durations import parse_subtask
-from .fetchbuild_lab import DEFAULT_SCENARIO, FetchBuildLab, load_fetchbuild_lab
+from .durations import parse_subtask
+from .lab import FetchBuildLab, load_fetchbuild_lab
 
 SKILLS = ("fetch", "build")
+MOVES_KITS = (KitFetched, KitBuilt)  # a pose publication follows soon after these
 
 
 class FetchBuildWorldSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    lab: str = str(DEFAULT_SCENARIO)  # the scenario file of the lab
+    lab: str  # the scenario file of the lab (the team file gives it, e.g. deploy/scenarios/fetchbuild-lab.toml)
     robot: str = "robot"  # the member whose body is the simulated PR2
     humans: tuple[str, ...] = ("subject", "assistant")  # the members whose bodies are the avatars (the lab's order)
     state_every: float = 1.0  # simulated seconds between pose publications
@@ -83,23 +86,27 @@ class FetchBuildWorldPeer(Peer):
     kind = "fetchbuild-world"
     settings_type = FetchBuildWorldSettings
 
+    def __init__(self, settings: PeerSettings):
+        if "lab" not in settings.params:
+            raise ValueError(f"fetch/build world peer {settings.name!r}: params.lab is missing: the lab's scenario "
+                             "file (e.g. lab = \"deploy/scenarios/fetchbuild-lab.toml\")")
+        super().__init__(settings)
+
     def setup(self) -> None:
-        from .fetchbuild_world import FetchBuildWorld  # SAPIEN is imported by the world peer only
+        from .world import FetchBuildWorld  # SAPIEN is imported by the world peer only
 
         p = self.params
         self.lab = load_fetchbuild_lab(p.lab)
         self.world = FetchBuildWorld(self.lab, seed=self.settings.seed, robot=p.robot, humans=tuple(p.humans))
         self.queued: list[tuple[SkillRequest, float]] = []  # accepted: start at the first tick after it
-        self.running: dict[str, SkillRequest] = {}  # member -> the request its skill serves
         self.next_state = 0.0
-        self.violations = 0
         for member in self.world.members():
             self.serve(self.keys.skill(member), self.on_skill)
 
     # ---- requests ----------------------------------------------------------------------------------------------
     def _claims(self) -> tuple[dict[int, str], dict[str, str]]:
         claimed = dict(self.world.kit_reservations())
-        busy = {m: f"{r.subtask}" for m, r in self.running.items()}
+        busy = {m: f"{h.subtask}" for m in self.world.members() if (h := self.world.running(m)) is not None}
         for req, _ in self.queued:
             claimed[parse_subtask(req.subtask)[1]] = req.member
             busy[req.member] = f"{req.subtask} (starting)"
@@ -136,7 +143,11 @@ class FetchBuildWorldPeer(Peer):
         self.world.step(max(0.0, tick.time - self.world.t))
         moved = False
         for event in self.world.events():
-            moved |= self._publish_event(event)
+            if isinstance(event, ZoneViolation):
+                self.log.error("zone violation: %s and %s in %s by %.3f m", event.member, event.other, event.zone,
+                               event.depth)
+            self.publish(self.keys.world_event, event)
+            moved |= isinstance(event, MOVES_KITS)
         if tick.time >= self.next_state or moved:  # a kit that moves is in a state soon after
             self._publish_state()
             self.next_state = tick.time + self.params.state_every
@@ -146,41 +157,10 @@ class FetchBuildWorldPeer(Peer):
         if kind == "fetch":
             self.world.fetch(req.member, kit, req.seconds)
         else:
-            self.world.build(req.member, kit, req.seconds, req.target)
-        self.running[req.member] = req  # a refusal by the world comes back as a failed SkillResult
+            self.world.build(req.member, kit, req.seconds, req.target)  # a refusal comes back as a SkillFailed
 
-    # ---- publishing ------------------------------------------------------------------------------------------------
-    def _publish_event(self, ev) -> bool:
-        from . import fetchbuild_world as W
-
-        if isinstance(ev, W.SkillResult):
-            req = self.running.pop(ev.member, None)
-            subtask = req.subtask if req is not None else f"{ev.skill}{ev.kit}"
-            self._emit("skill_done" if ev.ok else "skill_failed", ev.member, subtask,
-                       detail=ev.reason or ev.note, value=ev.duration)
-        elif isinstance(ev, (W.StationEntered, W.StationLeft, W.StationQueued)):
-            name = {W.StationEntered: "station_entered", W.StationLeft: "station_left",
-                    W.StationQueued: "station_queued"}[type(ev)]
-            self._emit(name, ev.member, detail=ev.station)
-        elif isinstance(ev, W.KitFetched):
-            self._emit("kit_fetched", ev.by, f"fetch{ev.kit}", block=f"kit{ev.kit}")
-            return True
-        elif isinstance(ev, W.KitBuilt):
-            self._emit("kit_built", ev.by, f"build{ev.kit}", block=f"kit{ev.kit}", detail=ev.station)
-            return True
-        elif isinstance(ev, W.ZoneViolation):
-            self.violations += 1
-            self.log.error("zone violation: %s and %s in %s by %.3f m", ev.member, ev.other, ev.zone, ev.depth)
-            self._emit("zone_violation", ev.member, detail=f"{ev.zone}: {ev.member} and {ev.other}", value=ev.depth)
-        return False
-
-    def _emit(self, event: str, member: str = "", subtask=None, block=None, detail: str = "", value: float = 0.0) -> None:
-        self.publish(self.keys.world_event, WorldEvent(event=event, member=member, subtask=subtask, block=block,
-                                                       detail=detail, value=float(value)))
-
+    # ---- poses -----------------------------------------------------------------------------------------------------
     def _publish_state(self) -> None:
-        import math
-
         snap = self.world.poses()
         x, y, yaw = snap.robot_base
         poses = [Pose(self.params.robot, x, y, 0.0, yaw)]
@@ -190,4 +170,4 @@ class FetchBuildWorldPeer(Peer):
         self.publish(self.keys.world_state, WorldState(poses=tuple(poses)))
 
     def teardown(self) -> None:
-        self.log.info("fetch/build world: %.1f s simulated, %d zone violations", self.world.t, self.violations)
+        self.log.info("fetch/build world: %.1f s simulated, %d zone violations", self.world.t, self.world.monitor.violations)

@@ -1,4 +1,4 @@
-"""The kitting lab layout (000_e3b834a61fe2d239.txt, Sec. IV.A.1): frozen msgspec Structs loaded from a TOML scenario.
+"""The kitting lab layout (000 IV.A.1): frozen msgspec Structs loaded from a TOML scenario (the world peer's ``lab``).
 
 Only geometry lives here: tables and their block slots, the shared table with its 20 spots, the conveyor, the
 light, the two separation zones, the robot's base stand-off poses and the human's standing points. Nothing
@@ -16,30 +16,11 @@ from typing import Literal
 import msgspec
 
 from protocols.actions import COLORS
-
-Vec2 = tuple[float, float]
-Vec3 = tuple[float, float, float]
+from world.geometry import Pose2, Vec2, Vec3
 
 N_WORKSPACES = 4
 SPOTS_PER_WORKSPACE = 5
 N_SPOTS = N_WORKSPACES * SPOTS_PER_WORKSPACE
-
-DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "deploy" / "scenarios" / "kitting-lab.toml"
-
-
-class Pose2(msgspec.Struct, frozen=True):
-    """A planar pose: position and heading (yaw about +z, 0 = facing +x)."""
-
-    x: float
-    y: float
-    yaw: float
-
-    def forward(self) -> Vec2:
-        return (math.cos(self.yaw), math.sin(self.yaw))
-
-    def lateral(self) -> Vec2:
-        """Unit vector to the left of the heading."""
-        return (-math.sin(self.yaw), math.cos(self.yaw))
 
 
 class Table(msgspec.Struct, frozen=True):
@@ -265,7 +246,7 @@ def workspace_and_index(spot: int) -> tuple[int, int]:
     return ((spot - 1) // SPOTS_PER_WORKSPACE + 1, (spot - 1) % SPOTS_PER_WORKSPACE + 1)
 
 
-def load_lab(path: str | Path = DEFAULT_SCENARIO) -> Lab:
-    """Load and validate a lab scenario (TOML)."""
+def load_lab(path: str | Path) -> Lab:
+    """Load and validate a lab scenario (TOML), e.g. deploy/scenarios/kitting-lab.toml."""
     data = Path(path).read_bytes()
     return msgspec.toml.decode(data, type=Lab).validate()

@@ -2,25 +2,27 @@
 
 It steps physics with the clock, serves the skill interface of the simulated bodies
 (``skill/<member>``: the Fetch and the participant's avatar), and publishes every
-physical fact (``world/event``) and the poses (``world/state``). A request is
-answered at once (accepted, or why not); the skill starts at the next tick, so a
-lockstep run does not depend on when the request arrived."""
+physical fact (``world/event``: the ``protocols.events`` the world reports, as they are)
+and the poses (``world/state``). A request is answered at once (accepted, or why not);
+the skill starts at the next tick, so a lockstep run does not depend on when the
+request arrived."""
 from __future__ import annotations
 
 import msgspec
 
 from protocols.actions import COLORS
-from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldEvent, WorldState
-from protocols.peer import Peer
+from protocols.events import BlockOnConveyor, BlockPicked, BlockPlaced, SkillFailed, ZoneViolation
+from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldState
+from protocols.peer import Peer, PeerSettings
 
-from . import events as E
-from .lab import DEFAULT_SCENARIO, N_SPOTS, load_lab
+from .lab import N_SPOTS, load_lab
 
 SKILLS = {"robot": ("pick_and_place", "return_block", "navigate"), "human": ("place", "remove")}
+MOVES_BLOCKS = (BlockPlaced, BlockOnConveyor, BlockPicked)  # a pose publication follows soon after these
 
 
 class WorldSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    lab: str = str(DEFAULT_SCENARIO)  # the scenario file of the lab
+    lab: str  # the scenario file of the lab (the team file gives it, e.g. deploy/scenarios/kitting-lab.toml)
     robot: str = "fetch"  # the member whose body is the simulated Fetch
     human: str = "participant"  # the member whose body is the avatar
     state_every: float = 1.0  # simulated seconds between pose publications
@@ -30,17 +32,21 @@ class WorldPeer(Peer):
     kind = "world"
     settings_type = WorldSettings
 
+    def __init__(self, settings: PeerSettings):
+        if "lab" not in settings.params:
+            raise ValueError(f"world peer {settings.name!r}: params.lab is missing: the lab's scenario file "
+                             "(e.g. lab = \"deploy/scenarios/kitting-lab.toml\")")
+        super().__init__(settings)
+
     def setup(self) -> None:
-        from .kitting_world import KittingWorld  # SAPIEN is imported by the world peer only
+        from .world import KittingWorld  # SAPIEN is imported by the world peer only
 
         p = self.params
-        self.world = KittingWorld(load_lab(p.lab), seed=self.settings.seed)
+        self.world = KittingWorld(load_lab(p.lab), seed=self.settings.seed, robot=p.robot, human=p.human)
         self.bodies = {p.robot: "robot", p.human: "human"}
-        self.members = {"robot": p.robot, "human": p.human}
         self.queued: list[tuple[str, SkillRequest, float]] = []  # accepted: start at the first tick after it
-        self.running: dict[str, SkillRequest] = {}  # body -> the request its skill serves
+        self.serving: dict[str, SkillRequest] = {}  # body -> the request its latest skill serves
         self.next_state = 0.0
-        self.violations = 0
         for member in self.bodies:
             self.serve(self.keys.skill(member), self.on_skill)
 
@@ -57,8 +63,9 @@ class WorldPeer(Peer):
             return SkillReply(accepted=False, reason=f"{req.skill} needs a spot 1..{N_SPOTS}, got {req.subtask!r}")
         if req.skill in ("pick_and_place", "place") and req.color not in COLORS:
             return SkillReply(accepted=False, reason=f"{req.skill} needs a color of {', '.join(COLORS)}, got {req.color!r}")
-        if body in self.running or any(b == body for b, _, _ in self.queued):
-            return SkillReply(accepted=False, reason=f"the {body} is busy with {self.running.get(body, req).skill}")
+        if self.world.busy(body) or any(b == body for b, _, _ in self.queued):
+            running = self.serving.get(body) if self.world.busy(body) else None
+            return SkillReply(accepted=False, reason=f"the {body} is busy with {(running or req).skill}")
         self.queued.append((body, req, env.time))
         return SkillReply(accepted=True)
 
@@ -70,8 +77,11 @@ class WorldPeer(Peer):
         self.world.step(max(0.0, tick.time - self.world.t))
         moved = False
         for event in self.world.events():
-            self._publish_event(event)
-            moved |= isinstance(event, (E.BlockPlaced, E.BlockOnConveyor, E.BlockPicked))
+            if isinstance(event, ZoneViolation):
+                self.log.error("zone violation: %s %s in the %s by %.3f m", event.member, event.part, event.zone,
+                               event.depth)
+            self.publish(self.keys.world_event, event)
+            moved |= isinstance(event, MOVES_BLOCKS)
         if tick.time >= self.next_state or moved:  # every block that moves is in a state soon after
             self._publish_state()
             self.next_state = tick.time + self.params.state_every
@@ -86,45 +96,19 @@ class WorldPeer(Peer):
             "remove": lambda: w.human_remove(req.subtask),
         }[req.skill]
         try:
-            start()
+            handle = start()
         except (ValueError, KeyError) as e:  # a target the lab does not know
-            self._emit("skill_failed", req.member, req.subtask, req.color, detail=str(e))
+            self.publish(self.keys.world_event, SkillFailed(t=w.t, member=req.member, skill=req.skill, reason=str(e),
+                                                            subtask=req.subtask, color=req.color))
             return
-        self.running[body] = req
-
-    def _publish_event(self, ev) -> None:
-        member = lambda role: self.members.get(role, role)  # noqa: E731
-        if isinstance(ev, E.SkillResult):
-            req = self.running.pop(ev.member, None)
-            self._emit("skill_done" if ev.ok else "skill_failed", member(ev.member),
-                       req.subtask if req else None, req.color if req else None,
-                       detail=ev.reason or ev.skill, value=ev.duration)
-        elif isinstance(ev, E.BlockPicked):
-            self._emit("block_picked", member(ev.by), None, ev.color, ev.block, detail=ev.source)
-        elif isinstance(ev, E.BlockPlaced):
-            self._emit("block_placed", member(ev.by), ev.spot, ev.color, ev.block)
-        elif isinstance(ev, E.BlockStored):
-            self._emit("block_stored", member(ev.by), None, ev.color, ev.block, detail=ev.table)
-        elif isinstance(ev, E.BlockOnConveyor):
-            self._emit("block_on_conveyor", "", ev.from_spot, ev.color, ev.block)
-        elif isinstance(ev, E.BlockDelivered):
-            self._emit("block_delivered", "", None, ev.color, ev.block)
-        elif isinstance(ev, E.LightChanged):
-            self._emit("light_on" if ev.on else "light_off")
-        elif isinstance(ev, E.ZoneViolation):
-            self.violations += 1
-            self.log.error("zone violation: %s %s in the %s by %.3f m", ev.member, ev.part, ev.zone, ev.depth)
-            self._emit("zone_violation", member(ev.member), detail=f"{ev.part} in the {ev.zone}", value=ev.depth)
-
-    def _emit(self, event: str, member: str = "", subtask=None, color=None, block=None, detail: str = "",
-              value: float = 0.0) -> None:
-        self.publish(self.keys.world_event, WorldEvent(event=event, member=member, subtask=subtask, color=color,
-                                                       block=block, detail=detail, value=float(value)))
+        handle.subtask, handle.color = req.subtask, req.color  # its end names the request it serves
+        self.serving[body] = req
 
     def _publish_state(self) -> None:
         snap = self.world.poses()
         x, y, yaw = snap.robot_base
-        poses = [Pose(self.members["robot"], x, y, 0.0, yaw), Pose(self.members["human"], *snap.avatar[:2], 0.0, snap.avatar[2])]
+        p = self.params
+        poses = [Pose(p.robot, x, y, 0.0, yaw), Pose(p.human, *snap.avatar[:2], 0.0, snap.avatar[2])]
         for block in (snap.held_by_robot, snap.held_by_human):
             if block:
                 bx, by, bz = snap.blocks[block][:3]
@@ -134,4 +118,4 @@ class WorldPeer(Peer):
         self.publish(self.keys.world_state, WorldState(poses=tuple(poses), light=snap.light_on, spots=spots))
 
     def teardown(self) -> None:
-        self.log.info("world: %.1f s simulated, %d zone violations", self.world.t, self.violations)
+        self.log.info("world: %.1f s simulated, %d zone violations", self.world.t, self.world.zones.violations)

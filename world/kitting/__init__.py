@@ -1,0 +1,1 @@
+"""The kitting lab of 000: its layout, the Fetch's and the participant's skills in SAPIEN physics, the world peer."""
