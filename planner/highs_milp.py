@@ -1,6 +1,6 @@
 """A thin, quiet wrapper around highspy: pass a whole MILP in row-wise CSR form in one call and solve it.
 
-Facts from /work/shared/DESIGN.md that shape it: HiGHS prints a banner on the first ``Highs()`` of a process
+Facts (from the design notes) that shape it: HiGHS prints a banner on the first ``Highs()`` of a process
 even when silenced (we swallow it at file-descriptor level once); bulk model passing is hundreds of times
 faster than ``addConstr``; the ``threads`` option is left alone (it cannot change after the first solve).
 """
@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import highspy
 import numpy as np
+
+from .status import SolveStatus
 
 _first_lock = threading.Lock()
 _banner_swallowed = False
@@ -50,7 +52,7 @@ def new_highs() -> highspy.Highs:
 
 @dataclass(frozen=True)
 class MilpResult:
-    status: str  # "optimal", "infeasible", "time_limit", "other"
+    status: SolveStatus  # OPTIMAL, INFEASIBLE, TIME_LIMIT or OTHER
     x: np.ndarray | None  # best solution found (None if none)
     objective: float  # math.inf if no solution
     bound: float  # dual bound
@@ -123,13 +125,13 @@ def solve_milp(
     has_sol = info.primal_solution_status == 2  # kSolutionStatusFeasible
     x = np.array(h.getSolution().col_value) if has_sol else None
     if ms == highspy.HighsModelStatus.kOptimal:
-        st = "optimal"
+        st = SolveStatus.OPTIMAL
     elif ms == highspy.HighsModelStatus.kInfeasible:
-        st = "infeasible"
+        st = SolveStatus.INFEASIBLE
     elif ms == highspy.HighsModelStatus.kTimeLimit:
-        st = "time_limit"
+        st = SolveStatus.TIME_LIMIT
     else:
-        st = "other"
+        st = SolveStatus.OTHER
     obj = float(info.objective_function_value) if has_sol else float("inf")
     bound = float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else -float("inf")
     return MilpResult(
@@ -137,7 +139,7 @@ def solve_milp(
         x=x,
         objective=obj,
         bound=bound,
-        proven_optimal=(st == "optimal" and has_sol),
+        proven_optimal=(st is SolveStatus.OPTIMAL and has_sol),
         solve_s=time.perf_counter() - t0,
         nodes=int(info.mip_node_count),
     )
@@ -170,7 +172,7 @@ class RowBuilder:
         self.lo.extend(np.asarray(lo, dtype=float).tolist())
         self.hi.extend(np.asarray(hi, dtype=float).tolist())
 
-    def arrays(self):
+    def arrays(self) -> tuple[np.ndarray, ...]:
         return (
             np.asarray(self.lo, dtype=np.float64),
             np.asarray(self.hi, dtype=np.float64),

@@ -25,6 +25,7 @@ import math
 import highspy
 import numpy as np
 
+from ..bounds import heads_tails
 from ..highs_milp import new_highs  # one silenced HiGHS factory for the project
 from .model import INF, Compiled, precedence_order
 
@@ -34,20 +35,7 @@ TIE = 1e-4  # weight of the total-work tie-break, per unit of work / (n * max du
 def static_heads_tails(cp: Compiled, mind: list[float] | None = None) -> tuple[list[float], list[float]]:
     """Earliest start / tail (incl. own duration) along precedence with shortest capable durations
     (``mind``: each subtask's shortest duration, by default over all its capable members)."""
-    n = cp.n
-    d = cp.mind if mind is None else mind
-    order = precedence_order(cp)
-    head = list(cp.release)
-    for u in order:
-        for v, c in cp.psucc[u]:
-            head[v] = max(head[v], head[u] + d[u] + c)
-    tail = [0.0] * n
-    for u in reversed(order):
-        t = 0.0
-        for v, c in cp.psucc[u]:
-            t = max(t, c + tail[v])
-        tail[u] = d[u] + t
-    return head, tail
+    return heads_tails(precedence_order(cp), cp.psucc, cp.mind if mind is None else mind, cp.release)
 
 
 class AllocationMILP:
@@ -84,7 +72,7 @@ class AllocationMILP:
                 nfl += 2 * k
             ncol += nfl
         # start conflicts on unary resources (opt-in: a tighter bound, but a much slower MILP; the
-        # exact allocation search of exact.py applies the same reasoning per allocation): of the members whose first
+        # exact allocation search of allocation_bounds.py applies the same reasoning per allocation): of the members whose first
         # subtask uses resource r, only one (X_r^a = 1) is the first to use r; every other one starts
         # no earlier than r can first be free, free_r = min_{i on r} (head_i + shortest C_i).
         # S_a >= sum_i F_i^a head_i,  S_a >= free_r (sum_{i on r} F_i^a - X_r^a),  sum_a X_r^a <= 1.
@@ -243,7 +231,7 @@ class AllocationMILP:
         self.status = "unsolved"
         self.history: list[list[int]] = []
 
-    def solve(self, time_limit: float = 5.0, gap: float = 1e-4):
+    def solve(self, time_limit: float = 5.0, gap: float = 1e-4) -> list[int] | None:
         """Solve; returns the allocation (list of member indices) or None if infeasible/none found."""
         h = self.h
         h.setOptionValue("time_limit", float(max(time_limit, 0.01)))

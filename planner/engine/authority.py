@@ -54,7 +54,8 @@ def utilization(problem: Problem, schedule, participant: str) -> float:
 
 
 def select_schedules(candidates: Sequence[Sequence[tuple[float, float, float]]],
-                     alphas: tuple[float, float, float] = (1.0, 1.0, 2.0), top: int = 20):
+                     alphas: tuple[float, float, float] = (1.0, 1.0, 2.0),
+                     top: int = 20) -> tuple[list[int], float] | None:
     """Eq. 20: pick one schedule per condition minimising
         a1 * max_ij (m_i - m_j) + a2 * max_i m_i + a3 * max_i (U_i^target - U_i).
     `candidates[c]` lists (makespan, U_target, U) per schedule of condition c (U_target = U = 0 when

@@ -17,6 +17,7 @@ from __future__ import annotations
 import random
 import time
 from bisect import bisect_left, bisect_right
+from typing import Iterator
 
 from .graph import EPS, longest_tails, machine_links, pref_ok
 from .improve import Solution, make_solution
@@ -28,7 +29,7 @@ class Times:
     neighbours of every subtask on its member and resource orders (-1: none)."""
     __slots__ = ("cmax", "r", "q", "p", "mpred", "msucc", "rpred", "rsucc")
 
-    def __init__(self, cmax, r, q, p, mpred, msucc, rpred, rsucc):
+    def __init__(self, cmax, r, q, p, mpred, msucc, rpred, rsucc) -> None:
         self.cmax, self.r, self.q, self.p = cmax, r, q, p
         self.mpred, self.msucc, self.rpred, self.rsucc = mpred, msucc, rpred, rsucc
 
@@ -102,7 +103,7 @@ def _push_windows(cp: Compiled, r, p, msucc, rsucc) -> bool:
     return True
 
 
-def _best_insertion(E, NQ, rv, qv, skip):
+def _best_insertion(E, NQ, rv, qv, skip) -> tuple[float, int, float, float]:
     """Best position for v in an order with ends E and negated tails NQ (both nondecreasing) given
     v's own head rv and tail qv: positions in M&G's range [L_k, R_k], ranked by head + tail.
     Returns (head + tail, position, head, tail), position -1 when the range is empty."""
@@ -132,7 +133,7 @@ def _best_insertion(E, NQ, rv, qv, skip):
 INSERT, REORDER, JOINT, SWAP = range(4)
 
 
-def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
+def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random) -> list[tuple]:
     """Candidate moves (estimate, tiebreak, kind, v, k, pos, x) for the critical subtasks v, sorted
     by the estimated longest path through the moved subtasks (M&G: heads and tails of the current
     schedule, the best insertion position of M&G's range for each subtask and order)."""
@@ -211,7 +212,7 @@ def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random):
     return out
 
 
-def _swaps(v, a, b, hv, tv, seqs, dur, ends, negq, mpred, msucc, r, p, q, cmax, head_tail):
+def _swaps(v, a, b, hv, tv, seqs, dur, ends, negq, mpred, msucc, r, p, q, cmax, head_tail) -> Iterator[tuple]:
     """Swaps of v (member a) with a subtask w of member b whose estimate is within the makespan:
     v takes w's place on b, w takes v's place on a. Yields (estimate, SWAP, v, b, place, w)."""
     u0, x0 = mpred[v], msucc[v]
@@ -239,13 +240,13 @@ def _swaps(v, a, b, hv, tv, seqs, dur, ends, negq, mpred, msucc, r, p, q, cmax, 
             yield (e1 if e1 > e2 else e2, SWAP, v, b, j, w)
 
 
-def _reinsert(L, v, pos):
+def _reinsert(L: list[int], v: int, pos: int) -> list[int]:
     L = [x for x in L if x != v]
     L.insert(pos, v)
     return L
 
 
-def apply_mg_move(cp: Compiled, seqs, assign, kind, v, k, pos, x):
+def apply_mg_move(cp: Compiled, seqs, assign, kind, v, k, pos, x) -> tuple[list[int], list[list[int]]]:
     """The (assign, seqs) after a move of _mg_moves; the inputs are not changed."""
     seqs = list(seqs)
     a = assign[v]
@@ -342,7 +343,7 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
     return out if out is not None and out.obj <= sol.obj + EPS else sol
 
 
-def _arrivals(seqs, assign, kind, v, k, pos, x):
+def _arrivals(seqs, assign, kind, v, k, pos, x) -> tuple[tuple[int, int, int], ...]:
     """Tabu keys (subtask, order, predecessor) of the places a move puts subtasks in."""
     if kind == SWAP:
         a = assign[v]
@@ -354,7 +355,7 @@ def _arrivals(seqs, assign, kind, v, k, pos, x):
     return ((v, k, L[pos - 1] if pos > 0 else -1),)
 
 
-def _perturb(cp: Compiled, best, rng: random.Random, prefs: bool):
+def _perturb(cp: Compiled, best, rng: random.Random, prefs: bool) -> tuple[list[int], list[list[int]], Times]:
     """Restart from the best with a few random feasible moves of critical subtasks."""
     assign, seqs = list(best[1]), [list(s) for s in best[2]]
     T = network_times(cp, assign, seqs)

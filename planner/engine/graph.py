@@ -16,12 +16,12 @@ EPS = 1e-9
 class Eval:
     __slots__ = ("ok", "start", "dur", "makespan", "order", "mpred", "rpred", "msucc", "rsucc", "why")
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.ok = False
         self.why = ""
 
 
-def machine_links(cp: Compiled, seqs: list[list[int]]):
+def machine_links(cp: Compiled, seqs: list[list[int]]) -> tuple[list[int], list[int], list[int], list[int]]:
     n = cp.n
     mpred = [-1] * n
     msucc = [-1] * n

@@ -22,18 +22,19 @@ from .model import Compiled
 class Solution:
     __slots__ = ("assign", "seqs", "ev", "obj")
 
-    def __init__(self, assign, seqs, ev, obj):
+    def __init__(self, assign, seqs, ev, obj) -> None:
         self.assign, self.seqs, self.ev, self.obj = assign, seqs, ev, obj
 
 
-def make_solution(cp: Compiled, assign, seqs):
+def make_solution(cp: Compiled, assign, seqs) -> Solution | None:
     ev = evaluate(cp, assign, seqs)
     if not ev.ok:
         return None
     return Solution(assign, seqs, ev, objective(cp, assign, ev.makespan))
 
 
-def apply_move(cp: Compiled, sol: Solution, v: int, k: int, pos: int, rpos: int = -1):
+def apply_move(cp: Compiled, sol: Solution, v: int, k: int, pos: int,
+               rpos: int = -1) -> tuple[list[int], list[list[int]]]:
     m = cp.m
     seqs = list(sol.seqs)
     assign = sol.assign
@@ -60,7 +61,7 @@ def apply_move(cp: Compiled, sol: Solution, v: int, k: int, pos: int, rpos: int 
 
 
 def neighbours(cp: Compiled, sol: Solution, rng: random.Random, max_pos: int = 1000, everything: bool = False,
-               joint: bool = True):
+               joint: bool = True) -> list[tuple]:
     small = everything
     """Yield (estimate, v, machine, pos) for critical subtasks."""
     ev = sol.ev
@@ -201,7 +202,7 @@ def tabu_search(cp: Compiled, sol: Solution, deadline: float, lower_bound: float
     return best
 
 
-def kick(cp: Compiled, sol: Solution, rng: random.Random, size: int | None = None):
+def kick(cp: Compiled, sol: Solution, rng: random.Random, size: int | None = None) -> Solution | None:
     """Ruin and recreate: remove a random segment of subtasks and re-insert each at the member and
     position with the best exact makespan among a few sampled positions."""
     n = cp.n

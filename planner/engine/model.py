@@ -1,5 +1,5 @@
-"""Problem model of the scheduling engine: eqs. 3-13 of Gombolay et al. (IJRR 2017, paper 001)
-and eqs. 1-12 of the fetch/build team (paper 003).
+"""Problem model of the scheduling engine: 001 eqs. 3-13
+and the fetch/build team's eqs. 1-12 (003).
 
 `Problem` and its parts are frozen msgspec Structs (the documented user-facing form); `compile_problem`
 turns one into `Compiled`, plain integer-indexed lists that the solver's inner loops read.
@@ -11,13 +11,15 @@ from typing import Literal
 
 import msgspec
 
+from ..bounds import topological_order
+
 INF = math.inf
 
 
 class ProblemError(ValueError):
     """A malformed or infeasible problem; `where` names the subtask or constraint at fault."""
 
-    def __init__(self, message: str, where: str | None = None):
+    def __init__(self, message: str, where: str | None = None) -> None:
         super().__init__(message if where is None else f"{where}: {message}")
         self.where = where
 
@@ -108,7 +110,7 @@ class Problem(msgspec.Struct, frozen=True):
 class Compiled:
     """Integer-indexed form. Machines 0..m-1 are members, m..m+R-1 the unary resources."""
 
-    def __init__(self, problem: Problem):
+    def __init__(self, problem: Problem) -> None:
         self.problem = problem
         self.members = list(problem.members)
         self.ids = [t.id for t in problem.subtasks]
@@ -187,14 +189,4 @@ def compile_problem(problem: Problem) -> Compiled:
 
 def precedence_order(cp: "Compiled") -> list[int]:
     """The subtasks in a topological order of the precedence graph (Kahn's algorithm)."""
-    indeg = [len(cp.ppred[i]) for i in range(cp.n)]
-    order = [i for i in range(cp.n) if indeg[i] == 0]
-    k = 0
-    while k < len(order):
-        u = order[k]
-        k += 1
-        for v, _ in cp.psucc[u]:
-            indeg[v] -= 1
-            if indeg[v] == 0:
-                order.append(v)
-    return order
+    return topological_order([[v for v, _ in out] for out in cp.psucc])

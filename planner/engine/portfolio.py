@@ -52,7 +52,7 @@ def portfolio_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: fl
     return best
 
 
-def _worker(cp, sol, deadline, lower_bound, seed, send):
+def _worker(cp, sol, deadline, lower_bound, seed, send) -> None:
     found = critical_tabu(cp, sol, deadline, lower_bound=lower_bound, rng=random.Random(seed))
     send.send((found.obj, found.assign, found.seqs))
     send.close()

@@ -6,7 +6,7 @@ on members and resources (10-13), and the makespan the planner promised. The sta
 subtask is [earliest, latest] over all consistent executions, from shortest paths to and from the
 origin (Bellman-Ford / SPFA). `minimal_network` gives the all-pairs (Floyd-Warshall) form, which is
 dispatchable (Muscettola et al., 1998). `Dispatcher` takes execution events; when one leaves the
-bounds the network becomes inconsistent and `reschedule` solves the rest again.
+bounds the network becomes inconsistent and `replan.reschedule` solves the rest again.
 """
 from __future__ import annotations
 
@@ -14,12 +14,12 @@ import math
 
 import numpy as np
 
-from .model import (Authority, Deadline, Duration, Problem, Subtask, Window, compile_problem, Compiled)
+from .model import Compiled, Problem, Window, compile_problem
 
 INF = math.inf
 
 
-def build_stn(cp: Compiled, assign, seqs, horizon: float | None):
+def build_stn(cp: Compiled, assign, seqs, horizon: float | None) -> tuple[int, list[tuple[int, int, float]]]:
     """Distance graph: edge (u, v, w) means t_v - t_u <= w. Node 0 = origin, 1+2i = s_i, 2+2i = f_i."""
     n = cp.n
     E = []
@@ -44,7 +44,7 @@ def build_stn(cp: Compiled, assign, seqs, horizon: float | None):
     return 2 * n + 1, E
 
 
-def _spfa(N, adj, src):
+def _spfa(N, adj, src) -> list[float] | None:
     dist = [INF] * N
     dist[src] = 0.0
     cnt = [0] * N
@@ -70,7 +70,7 @@ def _spfa(N, adj, src):
     return dist
 
 
-def earliest_latest(N, E):
+def earliest_latest(N, E) -> tuple[list[float], list[float]] | None:
     fwd = [[] for _ in range(N)]
     rev = [[] for _ in range(N)]
     for u, v, w in E:
@@ -83,7 +83,8 @@ def earliest_latest(N, E):
     return [-x for x in d_to], d_from
 
 
-def flexible_windows(cp: Compiled, assign, seqs, makespan: float, slack: float = 0.0):
+def flexible_windows(cp: Compiled, assign, seqs, makespan: float,
+                     slack: float = 0.0) -> list[tuple[float, float]] | None:
     """Start window [earliest, latest] of every subtask, keeping the finish within makespan + slack."""
     N, E = build_stn(cp, assign, seqs, makespan + slack + 1e-9)
     r = earliest_latest(N, E)
@@ -112,7 +113,7 @@ class Dispatcher:
     now; a recorded time outside the bounds makes the network inconsistent (`consistent` False),
     which is the signal to reschedule."""
 
-    def __init__(self, problem: Problem, schedule, slack: float = 0.0):
+    def __init__(self, problem: Problem, schedule, slack: float = 0.0) -> None:
         self.problem = problem
         self.schedule = schedule
         self.cp = compile_problem(problem)
@@ -132,7 +133,7 @@ class Dispatcher:
         self.consistent = True
         self._update()
 
-    def _update(self):
+    def _update(self) -> None:
         E = list(self.E)
         for (sid, kind), t in self.events.items():
             i = self.cp.idx[sid]
@@ -164,62 +165,4 @@ class Dispatcher:
         return self.est[1 + 2 * i], self.lst[1 + 2 * i]
 
 
-def remaining_problem(p: Problem, started: dict[str, tuple[str, float]], finished: dict[str, float], now: float,
-                      release: float, expect_finish: dict[str, float] | None = None,
-                      drop_member: str | None = None, pinned: dict[str, str] | None = None,
-                      pessimistic: bool = False) -> Problem:
-    """The problem from ``now``: done subtasks fixed; running ones keep member and start and last at
-    least until now (``expect_finish`` gives when one that overran is now expected to end); the rest
-    start at ``release`` at the earliest; ``pinned`` ones (dispatched, not started) keep their member.
-    ``drop_member`` can do none of the rest (SAGAT question 17: the team re-allocates without it).
-    ``pessimistic``: what is not finished lasts its upper bound (the dispatcher's network: the windows it
-    gives then hold whatever the members take within their bounds)."""
-    expect_finish = expect_finish or {}
-    pinned = pinned or {}
-    subs, dls = [], list(p.deadlines)
-    for t in p.subtasks:
-        if t.id in started:
-            m, s0 = started[t.id]
-            d = t.durations[m]
-            if t.id in finished:
-                dur = finished[t.id] - s0
-                dd = Duration(dur, dur, dur)
-            else:
-                el = now - s0
-                proj = max(d.expected, el, expect_finish.get(t.id, -math.inf) - s0)
-                dd = Duration(max(d.lb, el), max(d.ub, proj), proj)
-                if pessimistic:
-                    dd = Duration(dd.ub, dd.ub, dd.ub)
-            subs.append(Subtask(t.id, {m: dd}, t.resource, t.kind, s0))
-            dls.append(Deadline(t.id, s0 + dd.ub))
-        else:
-            durs = {m: d for m, d in t.durations.items() if m != drop_member} if drop_member else t.durations
-            if t.id in pinned and pinned[t.id] in durs:
-                durs = {pinned[t.id]: durs[pinned[t.id]]}
-            if pessimistic:
-                durs = {m: Duration(d.ub, d.ub, d.ub) for m, d in durs.items()}
-            subs.append(Subtask(t.id, durs, t.resource, t.kind, max(t.release, release)))
-    a = p.authority
-    prefs = p.preferences
-    if drop_member:
-        a, prefs = Authority("autonomous"), None
-    elif a.mode == "manual":
-        a = Authority("manual", a.participant, {**a.assignments, **{k: v[0] for k, v in started.items()}})
-    elif a.mode == "semi":
-        a = Authority("semi", a.participant,
-                      {k: v for k, v in a.assignments.items() if k not in started or started[k][0] == a.participant}
-                      | {k: v[0] for k, v in started.items() if v[0] == a.participant})
-    return Problem(members=p.members, subtasks=subs, precedence=p.precedence, windows=p.windows, deadlines=dls,
-                   authority=a, preferences=prefs, name=p.name, note=p.note)
-
-
-def reschedule(problem: Problem, started: dict[str, tuple[str, float]], finished: dict[str, float],
-               now: float, time_limit: float = 2.0, **kw):
-    """Solve again from time `now`: `started` maps subtask -> (member, start time); `finished` maps a
-    started subtask -> finish time. Done and running subtasks keep their member and start; the rest
-    may start at `now` at the earliest (section 5: Tercio reschedules when execution leaves the bounds)."""
-    from .tercio import solve
-    return solve(remaining_problem(problem, started, finished, now, now), time_limit=time_limit, **kw)
-
-
-__all__ = ["flexible_windows", "minimal_network", "Dispatcher", "reschedule", "remaining_problem", "build_stn", "Window"]
+__all__ = ["flexible_windows", "minimal_network", "Dispatcher", "build_stn", "Window"]

@@ -3,24 +3,28 @@ test -> next-best allocation, `iterations` times (25 by default) within a share 
 keeping the best schedule; then improvement for the remaining time: on the makespan, the
 critical-path tabu search (critical_tabu.py; with workers > 1 a portfolio of processes,
 portfolio.py), with an objective term the tabu search with ruin-and-recreate kicks (improve.py).
-Small instances go to the exact searches (exact.py) first. Returns the best schedule with its
-lower bound; status "optimal" when the two meet."""
+Small instances go to the exact searches (exact_sequence.py, exact_allocation.py) first. Returns
+the best schedule with its lower bound (an ``EngineResult``); status OPTIMAL when the two meet."""
 from __future__ import annotations
 
 import gc
 import math
 import random
 import time
+from typing import Iterator
 
 import msgspec
 
+from ..status import SolveStatus
 from .allocation import AllocationMILP, static_heads_tails
+from .exact_allocation import allocation_branch_and_bound
+from .exact_sequence import branch_and_bound, small_enough
 from .graph import objective, pref_ok
 from .improve import Solution, make_solution, tabu_search
-from .portfolio import portfolio_tabu
 from .model import Compiled, Problem, ProblemError, compile_problem
+from .portfolio import portfolio_tabu
 from .sequencer import sequence
-from .exact import allocation_branch_and_bound, branch_and_bound, small_enough
+from .stn import flexible_windows
 
 
 class Assignment(msgspec.Struct):
@@ -34,8 +38,10 @@ class Assignment(msgspec.Struct):
     max_duration: float | None = None
 
 
-class Schedule(msgspec.Struct):
-    status: str  # "optimal" (makespan equals the lower bound), "feasible", "infeasible", "unknown"
+class EngineResult(msgspec.Struct):
+    """The engine's schedule of a problem (not the wire's ``protocols.messages.Schedule``)."""
+
+    status: SolveStatus  # OPTIMAL (makespan equals the lower bound), FEASIBLE, INFEASIBLE, UNKNOWN
     makespan: float | None
     lower_bound: float
     solve_seconds: float
@@ -58,7 +64,7 @@ def static_lower_bound(cp: Compiled) -> float:
     return max(head[i] + tail[i] for i in range(cp.n))
 
 
-def _sequence_variants(cp, assign, rng, k_random: int, deadline: float | None = None):
+def _sequence_variants(cp, assign, rng, k_random: int, deadline: float | None = None) -> list:
     out = []
     for tw in (0.0, 0.5):
         ev, seqs = sequence(cp, assign, tail_weight=tw, deadline=deadline)
@@ -71,7 +77,7 @@ def _sequence_variants(cp, assign, rng, k_random: int, deadline: float | None = 
     return out
 
 
-def greedy_allocations(cp: Compiled, rng: random.Random, count: int):
+def greedy_allocations(cp: Compiled, rng: random.Random, count: int) -> Iterator[list[int]]:
     """Fallback allocations: each subtask to a random capable member biased to the fastest."""
     for _ in range(count):
         load = [0.0] * cp.m
@@ -85,7 +91,7 @@ def greedy_allocations(cp: Compiled, rng: random.Random, count: int):
 
 
 def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int = 25, seed: int = 0,
-          improve: bool = True, alloc_share: float | None = None, workers: int = 1) -> Schedule:
+          improve: bool = True, alloc_share: float | None = None, workers: int = 1) -> EngineResult:
     """Schedule `problem` within `time_limit` seconds. `workers` > 1 runs the makespan case's tabu
     search as a portfolio of that many processes (portfolio.py)."""
     # the search makes many short-lived lists and no reference cycles: a collector pause would only
@@ -102,7 +108,7 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
             gc.enable()
 
 
-def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers) -> Schedule:
+def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers) -> EngineResult:
     t0 = time.perf_counter()
     # the last move and the schedule's build finish within the limit, with room for a pause of the
     # machine (20-40 ms seen with two workers on two cores)
@@ -114,14 +120,13 @@ def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers)
     lb = static_lower_bound(cp) if plain else -math.inf
     best: Solution | None = None
     if improve and cp.problem.preferences is None and small_enough(cp) and time_limit >= 1.0:
-        # small instance: the exact allocation-first search (exact.py) runs first; when it finishes,
+        # small instance: the exact allocation-first search (exact_allocation.py) runs first; when it finishes,
         # its schedule is optimal and the MILP / sequencer loop is not needed
-        a2, s2, z2, proven = allocation_branch_and_bound(cp, t0 + 0.8 * time_limit, integral=_integral(cp),
-                                                         lower_bound=lb)
-        if a2 is not None:
-            sol = make_solution(cp, a2, s2)
+        found = allocation_branch_and_bound(cp, t0 + 0.8 * time_limit, integral=_integral(cp), lower_bound=lb)
+        if found.assign is not None:
+            sol = make_solution(cp, found.assign, found.seqs)
             if sol is not None:
-                if proven:
+                if found.proven:
                     return build_schedule(cp, sol, max(lb, sol.obj), time.perf_counter() - t0, 0, plain)
                 best = sol
     if alloc_share is None:
@@ -170,21 +175,20 @@ def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers)
             if best is not None:
                 break
     if best is None:
-        return Schedule(status="unknown", makespan=None, lower_bound=float(lb),
+        return EngineResult(status=SolveStatus.UNKNOWN, makespan=None, lower_bound=float(lb),
                         solve_seconds=time.perf_counter() - t0, problem=cp.problem.name, iterations=it,
                         message="no schedule found: the sequencer's schedulability test rejected every "
                                 "allocation tried (windows/stations too tight?)")
     if improve and plain and small_enough(cp) and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
-        # small instance: exact branch and bound (exact.py), seeded with the incumbent
+        # small instance: exact branch and bound (exact_sequence.py), seeded with the incumbent
         integral = _integral(cp)
         bb_deadline = time.perf_counter() + 0.6 * max(0.0, deadline - time.perf_counter())
-        a2, s2, z2, proven = branch_and_bound(cp, bb_deadline, incumbent=best.obj, integral=integral,
-                                              lower_bound=lb)
-        if a2 is not None and pref_ok(cp, a2):
-            sol = make_solution(cp, a2, s2)
+        found = branch_and_bound(cp, bb_deadline, incumbent=best.obj, integral=integral, lower_bound=lb)
+        if found.assign is not None and pref_ok(cp, found.assign):
+            sol = make_solution(cp, found.assign, found.seqs)
             if sol is not None and sol.obj < best.obj - 1e-9:
                 best = sol
-        if proven and pref_ok(cp, best.assign) and cp.problem.preferences is None:
+        if found.proven and pref_ok(cp, best.assign) and cp.problem.preferences is None:
             lb = max(lb, best.obj)
     if improve and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
         if plain:
@@ -194,9 +198,9 @@ def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers)
     return build_schedule(cp, best, lb, time.perf_counter() - t0, it, plain)
 
 
-def build_schedule(cp: Compiled, sol: Solution, lb: float, secs: float, it: int, plain: bool = True) -> Schedule:
+def build_schedule(cp: Compiled, sol: Solution, lb: float, secs: float, it: int,
+                   plain: bool = True) -> EngineResult:
     """lower_bound bounds the makespan; with an objective term (eqs. 15, 18-19) it bounds the objective."""
-    from .stn import flexible_windows
     ev = sol.ev
     win = flexible_windows(cp, sol.assign, sol.seqs, ev.makespan)
     asg = []
@@ -207,7 +211,7 @@ def build_schedule(cp: Compiled, sol: Solution, lb: float, secs: float, it: int,
                               round(ev.start[i] + ev.dur[i], 9), es, ls, cp.lb[i][a], cp.ub[i][a]))
     names = cp.members + cp.resources
     orders = {names[k]: [cp.ids[i] for i in seq] for k, seq in enumerate(sol.seqs) if seq}
-    status = "optimal" if (ev.makespan if plain else sol.obj) <= lb + 1e-6 else "feasible"
-    return Schedule(status=status, makespan=round(ev.makespan, 9), lower_bound=float(lb), solve_seconds=secs,
+    status = SolveStatus.OPTIMAL if (ev.makespan if plain else sol.obj) <= lb + 1e-6 else SolveStatus.FEASIBLE
+    return EngineResult(status=status, makespan=round(ev.makespan, 9), lower_bound=float(lb), solve_seconds=secs,
                     assignments=asg, objective=sol.obj, problem=cp.problem.name, iterations=it,
                     orders=orders)

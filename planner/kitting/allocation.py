@@ -1,4 +1,4 @@
-"""Task allocation MILP (000_e3b834a61fe2d239.txt, eqs. 1-4, 10, 11-14), solved with HiGHS.
+"""Task allocation MILP (000 eqs. 1-4, 10, 11-14), solved with HiGHS.
 
 q_i = 1: subtask i goes to the human, q_i = 0: to the robot. Minimise z (eq. 11) subject to
 
@@ -23,7 +23,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from .highs_milp import RowBuilder, solve_milp
+from ..highs_milp import RowBuilder, solve_milp
+from ..status import SolveStatus
 from protocols.kitting import HUMAN, ROBOT
 
 
@@ -49,7 +50,7 @@ class AllocationParams:
 
 
 @dataclass(frozen=True)
-class AllocationItem:
+class OpenSubtask:
     """One subtask to allocate. ``allocated_to`` is the member it is already allocated to (x^human / x^robot
     of eq. 10), or None. ``robot_can_start_now`` marks the set U of eq. 14."""
 
@@ -67,14 +68,14 @@ class AllocationResult:
     human_cost: float
     robot_cost: float
     proven_optimal: bool
-    status: str
+    status: SolveStatus
     solve_s: float
     feasible: bool = True
     costs: dict[int, tuple[float, float]] = field(default_factory=dict)  # subtask -> (C(human), C(robot))
 
 
 def expected_costs(
-    item: AllocationItem, p_follow: float, p_error: float, params: AllocationParams
+    item: OpenSubtask, p_follow: float, p_error: float, params: AllocationParams
 ) -> tuple[float, float]:
     """E[C_tau_i(human)], E[C_tau_i(robot)] of eq. 10 under the belief means."""
     c_h = item.t_human * p_follow + params.c_f * (1.0 - p_follow) + (params.c_v if item.allocated_to == ROBOT else 0.0)
@@ -83,7 +84,7 @@ def expected_costs(
 
 
 def solve_allocation(
-    items: Sequence[AllocationItem],
+    items: Sequence[OpenSubtask],
     p_follow: float,
     p_error: float,
     params: AllocationParams | None = None,
@@ -104,7 +105,7 @@ def solve_allocation(
     cr = np.array([costs[i][1] for i in ids])
     if n == 0:
         return AllocationResult({}, max(human_fixed_load, robot_fixed_load), human_fixed_load, robot_fixed_load,
-                                True, "optimal", time.perf_counter() - t0, True, {})
+                                True, SolveStatus.OPTIMAL, time.perf_counter() - t0, True, {})
     zi = n  # column of z
     # objective: z + tie_break * (sum q ch + sum (1-q) cr)  (the constant tie_break * sum cr is dropped)
     cost = np.concatenate([params.tie_break * (ch - cr), [1.0]])

@@ -1,5 +1,5 @@
-"""Belief over the human's following preference alpha_f and error-proneness alpha_e (000_e3b834a61fe2d239.txt,
-Sec. IV.B and Appendix C, eqs. 24-27).
+"""Belief over the human's following preference alpha_f and error-proneness alpha_e (000
+section IV.B and Appendix C, eqs. 24-27).
 
 Both live on W = (0, 0.1, ..., 1). Priors: P[alpha_f = w_i] = b(i; 10, 0.7), P[alpha_e = w_i] = b(i; 10, 0.1).
 Update (eq. 24) with Z = 1 and T_x = 1:   b'(y') = eta * sum_y T_y(y, y', a^H) pi^H(y, a^H) b(y).
@@ -31,6 +31,7 @@ import math
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from functools import lru_cache
+from typing import Callable
 
 import numpy as np
 
@@ -94,7 +95,7 @@ def _normalised(v: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class Belief:
+class BeliefState:
     """The robot's belief (two distributions on GRID) and the bounded action histories. Immutable."""
 
     follow: np.ndarray = field(default_factory=lambda: binomial_prior(0.7))
@@ -103,10 +104,10 @@ class Belief:
     error_history: tuple[ErrorObs, ...] = ()
 
     @staticmethod
-    def initial(params: BeliefParams | None = None) -> "Belief":
+    def initial(params: BeliefParams | None = None) -> "BeliefState":
         """Algorithm 1 line 1."""
         params = params or BeliefParams()
-        return Belief(binomial_prior(params.prior_p_follow), binomial_prior(params.prior_p_error))
+        return BeliefState(binomial_prior(params.prior_p_follow), binomial_prior(params.prior_p_error))
 
     @property
     def p_follow(self) -> float:
@@ -118,7 +119,7 @@ class Belief:
         """E[alpha_e] (p_e of eq. 13)."""
         return float(self.error @ GRID)
 
-    def observe_follow(self, obs: FollowObs | str, params: BeliefParams | None = None) -> "Belief":
+    def observe_follow(self, obs: FollowObs | str, params: BeliefParams | None = None) -> "BeliefState":
         """Update alpha_f after one human action of class F1/F2/F3 (eqs. 24-25, T_y = identity)."""
         params = params or BeliefParams()
         obs = FollowObs(obs)
@@ -126,7 +127,7 @@ class Belief:
         lik = follow_likelihood(hist, params)
         return replace(self, follow=_normalised(lik * self.follow), follow_history=hist)
 
-    def observe_error(self, obs: ErrorObs | str, params: BeliefParams | None = None) -> "Belief":
+    def observe_error(self, obs: ErrorObs | str, params: BeliefParams | None = None) -> "BeliefState":
         """Update alpha_e after one human action of class M1/M2 (eqs. 24, 26, 27)."""
         params = params or BeliefParams()
         obs = ErrorObs(obs)
@@ -140,7 +141,7 @@ class Belief:
         follow: FollowObs | str | None = None,
         error: ErrorObs | str | None = None,
         params: BeliefParams | None = None,
-    ) -> "Belief":
+    ) -> "BeliefState":
         """Algorithm 1 line 6 for one human action, which may inform either or both variables."""
         b = self
         if follow is not None:
@@ -168,7 +169,7 @@ def error_likelihood(history: tuple[ErrorObs, ...]) -> np.ndarray:
     return (m1 / (m1 + m2)) * GRID + (m2 / (m1 + m2)) * (1.0 - GRID)
 
 
-def _skewnorm_cdf_factory(loc: float, scale: float, shape: float):
+def _skewnorm_cdf_factory(loc: float, scale: float, shape: float) -> Callable[[float], float]:
     """CDF of SN(loc, scale^2, shape) by quadrature of 2/scale phi(z) Phi(shape z) (no scipy needed)."""
     zs = np.linspace(-10.0, 10.0, 8001)
     phi = np.exp(-0.5 * zs * zs) / math.sqrt(2.0 * math.pi)

@@ -1,4 +1,4 @@
-"""Exact branch and bound for the kitting scheduling problem (eqs. 15-23 of 000_e3b834a61fe2d239.txt).
+"""Exact branch and bound for the kitting scheduling problem (000 eqs. 15-23).
 
 The problem: two members (machines), each doing its subtasks one at a time, a precedence DAG (workspace chains
 with "assign" and "fix" nodes), makespan to minimise, and eqs. 21-22 (the robot, if idle, starts one of the
@@ -27,11 +27,12 @@ The search counts its nodes; it stops on a node budget (deterministic) or a dead
 
 from __future__ import annotations
 
-import heapq
 import time
 from operator import sub
 from dataclasses import dataclass
 from typing import Sequence
+
+from ..bounds import jackson_preemptive
 
 EPS = 1e-6
 
@@ -43,43 +44,6 @@ class BnbResult:
     proven: bool  # the search finished: value is optimal
     nodes: int
     bound: float  # a valid lower bound on the optimum (value if proven)
-
-
-def _jackson(jobs: list[tuple[float, float, float]]) -> float:
-    """Preemptive one-machine optimum for jobs (release, duration, tail)."""
-    nj = len(jobs)
-    if nj <= 1:
-        if not jobs:
-            return 0.0
-        r, p, q = jobs[0]
-        return r + p + q
-    jobs.sort()
-    remaining = [p for _, p, _ in jobs]
-    heap: list[tuple[float, int]] = []
-    push, pop = heapq.heappush, heapq.heappop
-    t, k, best = jobs[0][0], 0, 0.0
-    while True:
-        while k < nj and jobs[k][0] <= t + EPS:
-            push(heap, (-jobs[k][2], k))
-            k += 1
-        if not heap:
-            if k >= nj:
-                return best
-            t = jobs[k][0]
-            continue
-        negq, j = heap[0]
-        run = remaining[j]
-        if k < nj and jobs[k][0] - t < run:  # preempted (maybe) at the next release
-            run = jobs[k][0] - t
-            t += run
-            remaining[j] -= run
-            if remaining[j] > EPS:
-                continue
-        else:
-            t += run
-        pop(heap)
-        if t - negq > best:
-            best = t - negq
 
 
 def branch_and_bound(
@@ -171,7 +135,7 @@ def branch_and_bound(
                     return lb
             if hmax + tot + qmax <= lb:  # the preemptive optimum cannot exceed this
                 continue
-            v = _jackson(jm)
+            v = jackson_preemptive(jm)
             if v > lb:
                 lb = v
                 if lb >= ub_now:

@@ -1,8 +1,8 @@
-"""Algorithm 1 of 000_e3b834a61fe2d239.txt around the protocol's task board.
+"""000 Algorithm 1 around the protocol's task board.
 
     monitor the human's actions, detect errors, update the board   (lines 3-5)  human_action / finished
     update the belief                                              (line 6)     _observe
-    if a new schedule is needed: allocate, build tau_new, schedule (lines 7-11) decide -> kitting_planner.plan
+    if a new schedule is needed: allocate, build tau_new, schedule (lines 7-11) decide -> planner.plan
     the robot's next action                                        (lines 12-13)
 
 A new schedule is needed when the board changed (an action accepted or finished, a member
@@ -17,8 +17,8 @@ from collections import Counter
 from protocols import actions as A
 from protocols import subtask as st
 
-from .belief import Belief, ErrorObs, FollowObs
-from .kitting_planner import Busy, BoardState, PlannerParams, PlanResult, RobotAction, plan
+from .belief import BeliefState, ErrorObs, FollowObs
+from .planner import Busy, BoardState, PlannerParams, PlanResult, RobotAction, plan
 from protocols.kitting import FIX, HUMAN, PLACE, ROBOT
 
 C = A.ActionCode
@@ -26,10 +26,10 @@ PLACING = (C.H1, C.H4, C.R1, C.R4)
 
 
 class KittingLoop:
-    def __init__(self, pattern: tuple[str, ...], params: PlannerParams | None = None):
+    def __init__(self, pattern: tuple[str, ...], params: PlannerParams | None = None) -> None:
         self.params = params or PlannerParams()
         self.board = st.TaskBoard.new(pattern)
-        self.belief = Belief.initial(self.params.belief)
+        self.belief = BeliefState.initial(self.params.belief)
         self.plan: PlanResult | None = None
         self.plan_time = 0.0
         self.wake_at: float | None = None  # the robot's next subtask is due then (last plan said wait)

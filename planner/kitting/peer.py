@@ -1,10 +1,11 @@
 """The planner peer: the robot's mind and the only writer of the task board.
 
-It validates every incoming action with the Fig. 6 transition table (an infeasible
-or malformed one is rejected with a reason and changes nothing), runs Algorithm 1
-(``planner.loop``), publishes board, belief and schedule after every change, and
-sends the robot member its next command. Restarted, it rebuilds its state from the
-team's recording (``planner.recovery``)."""
+It validates every incoming action with the Fig. 6 transition table of 000 (an
+infeasible or malformed one is rejected with a reason and changes nothing), runs
+000 Algorithm 1 (``loop.KittingLoop``), publishes board, belief and schedule after
+every change, and sends the robot member its next command. Restarted, it rebuilds
+its state from the team's recording (``recovery.rebuild``). It knows no world: the
+durations come in its ``timing`` parameter (the launcher fills it from the lab)."""
 from __future__ import annotations
 
 import dataclasses
@@ -13,16 +14,17 @@ from pathlib import Path
 import msgspec
 
 from protocols import actions as A
+from protocols.events import ZoneViolation
+from protocols.kitting import KittingTiming
 from protocols.messages import (AckFinish, AckStart, Belief, Command, Envelope, Schedule, ScheduledSubtask, SessionEnd,
-                                Tick, WorldEvent)
+                                Tick)
+from protocols.patterns import make_pattern
+from protocols.patterns import pattern as study_pattern
 from protocols.peer import Peer
 
 from .belief import GRID
-from .kitting_planner import PlannerParams
-from protocols.kitting import KittingTiming
 from .loop import KittingLoop
-from protocols.patterns import make_pattern
-from protocols.patterns import pattern as study_pattern
+from .planner import PlannerParams
 from .recovery import rebuild
 
 
@@ -30,9 +32,9 @@ class PlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     human: str = "human"
     robot: str = "robot"
     pattern: tuple[A.Color, ...] | None = None  # default: the scenario's pattern (A-D), else random from the seed
-    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # the scenario's nominal durations
+    # the scenario's durations: nominal by default; the launcher fills them from the lab's motions
+    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)
     lockstep_nodes: int = 300  # branch-and-bound nodes per MILP in lockstep (a deterministic budget)
-    lab: str = ""  # a lab scenario file: take the durations from the world's motions instead of ``timing``
 
 
 class PlannerPeer(Peer):
@@ -58,13 +60,7 @@ class PlannerPeer(Peer):
             self._recover()
 
     def _planner_params(self) -> PlannerParams:
-        timing = self.params.timing
-        if self.params.lab:
-            from world.durations import kitting_timing  # Ruckig motions and walks, no physics
-
-            timing = kitting_timing(self.params.lab)
-            self.log.info("durations from %s: %s", self.params.lab, timing)
-        params = dataclasses.replace(PlannerParams(), timing=timing)
+        params = dataclasses.replace(PlannerParams(), timing=self.params.timing)
         # lockstep runs must not depend on the machine's speed: bound the MILPs by work, not seconds
         return params.with_work_limit(self.params.lockstep_nodes) if self.settings.lockstep else params
 
@@ -104,9 +100,11 @@ class PlannerPeer(Peer):
         self._publish_state()
 
     def on_world(self, env: Envelope) -> None:
-        if isinstance(env.body, WorldEvent) and env.body.event == "zone_violation":
+        if isinstance(env.body, ZoneViolation):
             self.zone_violations += 1
-            self.log.error("zone violation reported by the world: %s %s", env.body.member, env.body.detail)
+            v = env.body
+            self.log.error("zone violation reported by the world: %s %.3f m inside %s %s", v.member, v.depth, v.zone,
+                           v.part or v.other)
 
     def on_member(self, member: str, alive: bool) -> None:
         if self.roles.get(member) == "robot" and not alive and self.loop.robot_available:

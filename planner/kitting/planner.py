@@ -1,4 +1,4 @@
-"""One decision of the kitting robot (000_e3b834a61fe2d239.txt, Algorithm 1 lines 7-12), as a pure function.
+"""One decision of the kitting robot (000 Algorithm 1 lines 7-12), as a pure function.
 
     allocation (eqs. 11-14)  ->  tau_new (Fig. 9)  ->  schedule (eqs. 15-23)
         ^------ no schedule: exclude that allocation (constraint 3) and allocate again ------'
@@ -14,8 +14,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
-from .allocation import AllocationItem, AllocationParams, AllocationResult, solve_allocation
-from .belief import Belief, BeliefParams, ErrorObs, FollowObs
+from .allocation import OpenSubtask, AllocationParams, AllocationResult, solve_allocation
+from .belief import BeliefState, BeliefParams, ErrorObs, FollowObs
 from protocols.kitting import (
     ASSIGN,
     FIX,
@@ -139,7 +139,7 @@ def _allocated_by_board(state: SubtaskState) -> str | None:
 
 def plan(
     board: BoardState,
-    belief: Belief,
+    belief: BeliefState,
     params: PlannerParams | None = None,
     previous: PlanResult | None = None,
 ) -> PlanResult:
@@ -187,7 +187,7 @@ def plan(
         pred = chain_predecessor(i)
         can_start = i not in misplaced and (pred is None or state[pred] is S.PLACED_CORRECT)
         st = by_id[i]
-        items.append(AllocationItem(i, st.t_human, st.t_robot, _allocated_by_board(state[i]) or prev_alloc.get(i),
+        items.append(OpenSubtask(i, st.t_human, st.t_robot, _allocated_by_board(state[i]) or prev_alloc.get(i),
                                     can_start))
     warm = {it.subtask: prev_alloc[it.subtask] for it in items if it.subtask in prev_alloc}
     warm = warm if len(warm) == len(items) else None
@@ -244,7 +244,8 @@ def plan(
     )
 
 
-def _tau_new(remaining, allocation, subtasks, timing, needs_assign, misplaced, in_progress, fix_member):
+def _tau_new(remaining, allocation, subtasks, timing, needs_assign, misplaced, in_progress,
+             fix_member) -> tuple[ScheduledTask, ...]:
     nodes = build_tau_new(remaining, allocation, subtasks, timing, needs_assign=needs_assign,
                           misplaced=frozenset(misplaced), in_progress=in_progress)
     if not fix_member:
@@ -294,11 +295,11 @@ def _next_action(board: BoardState, state, sched: ScheduleResult | None, zero_ti
 
 def decide(
     board: BoardState,
-    belief: Belief,
+    belief: BeliefState,
     observations: Sequence[tuple[FollowObs | str | None, ErrorObs | str | None]] = (),
     params: PlannerParams | None = None,
     previous: PlanResult | None = None,
-) -> tuple[Belief, PlanResult]:
+) -> tuple[BeliefState, PlanResult]:
     """Algorithm 1 lines 6-12: update the belief with the new human observations, then plan."""
     params = params or PlannerParams()
     t0 = time.perf_counter()

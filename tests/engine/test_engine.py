@@ -252,12 +252,13 @@ def test_brandimarte_mk01_reaches_best_known():
 
 @pytest.mark.parametrize("seed", range(4))
 def test_exact_branch_and_bound_proves_small_instances(seed):
-    from planner.engine.exact import branch_and_bound
+    from planner.engine.exact_sequence import branch_and_bound
     from planner.engine.model import compile_problem
     import time as _t
     p = problem_from_dict(small_problem(seed))
     cp = compile_problem(p)
-    a, seqs, z, proven = branch_and_bound(cp, _t.perf_counter() + 5.0)
+    r = branch_and_bound(cp, _t.perf_counter() + 5.0)
+    a, seqs, z, proven = r.assign, r.seqs, r.makespan, r.proven
     assert proven and a is not None
     s = solve(p, time_limit=1.5)
     assert_valid(p, s)
@@ -290,7 +291,7 @@ def test_allocation_branch_and_bound_matches_cpsat(seed):
     pytest.importorskip("ortools.sat.python.cp_model")
     import time as _t
     from deploy.bench.scheduler import cpsat_solve
-    from planner.engine.exact import allocation_branch_and_bound
+    from planner.engine.exact_allocation import allocation_branch_and_bound
     from planner.engine.improve import make_solution
     from planner.engine.model import compile_problem
     from planner.engine.tercio import build_schedule
@@ -301,7 +302,8 @@ def test_allocation_branch_and_bound_matches_cpsat(seed):
                                 window_factor=1.2 if seed % 2 else 3.0, link_prob=0.3)
     ref = cpsat_solve(p, 10.0, workers=1)
     cp = compile_problem(p)
-    a, seqs, z, proven = allocation_branch_and_bound(cp, _t.perf_counter() + 20.0)
+    r = allocation_branch_and_bound(cp, _t.perf_counter() + 20.0)
+    a, seqs, z, proven = r.assign, r.seqs, r.makespan, r.proven
     assert proven
     if ref["makespan"] is None:
         assert a is None
@@ -315,10 +317,11 @@ def test_fetchbuild_allocation_search_proves_825():
     """CP-SAT proves 825 for the fetch/build problem of the papers; the allocation search proves it
     too (start conflicts at the two stations are what lift the bound from 805)."""
     import time as _t
-    from planner.engine.exact import allocation_branch_and_bound
+    from planner.engine.exact_allocation import allocation_branch_and_bound
     from planner.engine.model import compile_problem
     cp = compile_problem(read_problem(FB))
-    a, seqs, z, proven = allocation_branch_and_bound(cp, _t.perf_counter() + 60.0, incumbent=835.0)
+    r = allocation_branch_and_bound(cp, _t.perf_counter() + 60.0, incumbent=835.0)
+    a, seqs, z, proven = r.assign, r.seqs, r.makespan, r.proven
     assert proven and z == pytest.approx(825.0)
 
 
@@ -358,14 +361,17 @@ def test_allocation_search_matches_joint_search_without_integral_data(seed):
     seeds include instances where a bound once cut off the optimum (an offload bound taken as a
     threshold, start-conflict candidates missing the one-machine bound) and an infeasible one."""
     import time as _t
-    from planner.engine.exact import allocation_branch_and_bound, branch_and_bound
+    from planner.engine.exact_allocation import allocation_branch_and_bound
+    from planner.engine.exact_sequence import branch_and_bound
     from planner.engine.improve import make_solution
     from planner.engine.model import compile_problem
     from planner.engine.tercio import build_schedule
     p = problem_from_dict(noisy_problem(seed))
     cp = compile_problem(p)
-    a0, _s0, z0, pr0 = branch_and_bound(cp, _t.perf_counter() + 20.0, integral=False)
-    a, seqs, z, proven = allocation_branch_and_bound(cp, _t.perf_counter() + 20.0, integral=False)
+    r0 = branch_and_bound(cp, _t.perf_counter() + 20.0, integral=False)
+    a0, z0, pr0 = r0.assign, r0.makespan, r0.proven
+    r = allocation_branch_and_bound(cp, _t.perf_counter() + 20.0, integral=False)
+    a, seqs, z, proven = r.assign, r.seqs, r.makespan, r.proven
     assert pr0 and proven
     assert (z is None) == (z0 is None)
     if z is not None:

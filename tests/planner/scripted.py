@@ -4,8 +4,8 @@ from __future__ import annotations
 import random
 from typing import Callable
 
-from planner.kitting_planner import PlannerParams
-from planner.loop import KittingLoop
+from planner.kitting.planner import PlannerParams
+from planner.kitting.loop import KittingLoop
 from protocols import actions as A
 from protocols import subtask as st
 

@@ -3,7 +3,7 @@ import random
 
 import pytest
 
-from planner.allocation import AllocationItem, AllocationParams, expected_costs, solve_allocation
+from planner.kitting.allocation import OpenSubtask, AllocationParams, expected_costs, solve_allocation
 
 
 def brute_force(items, pf, pe, params, hl, rl, exclude):
@@ -25,7 +25,7 @@ def brute_force(items, pf, pe, params, hl, rl, exclude):
 
 def random_items(rng, n):
     return [
-        AllocationItem(i + 1, rng.choice([4.5, 7.6, 6.0]), rng.choice([25.0, 45.0, 30.0]),
+        OpenSubtask(i + 1, rng.choice([4.5, 7.6, 6.0]), rng.choice([25.0, 45.0, 30.0]),
                        rng.choice([None, None, "human", "robot"]), rng.random() < 0.4)
         for i in range(n)
     ]
@@ -59,14 +59,14 @@ def test_exclusions_are_honoured_and_match_brute_force():
 
 
 def test_all_allocations_excluded_is_infeasible():
-    items = [AllocationItem(1, 5.0, 25.0, None, True)]
+    items = [OpenSubtask(1, 5.0, 25.0, None, True)]
     # with U = {1}, eq. 14 forces the robot; excluding that leaves nothing
     res = solve_allocation(items, 0.7, 0.1, exclude=[{1: "robot"}])
     assert not res.feasible
 
 
 def test_preference_moves_work():
-    items = [AllocationItem(i, 5.0, 25.0) for i in range(1, 9)]
+    items = [OpenSubtask(i, 5.0, 25.0) for i in range(1, 9)]
     follower = solve_allocation(items, 0.95, 0.0)
     leader = solve_allocation(items, 0.02, 0.0, AllocationParams(c_f=60.0))
     n_h = lambda r: sum(m == "human" for m in r.allocation.values())  # noqa: E731
@@ -75,6 +75,6 @@ def test_preference_moves_work():
 
 def test_switch_penalty_keeps_previous_allocation():
     # two identical subtasks; one already allocated to the robot: the penalty decides
-    items = [AllocationItem(1, 10.0, 10.0, "robot"), AllocationItem(2, 10.0, 10.0, None)]
+    items = [OpenSubtask(1, 10.0, 10.0, "robot"), OpenSubtask(2, 10.0, 10.0, None)]
     res = solve_allocation(items, 1.0, 0.0, AllocationParams(c_v=5.0))
     assert res.allocation == {1: "robot", 2: "human"}

@@ -5,14 +5,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.belief import GRID, Belief, BeliefParams, ErrorObs, FollowObs, binomial_prior, error_transition
+from planner.kitting.belief import GRID, BeliefState, BeliefParams, ErrorObs, FollowObs, binomial_prior, error_transition
 
 F1, F2, F3 = FollowObs.ASSIGN_TO_ROBOT, FollowObs.PERFORM_ROBOT_ASSIGNMENT, FollowObs.REFRAIN_ROBOT_ASSIGNMENT
 M1, M2 = ErrorObs.ERROR, ErrorObs.CORRECT
 
 
 def test_priors_means_and_normalisation():
-    b = Belief.initial()
+    b = BeliefState.initial()
     assert b.p_follow == pytest.approx(7.0 / 10)
     assert b.p_error == pytest.approx(1.0 / 10)
     assert b.follow.sum() == pytest.approx(1.0) and b.error.sum() == pytest.approx(1.0)
@@ -21,7 +21,7 @@ def test_priors_means_and_normalisation():
 
 
 def test_three_assignments_to_robot_move_toward_leading_by_hand():
-    b = Belief.initial()
+    b = BeliefState.initial()
     means = [b.p_follow]
     for _ in range(3):
         b = b.observe_follow(F1)
@@ -38,27 +38,27 @@ def test_three_assignments_to_robot_move_toward_leading_by_hand():
 
 
 def test_following_actions_raise_alpha_f_and_refusals_lower_it():
-    b = Belief.initial()
+    b = BeliefState.initial()
     assert b.observe_follow(F2).p_follow > b.p_follow
     assert b.observe_follow(F3).p_follow < b.p_follow
 
 
 def test_bounded_history_balanced_window_leaves_belief_unchanged():
     params = BeliefParams(alpha=2.0, k=3)
-    b = Belief.initial().observe_follow(F2, params).observe_follow(F2, params)
+    b = BeliefState.initial().observe_follow(F2, params).observe_follow(F2, params)
     before = b.follow.copy()
     # window (F2, F2, F1): w_lead = 2/4, w_follow = 2/4 -> likelihood constant -> no change
     after = b.observe_follow(F1, params)
     np.testing.assert_allclose(after.follow, before, atol=1e-12)
     # only the last k actions are kept
-    long = Belief.initial()
+    long = BeliefState.initial()
     for a in (F1, F1, F1, F2, F2):
         long = long.observe_follow(a, params)
     assert long.follow_history == (F1, F2, F2)
 
 
 def test_misplaced_block_raises_alpha_e_but_does_not_jump():
-    b = Belief.initial()
+    b = BeliefState.initial()
     for _ in range(3):
         b = b.observe_error(M2)
     low = b.p_error
@@ -92,7 +92,7 @@ def test_error_update_by_hand_with_symmetric_transition():
     prior = binomial_prior(0.1)
     expected = (prior * np.array(y)) @ trans  # window (M1,): likelihood y
     expected /= expected.sum()
-    got = Belief.initial().observe_error(M1, params).error
+    got = BeliefState.initial().observe_error(M1, params).error
     np.testing.assert_allclose(got, expected, atol=1e-5)
 
 
@@ -107,7 +107,7 @@ def test_transitions_are_stochastic_and_shift_in_the_right_direction():
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.tuples(st.sampled_from([None, F1, F2, F3]), st.sampled_from([None, M1, M2])), max_size=25))
 def test_belief_stays_normalised(history):
-    b = Belief.initial()
+    b = BeliefState.initial()
     for f, e in history:
         b = b.observe(f, e)
         assert b.follow.sum() == pytest.approx(1.0) and b.error.sum() == pytest.approx(1.0)

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import msgspec
 
-from planner.belief import Belief
-from planner.kitting_planner import BoardState, plan
-from planner.loop import KittingLoop
+from planner.kitting.belief import BeliefState
+from planner.kitting.planner import BoardState, plan
+from planner.kitting.loop import KittingLoop
 from protocols import actions as A
 from protocols.subtask import SubtaskState
 
@@ -40,7 +40,7 @@ def test_an_error_prone_human_is_given_more_of_the_work_to_be_guided_through():
     """Eq. 10: the robot's cost grows with alpha_e, so allocation hands the human more subtasks
     (each one an R2 assignment: the robot guides rather than lets the human choose)."""
     board = BoardState(PATTERN, {i: SubtaskState.INITIAL for i in range(1, 21)})
-    accurate = Belief.initial()
+    accurate = BeliefState.initial()
     sloppy = accurate
     for _ in range(8):
         sloppy = sloppy.observe(None, "M1")

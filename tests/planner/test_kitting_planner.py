@@ -3,8 +3,8 @@ import random
 import pytest
 from .kitting_checker import check_schedule
 
-from planner.belief import Belief
-from planner.kitting_planner import BoardState, Busy, PlannerParams, decide, plan
+from planner.kitting.belief import BeliefState
+from planner.kitting.planner import BoardState, Busy, PlannerParams, decide, plan
 from protocols.kitting import SUBTASK_IDS
 
 PATTERN = ("green", "pink", "orange", "blue", "green") * 4
@@ -28,7 +28,7 @@ def check(result, b):
 
 def test_initial_board_robot_acts_now():
     b = board()
-    res = plan(b, Belief.initial())
+    res = plan(b, BeliefState.initial())
     check(res, b)
     assert res.action.code in ("R1", "R2")
     first = min((e for e in res.schedule.entries if e.member == "robot"), key=lambda e: e.start)
@@ -38,7 +38,7 @@ def test_initial_board_robot_acts_now():
 
 def test_misplaced_block_is_fixed_before_its_spot():
     b = board({1: "placed_correct", 2: "misplaced"})
-    res = plan(b, Belief.initial())
+    res = plan(b, BeliefState.initial())
     check(res, b)
     t = res.schedule_table()
     assert t[("fix", 2)][0] == "robot"
@@ -48,13 +48,13 @@ def test_misplaced_block_is_fixed_before_its_spot():
 
 def test_wrong_assignment_is_rejected_first():
     b = board({1: "assigned_robot_incorrect"})
-    res = plan(b, Belief.initial())
+    res = plan(b, BeliefState.initial())
     assert res.action.code == "R6" and res.action.subtask == 1
 
 
 def test_human_assignments_get_assign_subtasks():
     b = board({6: "assigned_human"})
-    res = plan(b, Belief.initial())
+    res = plan(b, BeliefState.initial())
     check(res, b)
     kinds = {(nd.kind, nd.subtask) for nd in res.tau_new}
     for i, m in res.allocation.items():
@@ -65,7 +65,7 @@ def test_human_assignments_get_assign_subtasks():
 
 def test_busy_robot_waits_and_busy_members_start_now():
     b = board({1: "placed_correct"}, busy={"robot": Busy(2, "place", 10.0), "human": Busy(6, "place", 2.0)})
-    res = plan(b, Belief.initial())
+    res = plan(b, BeliefState.initial())
     check(res, b)
     assert res.action.code == "wait"
     t = res.schedule_table()
@@ -75,14 +75,14 @@ def test_busy_robot_waits_and_busy_members_start_now():
 
 def test_finished_board_has_empty_schedule():
     b = board({i: "placed_correct" for i in SUBTASK_IDS})
-    res = plan(b, Belief.initial())
+    res = plan(b, BeliefState.initial())
     assert res.makespan == 0.0 and res.action.code == "wait"
 
 
 def test_leading_human_gets_fewer_subtasks_than_following_human():
     b = board()
-    follower = Belief.initial()
-    leader = Belief.initial()
+    follower = BeliefState.initial()
+    leader = BeliefState.initial()
     for _ in range(6):
         follower = follower.observe_follow("F2")
         leader = leader.observe_follow("F1")
@@ -92,8 +92,8 @@ def test_leading_human_gets_fewer_subtasks_than_following_human():
 
 def test_decide_updates_belief_and_uses_previous():
     b = board()
-    belief, first = decide(b, Belief.initial(), [("F1", None)])
-    assert belief.p_follow < Belief.initial().p_follow
+    belief, first = decide(b, BeliefState.initial(), [("F1", None)])
+    assert belief.p_follow < BeliefState.initial().p_follow
     b2 = board({1: "placed_correct"})
     belief, second = decide(b2, belief, [("F2", "M2")], previous=first)
     check(second, b2)
@@ -102,9 +102,9 @@ def test_decide_updates_belief_and_uses_previous():
 
 def test_invalid_board_is_refused():
     with pytest.raises(ValueError):
-        plan(board({3: "bogus"}), Belief.initial())
+        plan(board({3: "bogus"}), BeliefState.initial())
     with pytest.raises(ValueError):
-        plan(board(busy={"robot": Busy(4, "fix")}), Belief.initial())
+        plan(board(busy={"robot": Busy(4, "fix")}), BeliefState.initial())
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -119,5 +119,5 @@ def test_random_boards_give_feasible_plans(seed):
             states[w * 5 + k + 1] = rng.choice(["initial", "misplaced", "assigned_human", "assigned_robot_correct"])
     pattern = [rng.choice(["green", "pink", "orange", "blue"]) for _ in SUBTASK_IDS]
     b = board(states, pattern=pattern)
-    res = plan(b, Belief.initial(), PlannerParams())
+    res = plan(b, BeliefState.initial(), PlannerParams())
     check(res, b)

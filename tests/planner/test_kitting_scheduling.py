@@ -6,7 +6,8 @@ from .kitting_checker import check_schedule
 
 from protocols.kitting import HUMAN, ROBOT, KittingTiming, ScheduledTask, build_tau_new, make_subtasks
 DRAW_ORDER = ("green", "pink", "orange", "blue")  # the order these random instances were drawn in
-from planner.scheduling import ScheduleParams, jackson_preemptive_bound, solve_schedule
+from planner.bounds import carlier_bound, jackson_preemptive
+from planner.kitting.scheduling import ScheduleParams, solve_schedule
 
 
 def semi_active(nodes, seqs):
@@ -86,9 +87,14 @@ def test_in_progress_subtasks_start_now_and_block_their_member():
 
 
 def test_jackson_bound():
-    # one machine, jobs (release, duration, tail): preemptive optimum by hand
-    assert jackson_preemptive_bound([0, 1], [4, 1], [0, 10]) == pytest.approx(12.0)
-    assert jackson_preemptive_bound([0, 0, 0], [1, 2, 3], [0, 0, 0]) == pytest.approx(6.0)
+    # one machine, jobs (release, duration, tail): preemptive optimum by hand; the schedule and the formula agree
+    for jobs, want in (([(0, 4, 0), (1, 1, 10)], 12.0), ([(0, 1, 0), (0, 2, 0), (0, 3, 0)], 6.0)):
+        assert jackson_preemptive(list(jobs)) == pytest.approx(want)
+        assert carlier_bound(list(jobs)) == pytest.approx(want)
+    rng = random.Random(5)
+    for _ in range(300):
+        jobs = [(rng.uniform(0, 20), rng.uniform(0, 10), rng.uniform(0, 20)) for _ in range(rng.randint(1, 8))]
+        assert jackson_preemptive(list(jobs)) == pytest.approx(carlier_bound(list(jobs)))
 
 
 def cpsat_makespan(nodes, must):
@@ -138,15 +144,15 @@ def test_schedule_matches_cpsat_on_kitting_sized_instances(seed):
 @pytest.mark.parametrize("seed", range(25))
 def test_branch_and_bound_alone_matches_brute_force(seed):
     """The exact search from a poor incumbent (no heuristic help) proves the brute-force optimum."""
-    from planner.kitting_bnb import branch_and_bound
-    from planner.scheduling import _Instance
+    from planner.kitting.bnb import branch_and_bound
+    from planner.kitting.instance import Instance
 
     rng = random.Random(1000 + seed)
     nodes = random_nodes(rng, rng.randint(2, 5))
     if sum(nd.member == ROBOT for nd in nodes) > 6 or sum(nd.member == HUMAN for nd in nodes) > 6:
         pytest.skip("too big for brute force")
     must = rng.random() < 0.7
-    inst = _Instance(nodes, must)
+    inst = Instance(nodes, must)
     ub = sum(inst.d) + 1.0
     res = branch_and_bound(inst.d, inst.member, [sorted(p) for p in inst.preds], inst.topo, inst.tail, inst.V, ub,
                            root_lb=inst.lb)
@@ -203,18 +209,18 @@ def random_nodes_in_progress(rng, n_spots):
 def test_reversed_search_matches_brute_force(seed):
     """The time-reversed problem (one per V node forced first, eqs. 21-22) has the brute-force optimum as its best
     value, and its schedules map back to forward schedules of the same makespan."""
-    from planner.kitting_bnb import branch_and_bound
-    from planner.scheduling import _Instance, _reversed_instance
+    from planner.kitting.bnb import branch_and_bound
+    from planner.kitting.instance import Instance, reversed_instance
 
     rng = random.Random(5000 + seed)
     nodes = random_nodes_in_progress(rng, rng.randint(2, 5))
     if sum(nd.member == ROBOT for nd in nodes) > 6 or sum(nd.member == HUMAN for nd in nodes) > 6:
         pytest.skip("too big for brute force")
     must = rng.random() < 0.7
-    inst = _Instance(nodes, must)
+    inst = Instance(nodes, must)
     best = float("inf")
     for v in inst.V or [None]:
-        ri = _reversed_instance(inst, v)
+        ri = reversed_instance(inst, v)
         res = branch_and_bound(ri.d, ri.member, [sorted(p) for p in ri.preds], ri.topo, ri.tail, (),
                                sum(ri.d) + 1.0, root_lb=ri.lb)
         assert res.proven and res.seqs is not None
@@ -251,14 +257,15 @@ def brute_force_in_progress(nodes, robot_must_start):
 def test_exact_search_from_a_poor_incumbent_matches_brute_force(seed, reverse_share):
     """The search of solve_schedule (reverse only, or forward only) proves the brute-force optimum from a poor
     incumbent, with subtasks in progress."""
-    from planner.scheduling import _Instance, _exact_search
+    from planner.kitting.instance import Instance
+    from planner.kitting.scheduling import exact_search
 
     rng = random.Random(7000 + seed)
     nodes = random_nodes_in_progress(rng, rng.randint(2, 5))
     if sum(nd.member == ROBOT for nd in nodes) > 6 or sum(nd.member == HUMAN for nd in nodes) > 6:
         pytest.skip("too big for brute force")
     must = rng.random() < 0.7
-    inst = _Instance(nodes, must)
+    inst = Instance(nodes, must)
     # a poor but feasible incumbent: the in-progress/V node first, then topological order
     seqs = [[i for i in inst.topo if inst.member[i] == m] for m in (0, 1)]
     if inst.V:
@@ -268,7 +275,7 @@ def test_exact_search_from_a_poor_incumbent_matches_brute_force(seed, reverse_sh
     assert ev is not None
     params = ScheduleParams(bnb_reverse_share=reverse_share)
     import time as _time
-    val, out, proven = _exact_search(inst, ev[0], seqs, params, None, _time.perf_counter() + 30.0)
+    val, out, proven = exact_search(inst, ev[0], seqs, params, None, _time.perf_counter() + 30.0)
     assert proven
     assert inst.evaluate(out)[0] == pytest.approx(val)
     assert val == pytest.approx(brute_force_in_progress(nodes, must), abs=1e-6)
