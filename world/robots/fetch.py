@@ -2,7 +2,7 @@
 
 The class ``Fetch`` declares the links (collision shapes only: boxes, capsules, one cylinder), the joints with
 Fetch's real offsets and limits (fetch_description URDF: joint origins, position limits, velocity limits;
-DESIGN.md: base 1.0 m/s and 0.35 m/s^2, torso 0..0.386 m at 0.1 m/s, arm 1.256/1.0/1.57/1.5/1.57/2.26/2.26 rad/s),
+Fetch's published limits: base 1.0 m/s and 0.35 m/s^2, torso 0..0.386 m at 0.1 m/s, arm 1.256/1.0/1.57/1.5/1.57/2.26/2.26 rad/s),
 keyframes, and the controller configuration (PD joint drives in acceleration mode, tracking Ruckig
 trajectories with velocity feed-forward). ``Fetch.build(scene)`` makes a SAPIEN articulation and returns a
 ``FetchRobot`` handle.
