@@ -11,6 +11,8 @@ from typing import Literal
 
 import msgspec
 
+from protocols.messages import AuthorityMode
+
 from ..bounds import topological_order
 
 INF = math.inf
@@ -88,7 +90,7 @@ class Authority(msgspec.Struct, frozen=True):
     autonomous: the planner allocates everything (`assignments` ignored).
     """
 
-    mode: Literal["manual", "semi", "autonomous"] = "autonomous"
+    mode: AuthorityMode = "autonomous"
     participant: str | None = None
     assignments: dict[str, str] = {}
 
