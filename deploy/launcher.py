@@ -26,10 +26,12 @@ from protocols.clock import ClockSource, LockstepStalled
 from protocols.keys import TeamKeys
 from protocols.messages import Fault, SessionEnd
 from protocols.peer import PeerSettings, ZenohSettings, free_endpoint, open_session
+from protocols.security import LAUNCHER_SENDER, Guard, encode_dropped
 
 from .recorder import open_db
 from .registry import peer_class
 from .resolve import member_params
+from .security import SecurityError, check_keys, make_keys, roster, router_config, security_on, tls_on
 from .teamfile import ClockSettings, PeerEntry, TeamFile
 
 GRACE_SECONDS = 5.0
@@ -99,6 +101,18 @@ class Launcher:
         self.endpoint = ""
         self.run_wall = 0.0
         self.retired: list[PeerProcess] = []  # earlier processes of restarted members
+        try:
+            self.roster = roster(self.team)
+        except SecurityError as e:
+            raise LaunchError(str(e)) from None
+        self.guard = Guard(self.keys, self.roster)  # a session end is taken only from who may send one
+        self._dropped: list = []  # drops seen on Zenoh's thread, reported from the loop
+        self.secure = security_on(self.team)
+        self.tls = self.secure and tls_on(self.team)
+        self.team_keys = None
+        if self.secure and self.team.zenoh.mode == "peer":
+            raise LaunchError("[security] needs [zenoh] mode = \"client\": peers linked directly bypass the "
+                              "router's access control")
         for p in self.team.peers:  # fail early on a kind nobody implements
             if not p.external:
                 peer_class(p.kind)
@@ -114,9 +128,27 @@ class Launcher:
 
     def _on_session(self, sample: zenoh.Sample) -> None:
         env = codec.decode(sample.payload.to_bytes())
-        if not isinstance(env, codec.DecodeError) and isinstance(env.body, SessionEnd) and self.session_end is None:
+        if isinstance(env, codec.DecodeError) or not isinstance(env.body, SessionEnd):
+            return
+        key = str(sample.key_expr)
+        with self._lock:
+            why = self.guard.check(key, env)
+            if why is not None:
+                self._dropped.append(self.guard.dropped(LAUNCHER_SENDER, key, env, why))
+                return
+        if self.session_end is None:
             self.end_sender = env.sender
             self.session_end = env.body
+
+    def _report_drops(self) -> None:
+        """Log what the launcher refused and put it on its audit key for the recording (not from
+        Zenoh's callback thread)."""
+        with self._lock:
+            dropped, self._dropped = self._dropped, []
+        for d in dropped:
+            self.console.print(f"[yellow]dropped {d.kind} #{d.seq} from {d.sender!r} on {d.key}: {d.reason}[/]")
+            if self.session is not None:
+                self.session.put(self.keys.audit(LAUNCHER_SENDER), encode_dropped(d))
 
     # --- processes ---------------------------------------------------------------------
     def _spawn(self, entry: PeerEntry, endpoint: str, instance: int = 0) -> PeerProcess:
@@ -128,13 +160,15 @@ class Launcher:
             params.setdefault("path", str(self.out / "session.sqlite"))
         net = self.team.zenoh
         mesh = net.mode == "peer"
-        zset = ZenohSettings(mode=net.mode, connect=(endpoint,) + net.extra_connect,
+        zset = ZenohSettings(mode=net.mode, connect=(self._member_endpoint(endpoint),) + net.extra_connect,
                              listen=(free_endpoint(),) if mesh else (), gossip=mesh,
-                             multicast_scouting=net.multicast_scouting)
+                             multicast_scouting=net.multicast_scouting,
+                             credential=str(self.team_keys.credential(entry.name).resolve()) if self.team_keys else "",
+                             root_ca=str(self.team_keys.ca.resolve()) if self.team_keys and self.tls else "")
         settings = PeerSettings(name=entry.name, kind=entry.kind, team=self.team.team, zenoh=zset, params=params,
                                 lockstep=entry.lockstep and self.clock_settings.mode == "lockstep", seed=self.seed,
                                 recording=str((self.out / "session.sqlite").resolve()), restarted=instance,
-                                scenario=dict(self.team.scenario_params))
+                                scenario=dict(self.team.scenario_params), roster=self.roster)
         spec = self.out / "peers" / f"{entry.name}.json"
         spec.write_bytes(msgspec.json.encode(settings))
         pp = PeerProcess(entry, self.out / "logs" / f"{entry.name}.log", instance=instance)
@@ -148,6 +182,35 @@ class Launcher:
             self.retired.append(self.procs[entry.name])
         self.procs[entry.name] = pp
         return pp
+
+    def _member_endpoint(self, endpoint: str) -> str:
+        """Where the launcher's own members connect: loopback when the router listens on every address
+        (the router's certificate names 127.0.0.1)."""
+        host_port = endpoint.split("/", 1)[1]
+        host, port = host_port.rsplit(":", 1)
+        if host in ("0.0.0.0", "[::]"):
+            return f"{endpoint.split('/', 1)[0]}/127.0.0.1:{port}"
+        return endpoint
+
+    def _secure_router(self, endpoint: str) -> tuple[str, str]:
+        """Keys checked (or made in the run folder), the router's security config written beside the run;
+        returns the endpoint (tls/ with TLS) and the config's path."""
+        sec = self.team.security
+        try:
+            if sec.keys:
+                self.team_keys = check_keys(self.team, sec.keys)
+            elif any(p.external for p in self.team.peers):
+                raise LaunchError("external members need their credentials before the run: make them with "
+                                  "`mixteam keys TEAMFILE --out DIR` and set [security] keys = \"DIR\"")
+            else:  # fresh keys for this run only
+                self.team_keys = make_keys(self.team, self.out / "keys")
+        except SecurityError as e:
+            raise LaunchError(str(e)) from None
+        if self.tls and endpoint.startswith("tcp/"):
+            endpoint = "tls/" + endpoint[len("tcp/"):]
+        path = self.out / "router.json"  # paths and the ACL only: no secret
+        path.write_text(json.dumps(router_config(self.team, self.team_keys, self.tls), indent=2))
+        return endpoint, str(path.resolve())
 
     def _reap(self) -> list[PeerProcess]:
         """Processes that ended since the last look."""
@@ -221,10 +284,18 @@ class Launcher:
         db = self.out / "session.sqlite"
         if db.exists():
             raise LaunchError(f"{db} exists already: give another --out folder, or remove the old run first")
-        endpoint = self.endpoint = self.team.zenoh.router or free_endpoint()
+        endpoint = self.team.zenoh.router or free_endpoint()
+        secured = ""
+        if self.secure:
+            endpoint, secured = self._secure_router(endpoint)
+        self.endpoint = endpoint
         wall0 = time.time()
-        session = open_session(ZenohSettings(mode="router", listen=(endpoint,), gossip=self.team.zenoh.mode == "peer",
-                                             multicast_scouting=self.team.zenoh.multicast_scouting))
+        try:
+            session = open_session(ZenohSettings(mode="router", listen=(endpoint,), gossip=self.team.zenoh.mode == "peer",
+                                                 multicast_scouting=self.team.zenoh.multicast_scouting,
+                                                 router_config=secured))
+        except Exception as e:  # noqa: BLE001 - zenoh raises its own error type
+            raise LaunchError(f"cannot open the team's router on {endpoint}: {e}") from None
         self.session = session
         entities = [session.liveliness().declare_subscriber(self.keys.all_alive, self._on_token, history=True),
                     session.declare_subscriber(self.keys.session, self._on_session)]
@@ -232,7 +303,9 @@ class Launcher:
         outcome, reason = "failed", ""
         sim_time = 0.0
         try:
-            self.console.print(f"[bold]{self.team.team}[/]: router on {endpoint}, clock {self.clock_settings.mode}, seed {self.seed}")
+            self.console.print(f"[bold]{self.team.team}[/]: router on {endpoint}, clock {self.clock_settings.mode}, seed {self.seed}"
+                               + (f", security on (keys {self.team_keys.root}{', TLS' if self.tls else ''})"
+                                  if self.secure else ""))
             recorders = [p for p in self.team.peers if p.kind == "recorder"]
             for p in recorders:  # the recorder first, so it sees everything
                 self._spawn(p, endpoint)
@@ -243,6 +316,10 @@ class Launcher:
             externals = [p.name for p in self.team.peers if p.external]
             if externals:
                 self.console.print(f"waiting for external members to join at {endpoint}: {', '.join(externals)}")
+                if self.team_keys is not None:  # where each one's credential is (never the secret itself)
+                    for name in externals:
+                        self.console.print(f"  {name}: credential {self.team_keys.credential(name)}"
+                                           + (f", team CA {self.team_keys.ca}" if self.tls else ""))
             self._wait_up([p.name for p in self.team.peers], START_TIMEOUT + (300 if externals else 0))
             self.lockstep_members = {p.name for p in self.team.peers if p.lockstep and p.kind != "recorder"}
             cs = self.clock_settings
@@ -286,6 +363,8 @@ class Launcher:
             while True:
                 if (dead := self._poll()) is not None:
                     return "failed", self._died_message(dead), clock.time
+                if self._dropped:
+                    self._report_drops()
                 if self.session_end is not None:
                     return "completed", f"{self.end_sender}: {self.session_end.reason}", clock.time
                 with self._lock:

@@ -10,9 +10,16 @@ Schema (what users analyse, e.g. ``pd.read_sql("select * from messages", con)``)
     sender   TEXT     the envelope's sender ('' if the payload did not decode)
     seq      INTEGER  the sender's sequence number (-1 if it did not decode)
     kind     TEXT     the body's kind (select_task, task_board, tick, ...), 'invalid' for a payload
-                      that did not decode, 'member_up' / 'member_down' for liveliness changes
-    body     TEXT     the decoded body as JSON (for 'invalid': the decode error)
-    payload  BLOB     the bytes as they were on the wire (what ``mixteam replay`` publishes)
+                      that did not decode, 'member_up' / 'member_down' for liveliness changes,
+                      'dropped' for a message refused by the second-line checks (README "Security")
+    body     TEXT     the decoded body as JSON (for 'invalid': the decode error; for 'dropped':
+                      {by, reason, kind, team[, more]}: who refused it, why, what it claimed to be,
+                      and how many drops before it the peer left unreported: at most 50 a second)
+    payload  BLOB     the bytes as they were on the wire (what ``mixteam replay`` publishes;
+                      NULL for 'dropped': a forged message is never replayed)
+  A 'dropped' row's key, sender and seq are the refused message's key and its claimed sender and seq;
+  the recorder writes one for what it refused itself, and one for each report a peer (or the
+  launcher) put on ``audit/<peer>``.
   indexes on time and on kind. ``ORDER BY time, sender, seq`` is the canonical order of a
   lockstep run (arrival order between senders within one tick is not deterministic).
 
@@ -31,6 +38,7 @@ import msgspec
 from protocols import codec
 from protocols.messages import Tick
 from protocols.peer import Peer
+from protocols.security import Dropped, decode_dropped
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS messages (
@@ -67,13 +75,31 @@ class Recorder(Peer):
         self.db = open_db(self.params.path)
         self._rows: list[tuple] = []
         self._last_commit = time.monotonic()
+        self._audit_prefix = self.keys.audit("x")[:-1]
         self.subscribe(self.keys.everything, self._record, raw=True)
         self.watch_members()
 
+    def _dropped_row(self, d: Dropped) -> tuple:
+        body = msgspec.json.encode({"by": d.by, "reason": d.reason, "kind": d.kind, "team": d.team,
+                                    **({"more": d.more} if d.more else {})}).decode()
+        return (self.now, d.wall or time.time(), d.key, d.sender, d.seq, "dropped", body, None)
+
     def _record(self, key: str, payload: bytes) -> None:
+        if key.startswith(self._audit_prefix):  # a peer's report of what it refused
+            d = decode_dropped(payload)
+            reporter = key[len(self._audit_prefix):]
+            if d is not None and d.by == reporter:
+                self._rows.append(self._dropped_row(d))
+            else:
+                self._rows.append(self._dropped_row(Dropped(by=self.name, key=key, sender=reporter,
+                                                            reason="a malformed or forged audit report")))
+            return
         env = codec.decode(payload)
         if isinstance(env, codec.DecodeError):
             row = (self.now, time.time(), key, "", -1, "invalid", msgspec.json.encode(env).decode(), payload)
+        elif (why := self.guard.check(key, env, "record")) is not None:
+            self.dropped += 1
+            row = self._dropped_row(self.guard.dropped(self.name, key, env, why))
         else:
             if isinstance(env.body, Tick):
                 self.now = env.body.time

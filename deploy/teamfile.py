@@ -45,6 +45,21 @@ class NetworkSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     extra_connect: tuple[str, ...] = ()  # e.g. a real tablet's or robot's router
 
 
+class SecuritySettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """Credentials, TLS and the router's access control (README "Security").
+
+    ``enabled``: ``auto`` turns it on when the router listens on a non-loopback address;
+    ``on`` / ``off`` force it. ``keys``: the folder made by ``mixteam keys`` (relative to the
+    working directory); empty: the launcher makes fresh keys in ``<run folder>/keys``.
+    ``tls``: ``auto`` listens on a ``tls/`` endpoint off loopback only. ``hosts``: more names
+    or addresses of the router for its certificate (its LAN address, say)."""
+
+    enabled: Literal["auto", "on", "off"] | bool = "auto"  # true / false mean on / off
+    keys: str = ""
+    tls: Literal["auto", "on", "off"] | bool = "auto"
+    hosts: tuple[str, ...] = ()
+
+
 class PeerEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     name: str
     kind: str
@@ -73,6 +88,7 @@ class TeamFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     description: str = ""
     clock: ClockSettings = ClockSettings()
     zenoh: NetworkSettings = NetworkSettings()
+    security: SecuritySettings = SecuritySettings()
     faults: tuple[FaultEntry, ...] = ()
     scenario_params: dict[str, Any] = {}
 
@@ -160,7 +176,7 @@ def load_team(path: str | Path) -> TeamFile:
 
 
 _SECTIONS: dict[str, type] = {"": TeamFile, "peers": PeerEntry, "clock": ClockSettings,
-                              "zenoh": NetworkSettings, "faults": FaultEntry}
+                              "zenoh": NetworkSettings, "faults": FaultEntry, "security": SecuritySettings}
 
 
 def _expected_fields(json_path: str) -> str:

@@ -56,6 +56,10 @@ class TeamKeys:
         """Fault injections addressed to a member."""
         return f"{self.prefix}/fault/{check_name(member, 'member name')}"
 
+    def audit(self, member: str) -> str:
+        """A peer's reports of the messages it dropped (who sent them and why), for the recording."""
+        return f"{self.prefix}/audit/{check_name(member, 'member name')}"
+
     def tick_ack(self, member: str) -> str:
         """A member's acknowledgement of a lockstep tick."""
         return f"{self.prefix}/clock/ack/{check_name(member, 'member name')}"
@@ -115,7 +119,7 @@ class TeamKeys:
         """The member chunk of a member-scoped key (``.../action/<member>``), else None."""
         parts = str(key).split("/")
         if len(parts) >= 4 and parts[0] == ROOT and parts[1] == self.team:
-            if parts[2] in ("action", "command", "skill", "alive", "fault"):
+            if parts[2] in ("action", "command", "skill", "alive", "fault", "audit"):
                 return parts[3]
             if parts[2:4] == ["clock", "ack"] and len(parts) == 5:
                 return parts[4]
@@ -147,4 +151,81 @@ KEY_TABLE: list[tuple[str, str, str, str]] = [
     ("fault/<member>", "launcher (fault plan), experimenter", "that member", "Fault: an injected failure"),
     ("estop", "experimenter, safety monitor", "every member", "EmergencyStop"),
     ("alive/<member>", "each member (liveliness token)", "launcher, planner, recorder", "the member is up; its DELETE means it is gone"),
+    ("audit/<member>", "each peer, about itself", "recorder", "Dropped: a message the peer refused (its key, claimed sender and why)"),
 ]
+
+# --- who may do what: the access-control table ---------------------------------------------------
+# Roles, by what a peer is (deploy maps a team file's peer kinds onto them):
+ROLES: dict[str, str] = {
+    "member": "a team member that acts: a human proxy, a tablet, a robot agent",
+    "planner": "the planner peer (the single writer of the board)",
+    "world": "the world peer (physics, the skills of simulated bodies)",
+    "recorder": "the recorder peer",
+    "clock": "the clock owner (the launcher, until a world owns time; sender 'clock')",
+    "experimenter": "the launcher and the experimenter's console (sender 'launcher')",
+    "safety": "a safety monitor",
+}
+PEERS = frozenset({"member", "planner", "world", "recorder", "safety"})  # roles that run a mixteam peer
+EVERYONE = frozenset(ROLES)
+
+
+@dataclass(frozen=True)
+class KeyRule:
+    """Who may publish and who may listen on one key of ``KEY_TABLE``.
+
+    ``own``: the key names a member (``<member>``) and a publisher may use it only with
+    its own name (``action/<me>``); a listener of an ``own_listen`` key hears only its own."""
+
+    key: str
+    publishers: frozenset[str]
+    listeners: frozenset[str]
+    message: str = "put"  # put | query (publishers ask, listeners answer) | token (liveliness)
+    own: bool = False
+    own_listen: bool = False
+
+    @property
+    def control(self) -> bool:
+        """Published by a few roles only: a peer checks the sender's role (a second line to the ACL)."""
+        return not self.own
+
+
+KEY_RULES: tuple[KeyRule, ...] = (
+    KeyRule("action/<member>", frozenset({"member"}), frozenset({"planner", "recorder", "member"}), own=True),
+    KeyRule("command/<member>", frozenset({"planner"}), frozenset({"member", "recorder"}), own_listen=True),
+    KeyRule("board", frozenset({"planner"}), EVERYONE),
+    KeyRule("schedule", frozenset({"planner"}), EVERYONE),
+    KeyRule("belief", frozenset({"planner"}), EVERYONE),
+    KeyRule("world/state", frozenset({"world"}), EVERYONE),
+    KeyRule("world/event", frozenset({"world"}), EVERYONE),
+    KeyRule("skill/<member>", frozenset({"member"}), frozenset({"world"}), message="query", own=True),
+    KeyRule("clock/tick", frozenset({"clock"}), EVERYONE),
+    KeyRule("clock/ack/<member>", frozenset({"member", "planner", "world"}), frozenset({"clock", "recorder"}), own=True),
+    # The planner ends a session it completed (SessionEnd with the figures); the experimenter ends any.
+    KeyRule("session", frozenset({"planner", "experimenter"}), EVERYONE),
+    KeyRule("fault/<member>", frozenset({"experimenter"}), frozenset({"member", "planner", "world", "recorder"}),
+            own_listen=True),
+    KeyRule("estop", frozenset({"experimenter", "safety"}), EVERYONE),
+    KeyRule("alive/<member>", PEERS, EVERYONE, message="token", own=True),
+    KeyRule("audit/<member>", PEERS, frozenset({"recorder", "experimenter"}), own=True),
+)
+
+
+def rule_for(keys: TeamKeys, key: str) -> tuple[KeyRule, str | None] | None:
+    """The rule of a concrete key of ``keys``'s team and the member it names, or None (not a team key)."""
+    parts = str(key).split("/")
+    if len(parts) < 3 or parts[0] != ROOT or parts[1] != keys.team:
+        return None
+    rest = parts[2:]
+    for rule in KEY_RULES:
+        pattern = rule.key.split("/")
+        if len(pattern) != len(rest):
+            continue
+        member = None
+        for p, r in zip(pattern, rest):
+            if p == "<member>":
+                member = r
+            elif p != r:
+                break
+        else:
+            return rule, member
+    return None

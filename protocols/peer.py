@@ -19,6 +19,7 @@ import zenoh
 from . import codec
 from .keys import TeamKeys, check_name
 from .messages import Body, Envelope, Rejection, Sent, Tick, TickAck
+from .security import Guard, encode_dropped
 
 log = logging.getLogger("mixteam.peer")
 
@@ -33,6 +34,13 @@ class ZenohSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # Gossip lets peers find each other and link directly; off keeps a star around
     # the router, whose per-link FIFO order is what makes lockstep runs reproducible.
     gossip: bool = False
+    # Security (see README "Security"). A client: a credential file (JSON {"user", "password"}, 0600) for
+    # the router's usrpwd authentication, and the team CA that the router's tls/ certificate must chain to.
+    credential: str = ""
+    root_ca: str = ""
+    # A router: a JSON file of Zenoh config entries (path -> value: the usrpwd dictionary, access_control,
+    # the TLS key and certificate), written by deploy.security. Paths only: no secret enters PeerSettings.
+    router_config: str = ""
 
     def to_config(self) -> zenoh.Config:
         conf = zenoh.Config()
@@ -41,7 +49,30 @@ class ZenohSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
         conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
         conf.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
         conf.insert_json5("scouting/gossip/enabled", json.dumps(self.gossip))
+        if self.credential:
+            cred = read_credential(self.credential)
+            conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": cred["user"], "password": cred["password"]}))
+        if self.root_ca:
+            conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(self.root_ca))
+        if self.router_config:
+            try:
+                entries = json.loads(open(self.router_config).read())
+            except (OSError, ValueError) as e:
+                raise ValueError(f"cannot read the router's security config {self.router_config}: {e}") from None
+            for path, value in entries.items():
+                conf.insert_json5(path, json.dumps(value))
         return conf
+
+
+def read_credential(path: str) -> dict:
+    """A member's credential file: JSON with ``user`` and ``password`` (made by ``mixteam keys``)."""
+    try:
+        cred = json.loads(open(path).read())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"cannot read the credential file {path}: {e}; make one with `mixteam keys`") from None
+    if not isinstance(cred, dict) or not isinstance(cred.get("user"), str) or not isinstance(cred.get("password"), str):
+        raise ValueError(f"credential file {path}: expected JSON with string fields 'user' and 'password'")
+    return cred
 
 
 def free_endpoint(host: str = "127.0.0.1") -> str:
@@ -69,11 +100,16 @@ class PeerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     scenario: dict[str, Any] = {}  # the team file's scenario_params, shared by every peer (e.g. the pattern)
     recording: str = ""  # the team's session.sqlite (a restarted peer may rebuild its state from it)
     restarted: int = 0  # how many times the launcher has restarted this member
+    # Every sender name of the team and its role (protocols.keys.ROLES): what the second-line checks
+    # compare a sender with. Empty: only the envelope checks run (team, sender of a member's key, replay).
+    roster: dict[str, str] = {}
 
     def __post_init__(self) -> None:
         check_name(self.name, "peer name")
         check_name(self.team, "team name")
 
+
+AUDIT_RATE = 50  # drop reports a peer publishes per second at most
 
 _STOP = object()
 # What the inbox holds, each a tuple tagged with one of these (Zenoh's callbacks put them there):
@@ -108,7 +144,16 @@ class Peer:
         self.now = 0.0
         self.session: zenoh.Session | None = None
         self.log = logging.getLogger(f"mixteam.{settings.kind}.{settings.name}")
-        self._seq = 0
+        # A restarted member numbers on from far above its last life's numbers, so that the others'
+        # replay check (a sender's seq must grow) takes it (the planner continues its own numbering).
+        self._seq = settings.restarted << 32
+        # Answers to queries count on their own: a query arrives whenever its asker sends it, so an answer that
+        # took a publishing number would shift the numbers of what this peer publishes in the tick (a lockstep
+        # record would then depend on when the query came).
+        self._answer_seq = settings.restarted << 32
+        self.guard = Guard(self.keys, settings.roster)
+        self.dropped = 0  # messages refused by the guard
+        self._audit_window = (0.0, 0, 0)  # (window start, reports sent in it, drops not reported)
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._held: list[tuple[Callable, Envelope]] = []
         self._sent: list[Sent] = []  # published since the last tick acknowledgement (lockstep)
@@ -150,9 +195,10 @@ class Peer:
         """Deliver every message on ``key`` to ``handler(envelope)`` on the peer loop.
         With ``raw=True`` the handler gets ``(key, payload_bytes)`` and nothing is decoded."""
         inbox = self._inbox
+        channel = len(self._patterns)  # the guard's replay check is per subscription
 
         def on_sample(sample: zenoh.Sample) -> None:  # Zenoh's thread: hand off only
-            inbox.put((_MSG, handler, str(sample.key_expr), sample.payload.to_bytes(), raw))
+            inbox.put((_MSG, handler, str(sample.key_expr), sample.payload.to_bytes(), raw, channel))
 
         self._entities.append(self.session.declare_subscriber(key, _direct(on_sample)))
         self._patterns.append(zenoh.KeyExpr(key))
@@ -186,10 +232,13 @@ class Peer:
         if isinstance(env, codec.DecodeError):
             self.log.warning("refused a malformed request on %s: %s", key, env)
             body = Rejection(of_sender=self.keys.member_of(key) or "", of_seq=-1, of_kind="invalid", reason=str(env))
+        elif (why := self.guard.check(key, env, "query")) is not None:
+            self._drop(key, env, why)
+            body = Rejection(of_sender=env.sender, of_seq=env.seq, of_kind=env.kind, reason=why)
         else:
             body = handler(env)
-        answer = codec.make(self.keys.team, self.name, self._seq, self.now, body)
-        self._seq += 1
+        answer = codec.make(self.keys.team, self.name, self._answer_seq, self.now, body)
+        self._answer_seq += 1
         try:
             query.reply(key, codec.encode(answer))
         finally:
@@ -218,6 +267,27 @@ class Peer:
             self._sent.append(Sent(self.name, key, env.seq))
         return env
 
+    def _drop(self, key: str, env: Envelope, reason: str) -> None:
+        """Refuse a message that the guard turned down: log it, and report it on ``audit/<me>`` for the
+        recording (a plain put: no sequence number, not announced, so a lockstep run is unchanged)."""
+        self.dropped += 1
+        if self.dropped <= 50 or self.dropped % 1000 == 0:  # a flood must not flood the log
+            self.log.warning("dropped %s #%d from %r on %s: %s (%d dropped so far)",
+                             env.kind, env.seq, env.sender, key, reason, self.dropped)
+        # At most AUDIT_RATE reports a second: a flood of forgeries must not become a flood of reports;
+        # the next report counts the drops left out (``more``).
+        start, sent, more = self._audit_window
+        now = time.monotonic()
+        if now - start >= 1.0:
+            start, sent = now, 0
+        if sent >= AUDIT_RATE:
+            self._audit_window = (start, sent, more + 1)
+            return
+        self._audit_window = (start, sent + 1, 0)
+        if self.session is not None and not self.session.is_closed():
+            report = msgspec.structs.replace(self.guard.dropped(self.name, key, env, reason), more=more)
+            self.session.put(self.keys.audit(self.name), encode_dropped(report))
+
     def reject(self, env: Envelope, reason: str) -> None:
         """Answer a message with a Rejection on its sender's command key, and log it."""
         self.log.info("rejected %s #%d from %s: %s", env.kind, env.seq, env.sender, reason)
@@ -230,13 +300,16 @@ class Peer:
         self._inbox.put(_STOP)
 
     # --- the loop --------------------------------------------------------------------
-    def _deliver(self, handler: Callable, key: str, payload: bytes, raw: bool) -> None:
+    def _deliver(self, handler: Callable, key: str, payload: bytes, raw: bool, channel: int = 0) -> None:
         if raw:
             handler(key, payload)
             return
         env = codec.decode(payload)
         if isinstance(env, codec.DecodeError):
             self.on_invalid(key, env, payload)
+            return
+        if (why := self.guard.check(key, env, channel)) is not None:
+            self._drop(key, env, why)
             return
         if self.settings.lockstep:
             self._held.append((handler, env))  # acted on at the next tick boundary
@@ -251,7 +324,10 @@ class Peer:
         elif kind == _CLOCK:
             env = codec.decode(item[1])
             if isinstance(env, Envelope):
-                self._on_clock(env)
+                if (why := self.guard.check(self.keys.clock, env, "clock")) is not None:
+                    self._drop(self.keys.clock, env, why)
+                else:
+                    self._on_clock(env)
         elif kind == _QUERY:
             self._answer(*item[1:])
         elif kind == _MEMBER and item[1] is not None:

@@ -8,7 +8,8 @@ from pathlib import Path
 import msgspec
 
 from .actions import DESCRIPTIONS, ActionCode
-from .keys import KEY_TABLE
+from .keys import KEY_TABLE, ROLES
+from .security import acl_markdown_rows
 from .messages import BODY_TYPES, SCHEMA_VERSION, Envelope
 from .subtask import TRANSITIONS
 
@@ -43,13 +44,30 @@ def protocol_markdown() -> str:
         "Open a Zenoh session in client mode connected to the team's router (printed by `mixteam run`), "
         "declare the liveliness token `mixteam/<team>/alive/<member>`, subscribe to what you listen to and "
         "publish your actions on `mixteam/<team>/action/<member>`. In a team file, mark the member "
-        "`external = true` (and `lockstep = false`) and the launcher waits for you instead of starting a process.",
+        "`external = true` (and `lockstep = false`) and the launcher waits for you instead of starting a process. "
+        "When the team is secured, connect with your credential (`transport/auth/usrpwd/user` and `password` "
+        "from `credentials/<member>.json`) and, on a `tls/` endpoint, trust the team CA "
+        "(`transport/link/tls/root_ca_certificate` = `ca.pem`).",
         "",
         "## Keys (all under `mixteam/<team>/`)",
         "| key | published by | listened to by | carries |",
         "|---|---|---|---|",
     ]
     lines += [f"| `{k}` | {pub} | {sub} | {what} |" for k, pub, sub, what in KEY_TABLE]
+    lines += ["", "## Access control (who may publish and listen)",
+              "With `[security]` on (the default when the router listens off loopback), each member connects with its own credential "
+              "(Zenoh usrpwd; `mixteam keys`), over TLS off loopback (the router's certificate is signed by the "
+              "team CA, `ca.pem`), and the router enforces this table as Zenoh's `access_control`, default deny, "
+              "one subject per member name: what a member sends outside it is dropped by the router. "
+              "Every peer checks the same table again on what it receives (on with or without credentials): "
+              "the envelope's `team` must be this team; on a key marked *sender = `<member>`* the envelope's "
+              "`sender` must be that member; elsewhere the sender's role must be among the publishers; and each "
+              "sender's `seq` must grow on each key (a replay is dropped). A peer reports each drop on "
+              "`audit/<peer>` and the recorder writes it as a `dropped` row.", "",
+              "| role | who |", "|---|---|"]
+    lines += [f"| `{role}` | {who} |" for role, who in ROLES.items()]
+    lines += ["", "| key | message | published by | heard by | a receiver checks of the sender |", "|---|---|---|---|---|"]
+    lines += acl_markdown_rows()
     lines += ["", "## Messages (`body.kind`)", "| kind | meaning | fields |", "|---|---|---|"]
     for t in BODY_TYPES:
         info = msgspec.inspect.type_info(t)

@@ -103,7 +103,8 @@ def test_rejections_leave_the_board_unchanged(tmp_path):
         assert after is not None and after.version == board.version + 1
         assert after.activity_of("human").subtask == 1 and after.state(1) is SubtaskState.INITIAL
     finally:
-        session.put(keys.session, codec.encode(codec.make("tablet", "tablet", next(seq), 0.0,
+        # the experimenter ends it (a member may not: issue #16, the launcher's second-line check)
+        session.put(keys.session, codec.encode(codec.make("tablet", "experimenter", 0, 0.0,
                                                           SessionEnd(reason="test over"))))
         thread.join(60)
         for e in reversed(entities):

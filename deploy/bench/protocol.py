@@ -1,8 +1,13 @@
 """``mixteam bench protocol``: the round trip of an action between two peer
 processes, through mixteam's protocol layer and through raw Zenoh with the same
-payload size. Target: mixteam's layer adds at most 20% to raw Zenoh's median."""
+payload size. Target: mixteam's layer adds at most 20% to raw Zenoh's median.
+
+Security (issue #16): the same round trip between two clients of a team's router, once through a
+plain router and once through a router with TLS, usrpwd credentials and the team's access-control
+list (deploy/security.py), in alternating blocks of the same run."""
 from __future__ import annotations
 
+import json
 import statistics
 import subprocess
 import sys
@@ -89,6 +94,46 @@ def _mixteam_block(rounds: int, workdir: Path) -> list[float]:
     return driver.rtts
 
 
+def _routed_block(rounds: int, workdir: Path, secure: bool) -> list[float]:
+    """Driver and echo as clients of a router, as in a team: plain, or with TLS + usrpwd + ACL."""
+    from deploy.security import make_keys, router_config
+    from deploy.teamfile import PeerEntry, TeamFile
+
+    port = free_endpoint().rsplit(":", 1)[1]
+    endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{port}"
+    team = TeamFile(team=TEAM, scenario="bench", peers=(PeerEntry(name="driver", kind="bench-driver"),
+                                                       PeerEntry(name="echo", kind="echo")))
+    router_conf, cred, ca = "", {}, ""
+    if secure:
+        keys = make_keys(team, workdir / f"keys-{port}")
+        path = workdir / f"router-{port}.json"
+        path.write_text(json.dumps(router_config(team, keys, tls=True)))
+        router_conf, ca = str(path), str(keys.ca)
+        cred = {n: str(keys.credential(n)) for n in ("driver", "echo")}
+
+    def net(name: str) -> ZenohSettings:
+        return ZenohSettings(mode="client", connect=(endpoint,), credential=cred.get(name, ""), root_ca=ca)
+
+    with open_session(ZenohSettings(mode="router", listen=(endpoint,), router_config=router_conf)):
+        echo_settings = PeerSettings(name="echo", kind="echo", team=TEAM, params={"listen_to": "driver"}, zenoh=net("echo"))
+        spec = workdir / "echo-routed.json"
+        spec.write_bytes(msgspec.json.encode(echo_settings))
+        driver = _Driver(PeerSettings(name="driver", kind="bench-driver", team=TEAM, zenoh=net("driver")), rounds, "echo")
+        proc = subprocess.Popen([sys.executable, "-m", "deploy.peer_main", str(spec)],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            timer = threading.Timer(120, driver.stop, args=(1,))
+            timer.start()
+            driver.run()
+            timer.cancel()
+        finally:
+            proc.terminate()
+            proc.wait(10)
+    if len(driver.rtts) < rounds:
+        raise RuntimeError(f"{'secure' if secure else 'plain'} routed echo answered {len(driver.rtts)} of {rounds} probes")
+    return driver.rtts
+
+
 def _raw_block(rounds: int, size: int) -> list[float]:
     endpoint = free_endpoint()
     ping, pong = f"{TEAM}/raw/ping", f"{TEAM}/raw/pong"
@@ -131,14 +176,20 @@ def run(progress=None, quick: bool = False) -> dict:
     size = payload_size()
     raw: list[float] = []
     mix: list[float] = []
+    routed: list[float] = []
+    secure: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         for b in range(blocks):
             raw += _raw_block(rounds + warmup, size)[warmup:]
             mix += _mixteam_block(rounds + warmup, Path(tmp))[warmup:]
+            routed += _routed_block(rounds + warmup, Path(tmp), secure=False)[warmup:]
+            secure += _routed_block(rounds + warmup, Path(tmp), secure=True)[warmup:]
             if progress:
                 progress(f"block {b + 1}/{blocks}: raw median {statistics.median(raw):.1f} us, "
-                         f"mixteam median {statistics.median(mix):.1f} us")
+                         f"mixteam median {statistics.median(mix):.1f} us, through a router "
+                         f"{statistics.median(routed):.1f} us, with TLS+ACL {statistics.median(secure):.1f} us")
     raw_median, mix_median = statistics.median(raw), statistics.median(mix)
+    routed_median, secure_median = statistics.median(routed), statistics.median(secure)
     return {
         "payload_bytes": size,
         "round_trips": len(mix),
@@ -147,5 +198,10 @@ def run(progress=None, quick: bool = False) -> dict:
         "raw_median_us": round(raw_median, 2),
         "raw_p99_us": round(_percentile(raw, 0.99), 2),
         "ratio": round(mix_median / raw_median, 3),
-        "targets": {"ratio": "<= 1.2"},
+        "routed_median_us": round(routed_median, 2),  # two clients of a plain router (a team's topology)
+        "routed_p99_us": round(_percentile(routed, 0.99), 2),
+        "secure_median_us": round(secure_median, 2),  # the same through TLS + usrpwd + the team's ACL
+        "secure_p99_us": round(_percentile(secure, 0.99), 2),
+        "secure_ratio": round(secure_median / routed_median, 3),
+        "targets": {"ratio": "<= 1.2", "secure_ratio": "(issue #16: a figure, no target)"},
     }

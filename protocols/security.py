@@ -1,0 +1,184 @@
+"""Who may say what: the access-control list generated from ``keys.KEY_RULES`` (Zenoh's
+``access_control``, enforced by the router), and ``Guard``, the same rules checked again by
+every peer on what it receives (the second line: on with or without credentials).
+
+A roster maps each sender name of the team to its role (``keys.ROLES``); the launcher gives
+every peer the roster of its team. Without a roster (a peer started by hand, a benchmark) the
+role checks are skipped and only the envelope checks (team, member-scoped sender, replay) run.
+"""
+from __future__ import annotations
+
+import time
+from typing import Mapping
+
+import msgspec
+
+from .keys import KEY_RULES, PEERS, ROLES, KeyRule, TeamKeys, check_name, rule_for  # noqa: F401 - PEERS re-exported
+from .messages import Envelope
+
+# Sender names the launcher uses for itself (protocols.clock's default sender, the fault plan's).
+CLOCK_SENDER = "clock"
+LAUNCHER_SENDER = "launcher"
+
+
+class Dropped(msgspec.Struct, frozen=True, kw_only=True):
+    """A message a peer refused: published on ``audit/<by>`` for the recording (not an envelope:
+    it takes no sequence number and is never announced, so it leaves a lockstep run as it is)."""
+
+    by: str  # the peer that dropped it
+    key: str  # the key it came on
+    sender: str  # the sender the envelope claimed ('' if none)
+    team: str = ""
+    seq: int = -1
+    kind: str = ""  # the body's kind
+    reason: str  # what was wrong
+    wall: float = 0.0
+    more: int = 0  # drops before this one that went unreported (a peer reports a few a second at most)
+
+
+def encode_dropped(d: Dropped) -> bytes:
+    return msgspec.json.encode(d)
+
+
+def decode_dropped(data: bytes) -> Dropped | None:
+    try:
+        return msgspec.json.decode(data, type=Dropped)
+    except msgspec.DecodeError:
+        return None
+
+
+class Guard:
+    """The checks a peer makes on every envelope before acting on it. ``check`` returns why a
+    message must be dropped, or None. Cheap: a key lookup, two comparisons and a dict update."""
+
+    def __init__(self, keys: TeamKeys, roster: Mapping[str, str] | None = None):
+        self.keys = keys
+        self.roster = dict(roster or {})
+        unknown = {r for r in self.roster.values() if r not in ROLES}
+        if unknown:
+            raise ValueError(f"unknown roles in the roster: {', '.join(sorted(unknown))}; roles: {', '.join(ROLES)}")
+        self._last: dict[tuple, int] = {}  # (channel, sender, key) -> highest seq taken
+        self._rules: dict[str, tuple[KeyRule, str | None] | None] = {}
+
+    def _rule(self, key: str) -> tuple[KeyRule, str | None] | None:
+        if key not in self._rules:
+            self._rules[key] = rule_for(self.keys, key)
+        return self._rules[key]
+
+    def check(self, key: str, env: Envelope, channel: object = 0) -> str | None:
+        """``channel``: one per subscription, so that two subscriptions that both match a key (each
+        gets every message) do not take each other's copy for a replay."""
+        if env.team != self.keys.team:
+            return f"wrong team: an envelope of team {env.team!r} on team {self.keys.team!r}'s key"
+        found = self._rule(key)
+        if found is not None:
+            rule, member = found
+            if rule.own and env.sender != member:
+                return f"sender mismatch: {env.sender!r} wrote on {member!r}'s key"
+            if self.roster:
+                role = self.roster.get(env.sender)
+                if role is None:
+                    return f"unknown sender: {env.sender!r} is no member of team {self.keys.team!r}"
+                if role not in rule.publishers:
+                    return (f"not allowed: {env.sender!r} ({role}) may not publish on {rule.key} "
+                            f"(only {', '.join(sorted(rule.publishers))})")
+        # Per sender and key: Zenoh keeps one publisher's order on a key, whatever the topology.
+        last = self._last.get((channel, env.sender, key), -1)
+        if env.seq <= last:
+            return f"replay: seq {env.seq} from {env.sender!r} on this key after seq {last}"
+        self._last[(channel, env.sender, key)] = env.seq
+        return None
+
+    def dropped(self, by: str, key: str, env: Envelope, reason: str) -> Dropped:
+        return Dropped(by=by, key=key, sender=env.sender, team=env.team, seq=env.seq, kind=env.kind,
+                       reason=reason, wall=time.time())
+
+
+# --- the router's access-control list -------------------------------------------------------------
+
+_DECLARATIONS = ["declare_subscriber", "declare_queryable", "liveliness_token"]
+
+
+def _concrete(keys: TeamKeys, pattern: str, member: str | None) -> str:
+    return f"{keys.prefix}/{pattern.replace('<member>', member if member is not None else '*')}"
+
+
+def acl_rules_for(keys: TeamKeys, name: str, role: str) -> list[dict]:
+    """The Zenoh rules of one subject (username ``name`` with ``role``), from ``KEY_RULES``. Flows are
+    the router's: ``ingress`` is what the subject sends, ``egress`` what the router passes it."""
+    allow: dict[tuple[str, str], set[str]] = {}
+
+    def add(flow: str, message: str, key: str) -> None:
+        allow.setdefault((flow, message), set()).add(key)
+
+    # Declarations carry no data; the router tells every client where subscribers and queryables are.
+    for m in _DECLARATIONS:
+        add("egress", m, keys.everything)
+    for rule in KEY_RULES:
+        own_key = _concrete(keys, rule.key, name)
+        any_key = _concrete(keys, rule.key, None)
+        publishes = role in rule.publishers
+        listens = role in rule.listeners or role == "recorder"
+        pub_key = own_key if rule.own else any_key
+        sub_key = own_key if rule.own_listen and role != "recorder" else any_key
+        if rule.message == "put":
+            if publishes:
+                add("ingress", "put", pub_key)
+            if listens:
+                add("ingress", "declare_subscriber", sub_key)
+                add("egress", "put", sub_key)
+        elif rule.message == "query":
+            if publishes:  # asks its own skill key, hears the answers
+                add("ingress", "query", pub_key)
+                add("egress", "reply", pub_key)
+            if role in rule.listeners:  # serves them
+                add("ingress", "declare_queryable", any_key)
+                add("ingress", "reply", any_key)
+                add("egress", "query", any_key)
+        elif rule.message == "token":
+            if publishes:
+                add("ingress", "liveliness_token", pub_key)
+            if listens:
+                add("ingress", "declare_liveliness_subscriber", any_key)
+                add("ingress", "liveliness_query", any_key)
+                add("egress", "liveliness_token", any_key)
+    if role == "recorder":  # it hears everything: one subscription on the team's root
+        add("ingress", "declare_subscriber", keys.everything)
+        add("egress", "put", keys.everything)
+    return [{"id": f"{name}/{flow}/{message}", "permission": "allow", "flows": [flow], "messages": [message],
+             "key_exprs": sorted(ks)} for (flow, message), ks in sorted(allow.items())]
+
+
+def access_control(team: str, roster: Mapping[str, str]) -> dict:
+    """Zenoh's ``access_control`` section for a team: default deny, one subject per username (the
+    member's name), each allowed exactly what its role may do by ``KEY_RULES``."""
+    keys = TeamKeys(team)
+    rules, subjects, policies = [], [], []
+    for name, role in sorted(roster.items()):
+        check_name(name, "member name")
+        if role not in ROLES:
+            raise ValueError(f"member {name!r}: unknown role {role!r}; roles: {', '.join(ROLES)}")
+        own = acl_rules_for(keys, name, role)
+        rules += own
+        subjects.append({"id": name, "usernames": [name]})
+        policies.append({"id": f"policy/{name}", "subjects": [name], "rules": [r["id"] for r in own]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
+            "policies": policies}
+
+
+def acl_markdown_rows() -> list[str]:
+    """The role table of PROTOCOL.md: who may publish and listen on each key, as the router enforces it."""
+    def roles(rs: frozenset[str]) -> str:
+        return ", ".join(sorted(rs))
+    rows = []
+    for rule in KEY_RULES:
+        verb = {"put": "put", "query": "query (answered by the listeners)", "token": "liveliness token"}[rule.message]
+        pub = roles(rule.publishers) + (" (own name only)" if rule.own else "")
+        heard = rule.listeners if rule.message == "query" else rule.listeners | {"recorder"}
+        sub = roles(heard) + (" (own name only; the recorder all)" if rule.own_listen else "")
+        rows.append(f"| `{rule.key}` | {verb} | {pub} | {sub} | {'its role' if rule.control else 'sender = `<member>`'} |")
+    return rows
+
+
+__all__ = ["Dropped", "Guard", "access_control", "acl_rules_for", "acl_markdown_rows", "encode_dropped",
+           "decode_dropped", "CLOCK_SENDER", "LAUNCHER_SENDER", "PEERS"]
