@@ -15,6 +15,7 @@ import msgspec
 import sapien
 
 from world.avatars import Avatar
+from world.physics import physics_scene
 from world.geometry import pose7, yaw_quat
 from world.robots.fetch import FetchRobot
 from world.robots.pr2 import PR2
@@ -59,10 +60,7 @@ class FetchBuildScene:
     def _build_scene(self) -> None:
         """CPU PhysX, no rendering: the tables, the eight kits (the seed jitters them), the PR2, the avatars."""
         lab = self.lab
-        self.scene = sapien.Scene([sapien.physx.PhysxCpuSystem()])
-        self.scene.set_timestep(self.h)
-        self.material = self.scene.create_physical_material(0.8, 0.6, 0.0)
-        self.scene.add_ground(0, render=False, material=self.material)
+        self.scene, self.material = physics_scene(self.h)
         for name, c, s, height in lab.tables():
             b = self.scene.create_actor_builder()
             b.add_box_collision(half_size=[s[0] / 2, s[1] / 2, height / 2], material=self.material)

@@ -16,6 +16,7 @@ import sapien
 
 from protocols.events import BlockDelivered
 from world.avatars import HumanAvatar
+from world.physics import physics_scene
 from world.geometry import Pose2, pose7, yaw_quat
 from world.kitting.lab import N_SPOTS
 from world.robots.fetch import Fetch, FetchRobot
@@ -59,10 +60,7 @@ class KittingScene:
     def _build_scene(self) -> None:
         """CPU PhysX, no rendering: the tables, the light's post, the conveyor, 72 blocks, the Fetch and the avatar."""
         lab = self.lab
-        self.scene = sapien.Scene([sapien.physx.PhysxCpuSystem()])
-        self.scene.set_timestep(self.h)
-        self.material = self.scene.create_physical_material(0.8, 0.6, 0.0)
-        self.scene.add_ground(0, render=False, material=self.material)
+        self.scene, self.material = physics_scene(self.h)
         st = lab.shared_table
         self._static_box("shared_table", (*st.center, st.height / 2), (st.size[0] / 2, st.size[1] / 2, st.height / 2))
         for t in lab.tables:
