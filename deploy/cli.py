@@ -79,8 +79,13 @@ def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern
               help="Study folder: every session's run folder, summary.json and the figures "
                    "(default: runs/<study>-<date>-<time>). Give an existing one to resume it.")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
-              help="Sessions at once (default: the study file's, else one per core).")
-def study(studyfile: Path, participants, seed, out, jobs) -> None:
+              help="Sessions at once (default: the study file's, else one per core; with --cluster local, "
+                   "its workers).")
+@click.option("--cluster", default=None, metavar="ADDRESS",
+              help="Run the sessions on the Dask scheduler at ADDRESS (e.g. tcp://10.0.0.5:8786; start it with "
+                   "`dask scheduler`, workers with `dask worker ADDRESS --nthreads 1`), or `local` for a Dask "
+                   "cluster on this machine. Results and analyses are the same either way.")
+def study(studyfile: Path, participants, seed, out, jobs, cluster) -> None:
     """Run a study: many team sessions on simulated participants, then its analyses.
 
     Each session is a full team run (its own processes) in DIR/sessions/; a study that is
@@ -91,7 +96,7 @@ def study(studyfile: Path, participants, seed, out, jobs) -> None:
     from .study import run_study
 
     try:
-        folder, _ = run_study(studyfile, participants=participants, seed=seed, out=out, jobs=jobs)
+        folder, _ = run_study(studyfile, participants=participants, seed=seed, out=out, jobs=jobs, cluster=cluster)
     except ValueError as e:
         raise click.ClickException(str(e)) from None
     click.echo(f"study folder: {folder}")
@@ -146,7 +151,7 @@ def protocol_schema(out: Path) -> None:
 
 
 @main.command()
-@click.argument("name", type=click.Choice(["protocol", "planner", "scheduler"]))
+@click.argument("name", type=click.Choice(["protocol", "planner", "scheduler", "study"]))
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the figures as JSON here (with the machine, the commit and the date).")
 @click.option("--quick", is_flag=True, help="A short run (fewer repetitions or instances) to check it works.")
@@ -163,6 +168,10 @@ def bench(name: str, out: Path | None, quick: bool) -> None:
 from .solve_command import solve  # noqa: E402 - the engine's command lives beside its module
 
 main.add_command(solve)
+
+from .keys_command import keys  # noqa: E402 - the team's credentials and TLS material
+
+main.add_command(keys)
 
 if __name__ == "__main__":
     main()

@@ -23,6 +23,7 @@ import msgspec
 from protocols.messages import AUTHORITY_MODES
 
 from .paths import data_path
+from .sweep import Sweep
 
 CONDITIONS = AUTHORITY_MODES
 MEASURES = ("assembly_time", "rescheduling_time")
@@ -39,6 +40,8 @@ class StudyFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     conditions: tuple[str, ...] = CONDITIONS
     clock: str | None = None  # lockstep | fast | realtime (default: the team file's)
     out: str = "runs/fetchbuild-study"
+    participant: str = "subject"  # the team file's simulated participant (a sweep's persona values go to it)
+    sweep: Sweep | None = None  # run the design at every point of a parameter sweep (deploy/sweep.py)
 
     def __post_init__(self) -> None:
         if self.study != "fetchbuild":
@@ -152,7 +155,7 @@ def analyse(rows: list[dict], conditions=CONDITIONS) -> dict:
 
 
 def run_fetchbuild_study(study_file: str | Path, participants: int | None = None, seed: int | None = None,
-              out: str | Path | None = None, jobs: int | None = None, console=None) -> dict:
+              out: str | Path | None = None, jobs: int | None = None, console=None, cluster: str | None = None) -> dict:
     """Run (or resume) the study of ``study_file`` and write DIR/summary.json and DIR/figures/;
     returns that summary."""
     from rich.console import Console
@@ -171,9 +174,11 @@ def run_fetchbuild_study(study_file: str | Path, participants: int | None = None
                          choices={"authority": s["condition"], "preference": study.preference, "persona": s["persona"]})
              for s in plan]
     jobs = jobs or default_jobs()
+    if study.sweep is not None:
+        return run_fetchbuild_sweep(study, study_file, plan, specs, n, seed, root, jobs, console, cluster)
     console.print(f"fetch/build study: {n} participants x {len(study.conditions)} conditions = {len(plan)} "
                   f"sessions, {jobs} at once -> {root}")
-    summaries = run_sessions(specs, root, jobs, console=console, label="sessions")
+    summaries = run_sessions(specs, root, jobs, console=console, label="sessions", cluster=cluster)
     rows = [_row(s, summaries[s["name"]], session_dir(root, spec)) for s, spec in zip(plan, specs)]
     summary = {"study": "fetchbuild", "study_file": str(study_file), "team": study.team, "seed": seed,
                "participants": n, "preference": study.preference, "personas": list(study.personas),
@@ -182,6 +187,54 @@ def run_fetchbuild_study(study_file: str | Path, participants: int | None = None
     summary["figure_files"] = [str(draw_measures(summary, root / "figures" / "authority.png").relative_to(root))]
     (root / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     _print(console, summary)
+    return summary
+
+
+def run_fetchbuild_sweep(study: StudyFile, study_file, plan: list[dict], specs: list, n: int, seed: int,
+                         root: Path, jobs: int, console, cluster: str | None) -> dict:
+    """The design at every point of the sweep; DIR/summary.json has one row per point: its values, and per
+    measure the mean of each condition and the RM-ANOVA p, and whether the direction is 003's."""
+    from dataclasses import replace
+
+    from agents.fetchbuild.persona import FetchBuildPersona
+    from rich.table import Table
+
+    from . import sweep as sweep_mod
+    from .sessions import run_sessions, session_dir
+    from .teamfile import load_team
+
+    team = data_path(study.team)
+    sweep_mod.check(study.sweep, team, FetchBuildPersona)
+    mine = [p for p in load_team(team).peers if p.name == study.participant]
+    if not mine:
+        raise ValueError(f"the study's participant {study.participant!r} is not a peer of {study.team}")
+    points = sweep_mod.sweep_points(study.sweep)
+    at = [[replace(spec, name=f"x{k:03d}-{spec.name}", params=sweep_mod.apply(
+        pt, spec.params, study.participant, mine[0].params.get("overrides", {}))) for spec in specs]
+        for k, pt in enumerate(points)]
+    console.print(f"fetch/build sweep: {len(points)} points x {len(specs)} sessions -> {root}")
+    summaries = run_sessions([s for ss in at for s in ss], root, jobs, console=console, label="sessions",
+                             cluster=cluster)
+    rows = []
+    for k, (pt, ss) in enumerate(zip(points, at)):
+        got = [_row(s, summaries[spec.name], session_dir(root, spec)) for s, spec in zip(plan, ss)]
+        a = analyse(got)
+        measures = {m: {"means": {c: _clean(a[m]["conditions"][c]["mean"]) for c in CONDITIONS},
+                        "rm_anova_p": a[m].get("rm_anova", {}).get("p"), "lowest": a[m]["lowest"]} for m in MEASURES}
+        rows.append({"point": k, **pt, "sessions": len(ss),
+                     "completed": sum(r.get("outcome") == "completed" for r in got), **measures,
+                     "direction_matches_003": a["direction_matches_003"]})
+    summary = {"study": "fetchbuild", "study_file": str(study_file), "team": study.team, "seed": seed,
+               "participants": n, "sweep": msgspec.to_builtins(study.sweep), "cluster": cluster, "points": rows}
+    (root / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    t = Table(title=f"fetch/build sweep: {len(rows)} points")
+    for col in ("point", "parameters", "assembly time by condition", "autonomous lowest (003)"):
+        t.add_column(col)
+    for r in rows:
+        t.add_row(str(r["point"]), sweep_mod.describe(r), ", ".join(
+            f"{c} {v:.0f}" if v is not None else f"{c} -" for c, v in r["assembly_time"]["means"].items()),
+            "yes" if r["direction_matches_003"] else "no")
+    console.print(t)
     return summary
 
 

@@ -20,8 +20,10 @@ import msgspec
 from rich.console import Console
 from rich.table import Table
 
-from .paths import KITTING_PERSONAS
+from .paths import KITTING_PERSONAS, data_path
+from . import sweep as sweep_mod
 from .sessions import SessionSpec, default_jobs, run_sessions
+from .sweep import Sweep, sweep_points
 
 JITTERED = ("follow", "assign", "wait_for_robot", "recall", "defer_unsure")  # what differs within a group
 
@@ -41,6 +43,7 @@ class KittingStudy(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     jobs: int = 0  # sessions at once; 0: one per core
     op_degree: int = 4  # V.B.1: the polynomial fitted to the estimated preference
     op_t0: float = 0.2  # V.B.1: op is its area from t0 to 1
+    sweep: Sweep | None = None  # run the design at every point of a parameter sweep
 
     def __post_init__(self) -> None:
         if self.participants < 1:
@@ -111,6 +114,23 @@ def sessions(study: KittingStudy, people: list[dict], seed: int) -> list[Session
             for p in people for task, pattern in enumerate(p["order"], start=1)]
 
 
+def check_sweep(study: KittingStudy) -> None:
+    from agents.kitting.persona import KittingPersona
+
+    sweep_mod.check(study.sweep, data_path(study.team), KittingPersona)
+
+
+def point_sessions(study: KittingStudy, people: list[dict], seed: int, k: int, point: dict) -> list[SessionSpec]:
+    """The study's sessions at point k: every participant's persona with the point's values, the peers'
+    params with the point's; the same seeds at every point, so points differ only in the parameters."""
+    out = []
+    for spec in sessions(study, people, seed):
+        params = sweep_mod.apply(point, spec.params, study.participant)
+        out.append(SessionSpec(name=f"x{k:03d}-{spec.name}", team_file=spec.team_file, seed=spec.seed,
+                               choices=spec.choices, params=params))
+    return out
+
+
 def belief_trace(db: Path) -> list[tuple[float, float, float]]:
     """(time, mean following, mean error) of every belief the planner published."""
     con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
@@ -138,7 +158,7 @@ def session_record(folder: Path, summary: dict, task: int, participant: str) -> 
 
 
 def run_kitting_study(path: Path, raw: dict, *, participants: int | None, seed: int | None, out: Path,
-                      jobs: int | None, console: Console | None = None) -> dict:
+                      jobs: int | None, console: Console | None = None, cluster: str | None = None) -> dict:
     from . import kitting_analysis, kitting_figures
 
     console = console or Console(stderr=True)
@@ -148,22 +168,26 @@ def run_kitting_study(path: Path, raw: dict, *, participants: int | None, seed: 
     people = design(study, n, seed)
     out.mkdir(parents=True, exist_ok=True)
     what = {k: v for k, v in msgspec.to_builtins(study).items() if k != "jobs"}  # jobs may change on resume
+    if study.sweep is not None:
+        check_sweep(study)
     plan = json.loads(json.dumps({"study_file": str(path), "study": what, "participants": n, "seed": seed,
-                                  "design": people}))
+                                  "design": people} | ({"points": sweep_points(study.sweep)} if study.sweep else {})))
     plan_file = out / "study.json"
     if plan_file.exists() and json.loads(plan_file.read_text()) != plan:
         raise ValueError(f"{out} holds another study (its study.json differs): resume with the same file, "
                          f"--participants and --seed, or give another --out")
     plan_file.write_text(json.dumps(plan, indent=1))
-    specs = sessions(study, people, seed)
     jobs = jobs or study.jobs or default_jobs()
+    if study.sweep is not None:
+        return run_sweep(study, path, people, n, seed, out, jobs, console, cluster)
+    specs = sessions(study, people, seed)
     console.print(f"kitting study: {n} participants x {len(study.patterns)} tasks = {len(specs)} sessions, "
                   f"{jobs} at once, results in {out}")
     # a finished study run again (to redo some sessions or only the analyses) adds to its wall time
     summary_file = out / "summary.json"
     earlier = json.loads(summary_file.read_text()).get("wall_seconds", 0.0) if summary_file.exists() else 0.0
     t0 = time.time()
-    summaries = run_sessions(specs, out, jobs, console=console, label="sessions")
+    summaries = run_sessions(specs, out, jobs, console=console, label="sessions", cluster=cluster)
     wall = time.time() - t0 + earlier
     for p in people:
         p["sessions"] = [session_record(out / "sessions" / s.name, summaries[s.name], task,
@@ -174,7 +198,7 @@ def run_kitting_study(path: Path, raw: dict, *, participants: int | None, seed: 
     summary = {
         "study": "kitting", "study_file": str(path), "participants": n, "seed": seed,
         "sessions": len(specs), "completed": sum(1 for s in summaries.values() if s.get("outcome") in ("completed",)),
-        "wall_seconds": round(wall, 1), "jobs": jobs,
+        "wall_seconds": round(wall, 1), "jobs": jobs, "cluster": cluster,
         "mean_realtime_factor": round(sum(rtfs) / len(rtfs), 2) if rtfs else None,
         "participant_records": people, **analysis,
     }
@@ -183,6 +207,49 @@ def run_kitting_study(path: Path, raw: dict, *, participants: int | None, seed: 
     summary["figure_files"] = [str(f.relative_to(out)) for f in figures]
     summary_file.write_text(json.dumps(summary, indent=1))
     print_findings(summary, console)
+    return summary
+
+
+def run_sweep(study: KittingStudy, path: Path, people: list[dict], n: int, seed: int, out: Path, jobs: int,
+              console: Console, cluster: str | None) -> dict:
+    """The design at every point of the sweep; DIR/summary.json has one row per point with its findings."""
+    import copy
+
+    from . import kitting_analysis
+
+    points = sweep_points(study.sweep)
+    by_point = [point_sessions(study, people, seed, k, pt) for k, pt in enumerate(points)]
+    specs = [s for ss in by_point for s in ss]
+    console.print(f"kitting sweep: {len(points)} points x {n} participants x {len(study.patterns)} tasks = "
+                  f"{len(specs)} sessions, results in {out}")
+    t0 = time.time()
+    summaries = run_sessions(specs, out, jobs, console=console, label="sessions", cluster=cluster)
+    rows = []
+    for k, (point, ss) in enumerate(zip(points, by_point)):
+        at = copy.deepcopy(people)
+        for p in at:
+            p["params"] = {**p["params"], **point["persona"]}
+            mine = [s for s in ss if s.name.startswith(f"x{k:03d}-{p['id']}-")]
+            p["sessions"] = [session_record(out / "sessions" / s.name, summaries[s.name], task, study.participant)
+                             for task, s in enumerate(mine, start=1)]
+        analysis = kitting_analysis.analyse(at, degree=study.op_degree, t0=study.op_t0)
+        rows.append({"point": k, **point, "sessions": len(ss),
+                     "completed": sum(summaries[s.name].get("outcome") in ("completed",) for s in ss),
+                     "op_by_group": {g: v.get("mean") for g, v in analysis["fig10_op_by_group"]["groups"].items()},
+                     "findings": analysis["findings"]})
+    summary = {"study": "kitting", "study_file": str(path), "participants": n, "seed": seed,
+               "sweep": msgspec.to_builtins(study.sweep), "sessions": len(specs),
+               "completed": sum(r["completed"] for r in rows), "wall_seconds": round(time.time() - t0, 1),
+               "jobs": jobs, "cluster": cluster, "points": rows}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    t = Table(title=f"kitting sweep: {len(rows)} points, {summary['completed']} of {len(specs)} sessions completed")
+    t.add_column("point")
+    t.add_column("parameters")
+    t.add_column("findings as the paper", justify="right")
+    for r in rows:
+        t.add_row(str(r["point"]), sweep_mod.describe(r),
+                  f"{sum(f['holds'] for f in r['findings'])} of {len(r['findings'])}")
+    console.print(t)
     return summary
 
 

@@ -4,9 +4,14 @@ The study's own module (``kitting_study``, ``fetchbuild_study``) designs the ses
 analyses them; ``study`` picks the study a study file names. This module only runs
 sessions: each one a full launcher run (its own router and peer processes) in a
 worker process, into ``DIR/sessions/<name>/``. A session whose summary.json says it
-completed is not run again, so an interrupted study resumes where it stopped."""
+completed is not run again, so an interrupted study resumes where it stopped. The workers are
+this machine's process pool, or (``cluster``) a Dask cluster's workers, each with a session
+process of this module's (``python -m deploy.sessions``) that runs its sessions the same way
+(deploy/cluster.py)."""
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import json
 import os
 import shutil
@@ -14,7 +19,7 @@ import signal
 import time
 
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from multiprocessing import active_children, get_context
 from pathlib import Path
 from typing import Any
@@ -83,17 +88,28 @@ def run_session(spec: SessionSpec, folder: str) -> dict:
 
 
 _stopping = False  # set by SIGTERM in a worker: it finishes its session's shutdown and runs no other
+_exit_after: float | None = None  # a Dask worker's session process: end this long after the first SIGTERM
 
 
 def _interrupt(signum, frame) -> None:
     global _stopping
+    if _stopping:  # a second signal (a dying Dask worker's child can get two) must not cut the shutdown short
+        return
     _stopping = True
+    if _exit_after is not None:  # nobody waits for this session any more: its shutdown must not hang
+        import threading
+
+        timer = threading.Timer(_exit_after, os._exit, args=(1,))
+        timer.daemon = True
+        timer.start()
     raise KeyboardInterrupt(f"signal {signum}")
 
 
 def run_sessions(specs: list[SessionSpec], out: Path, jobs: int | None = None, *, console: Console | None = None,
-                 label: str = "sessions") -> dict[str, dict]:
-    """Run every session not finished before; return name -> summary for all of them."""
+                 label: str = "sessions", cluster: str | None = None) -> dict[str, dict]:
+    """Run every session not finished before; return name -> summary for all of them. ``cluster``: the
+    address of a Dask scheduler (``local``: a LocalCluster here) to run them on instead of this
+    machine's process pool (deploy/cluster.py)."""
     console = console or Console(stderr=True)
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
@@ -102,14 +118,48 @@ def run_sessions(specs: list[SessionSpec], out: Path, jobs: int | None = None, *
     todo = [s for s in specs if s.name not in summaries]
     if summaries:
         console.print(f"resuming: {len(summaries)} of {len(specs)} sessions finished before, {len(todo)} to run")
-    jobs = max(1, min(jobs or default_jobs(), len(todo) or 1))
+    jobs = jobs or default_jobs()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("eta"), TimeRemainingColumn())
+    t0, finished_before = time.monotonic(), len(summaries)
+
+    def finish(spec: SessionSpec, summary: dict) -> None:
+        if summary.get("outcome") not in DONE:
+            console.print(f"[red]{spec.name}[/]: {summary.get('outcome')}: {summary.get('reason', '')} "
+                          f"(see {session_dir(out, spec)})")
+        summaries[spec.name] = summary
+        bar.advance(task)
+        if not console.is_terminal:  # a log file gets a line now and then instead of the bar
+            _log_progress(console, len(summaries), len(specs), len(summaries) - finished_before, t0)
+
     previous = signal.signal(signal.SIGTERM, _interrupt)  # a terminated study stops its sessions too
-    with Progress(*columns, console=console, transient=False) as bar, \
-            ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-        task = bar.add_task(f"{label} ({jobs} at once)", total=len(specs), completed=len(summaries))
-        t0, finished_before = time.monotonic(), len(summaries)
+    try:
+        with Progress(*columns, console=console, transient=False) as bar:
+            if cluster:
+                from . import cluster as dask_cluster
+
+                with dask_cluster.connect(cluster, jobs, console) as (client, what):
+                    link = dask_cluster.dashboard(client)
+                    console.print(f"sessions on {what}" + (f", dashboard {link}" if link else ""))
+                    task = bar.add_task(f"{label} (Dask)", total=len(specs), completed=len(summaries))
+                    try:
+                        dask_cluster.run_on_cluster(client, todo, lambda s: session_dir(out, s), asdict, finish,
+                                                    console)
+                    except KeyboardInterrupt:
+                        console.print("interrupted: run the same command again to resume")
+                        raise
+            else:
+                jobs = max(1, min(jobs, len(todo) or 1))
+                task = bar.add_task(f"{label} ({jobs} at once)", total=len(specs), completed=len(summaries))
+                _run_pool(todo, out, jobs, finish, console)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    return summaries
+
+
+def _run_pool(todo: list[SessionSpec], out: Path, jobs: int, finish, console: Console) -> None:
+    """The sessions on this machine's cores, one worker process each."""
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
         running = {pool.submit(run_session, s, str(session_dir(out, s))): s for s in todo}
         try:
             while running:
@@ -120,13 +170,7 @@ def run_sessions(specs: list[SessionSpec], out: Path, jobs: int | None = None, *
                         summary = fut.result()
                     except Exception as e:  # a session that could not even start: say which, go on
                         summary = {"outcome": "failed", "reason": f"{type(e).__name__}: {e}"}
-                    if summary.get("outcome") not in DONE:
-                        console.print(f"[red]{spec.name}[/]: {summary.get('outcome')}: {summary.get('reason', '')} "
-                                      f"(see {session_dir(out, spec)})")
-                    summaries[spec.name] = summary
-                    bar.advance(task)
-                    if not console.is_terminal:  # a log file gets a line now and then instead of the bar
-                        _log_progress(console, len(summaries), len(specs), len(summaries) - finished_before, t0)
+                    finish(spec, summary)
         except KeyboardInterrupt:
             for fut in running:
                 fut.cancel()
@@ -134,9 +178,6 @@ def run_sessions(specs: list[SessionSpec], out: Path, jobs: int | None = None, *
                 worker.terminate()
             console.print("interrupted: run the same command again to resume")
             raise
-        finally:
-            signal.signal(signal.SIGTERM, previous)
-    return summaries
 
 
 def _log_progress(console: Console, done: int, total: int, ran: int, t0: float) -> None:
@@ -145,3 +186,64 @@ def _log_progress(console: Console, done: int, total: int, ran: int, t0: float) 
     elapsed = time.monotonic() - t0
     eta = elapsed / ran * (total - done) if ran else 0.0
     console.print(f"{done}/{total} sessions, {elapsed:.0f} s, eta {eta:.0f} s")
+
+
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent: int) -> bool:
+    """Ask Linux for SIGTERM when the process that started this one dies; False if it has died already."""
+    with contextlib.suppress(OSError, AttributeError):  # Linux only: elsewhere a lost worker's session runs on
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    return os.getppid() == parent
+
+
+def _serve_sessions(parent: int, reply_fd: int) -> int:
+    """``python -m deploy.sessions PARENT REPLY_FD``: a Dask worker's session process (deploy/cluster.py).
+    Reads one request a line on stdin ({"spec", "folder"}), runs that session in this main thread as a
+    pool worker does, answers a line on REPLY_FD; ends at the end of stdin or on SIGTERM."""
+    import sys
+
+    global _exit_after
+    from .launcher import GRACE_SECONDS  # per group of peers, the recorder's last
+
+    # the last resort if a session's shutdown hangs once nobody waits for it: twice the launcher's grace
+    _exit_after = 4 * GRACE_SECONDS
+    # only SIGTERM stops it (from its dying worker, or a worker told to stop), and once: a Ctrl-C on the
+    # terminal reaches the whole process group, and the study stops its workers itself
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _interrupt)
+    if not die_with_parent(parent):
+        return 1
+    with open(reply_fd, "w") as replies:
+        try:
+            for line in sys.stdin:
+                request = json.loads(line)
+                try:
+                    run_session(SessionSpec(**request["spec"]), request["folder"])
+                    reply = {"returncode": 0, "output": ""}
+                except KeyboardInterrupt:
+                    raise
+                except Exception as e:  # noqa: BLE001 - the session could not run: say why, serve the next
+                    reply = {"returncode": 1, "output": f"{type(e).__name__}: {e}"}
+                if _stopping:  # its worker is gone or going: nobody reads the reply
+                    return 0
+                replies.write(json.dumps(reply) + "\n")
+                replies.flush()
+        except (KeyboardInterrupt, BrokenPipeError):
+            return 0
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    code = 1
+    try:
+        code = _serve_sessions(int(sys.argv[1]), int(sys.argv[2]))
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        # as a pool worker ends (multiprocessing's os._exit): the Zenoh runtime's threads of its sessions
+        # can hold an ordinary exit forever (seen: a session process of a lost worker, never ending)
+        os._exit(code)

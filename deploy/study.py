@@ -21,8 +21,9 @@ def load_study_file(path: Path) -> dict[str, Any]:
 
 
 def run_study(path: Path, *, participants: int | None, seed: int | None, out: Path | None,
-              jobs: int | None, console: Console | None = None) -> tuple[Path, dict]:
-    """Run the study a study file describes; returns its folder and summary."""
+              jobs: int | None, console: Console | None = None, cluster: str | None = None) -> tuple[Path, dict]:
+    """Run the study a study file describes; returns its folder and summary. ``cluster``: a Dask
+    scheduler's address (or ``local``) to run the sessions on (deploy/cluster.py)."""
     raw = load_study_file(path)
     kind = raw["study"]
     out = out or Path("runs") / f"{path.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
@@ -30,9 +31,10 @@ def run_study(path: Path, *, participants: int | None, seed: int | None, out: Pa
         from .kitting_study import run_kitting_study
 
         return out, run_kitting_study(path, raw, participants=participants, seed=seed, out=out, jobs=jobs,
-                                      console=console)
+                                      console=console, cluster=cluster)
     if kind == "fetchbuild":
         from .fetchbuild_study import run_fetchbuild_study
 
-        return out, run_fetchbuild_study(path, participants=participants, seed=seed, out=out, jobs=jobs, console=console)
+        return out, run_fetchbuild_study(path, participants=participants, seed=seed, out=out, jobs=jobs, console=console,
+                                         cluster=cluster)
     raise ValueError(f"{path}: unknown study {kind!r}; known studies: kitting, fetchbuild")

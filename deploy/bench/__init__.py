@@ -17,6 +17,7 @@ BENCHES = {
     "protocol": "deploy.bench.protocol",
     "planner": "deploy.bench.planner",
     "scheduler": "deploy.bench.scheduler",
+    "study": "deploy.bench.study",  # a study's sessions: the local pool against a Dask LocalCluster
 }
 
 
