@@ -76,7 +76,12 @@ def _mixteam_block(rounds: int, workdir: Path) -> list[float]:
                                    zenoh=ZenohSettings(mode="peer", listen=(endpoint,)))
     echo_settings = PeerSettings(name="echo", kind="echo", team=TEAM, params={"listen_to": "driver"},
                                  zenoh=ZenohSettings(mode="peer", connect=(endpoint,)))
-    spec = workdir / "echo.json"
+    return _probe_echo(driver_settings, echo_settings, rounds, workdir / "echo.json", "mixteam echo")
+
+
+def _probe_echo(driver_settings: PeerSettings, echo_settings: PeerSettings, rounds: int, spec: Path,
+                what: str) -> list[float]:
+    """Start the echo peer as its own process, send it ``rounds`` probes one after another; the round trips (us)."""
     spec.write_bytes(msgspec.json.encode(echo_settings))
     driver = _Driver(driver_settings, rounds, "echo")
     proc = subprocess.Popen([sys.executable, "-m", "deploy.peer_main", str(spec)],
@@ -90,7 +95,7 @@ def _mixteam_block(rounds: int, workdir: Path) -> list[float]:
         proc.terminate()
         proc.wait(10)
     if len(driver.rtts) < rounds:
-        raise RuntimeError(f"mixteam echo answered {len(driver.rtts)} of {rounds} probes")
+        raise RuntimeError(f"{what} answered {len(driver.rtts)} of {rounds} probes")
     return driver.rtts
 
 
@@ -116,22 +121,9 @@ def _routed_block(rounds: int, workdir: Path, secure: bool) -> list[float]:
 
     with open_session(ZenohSettings(mode="router", listen=(endpoint,), router_config=router_conf)):
         echo_settings = PeerSettings(name="echo", kind="echo", team=TEAM, params={"listen_to": "driver"}, zenoh=net("echo"))
-        spec = workdir / "echo-routed.json"
-        spec.write_bytes(msgspec.json.encode(echo_settings))
-        driver = _Driver(PeerSettings(name="driver", kind="bench-driver", team=TEAM, zenoh=net("driver")), rounds, "echo")
-        proc = subprocess.Popen([sys.executable, "-m", "deploy.peer_main", str(spec)],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        try:
-            timer = threading.Timer(120, driver.stop, args=(1,))
-            timer.start()
-            driver.run()
-            timer.cancel()
-        finally:
-            proc.terminate()
-            proc.wait(10)
-    if len(driver.rtts) < rounds:
-        raise RuntimeError(f"{'secure' if secure else 'plain'} routed echo answered {len(driver.rtts)} of {rounds} probes")
-    return driver.rtts
+        driver_settings = PeerSettings(name="driver", kind="bench-driver", team=TEAM, zenoh=net("driver"))
+        return _probe_echo(driver_settings, echo_settings, rounds, workdir / "echo-routed.json",
+                           f"{'secure' if secure else 'plain'} routed echo")
 
 
 def _raw_block(rounds: int, size: int) -> list[float]:
