@@ -137,10 +137,7 @@ class Peer:
         self.settings = settings
         self.name = settings.name
         self.keys = TeamKeys(settings.team)
-        self.params = (
-            msgspec.convert(settings.params, self.settings_type, strict=False)
-            if self.settings_type is not None else settings.params
-        )
+        self.params = self._params(settings)
         self.now = 0.0
         self.session: zenoh.Session | None = None
         self.log = logging.getLogger(f"mixteam.{settings.kind}.{settings.name}")
@@ -166,6 +163,17 @@ class Peer:
         self.exit_code = 0
 
     # --- for subclasses ---------------------------------------------------------
+    def _params(self, settings: PeerSettings):
+        """``params`` as this kind's settings Struct; a missing or wrong one is a clear error naming the peer."""
+        if self.settings_type is None:
+            return settings.params
+        try:
+            return msgspec.convert(settings.params, self.settings_type, strict=False)
+        except msgspec.ValidationError as e:
+            fields = ", ".join(f.name for f in msgspec.structs.fields(self.settings_type))
+            raise ValueError(f"{settings.kind} peer {settings.name!r}: its params are wrong: {e} "
+                             f"(params.* of a {settings.kind} are: {fields})") from None
+
     def setup(self) -> None:
         """Declare subscriptions (``subscribe``) and member watches here."""
 

@@ -237,7 +237,7 @@ def test_peer_refuses_what_the_world_cannot_do(lab):
 
 
 def test_peer_needs_the_lab():
-    with pytest.raises(ValueError, match="params.lab is missing"):
+    with pytest.raises(ValueError, match="missing required field `lab`"):
         FetchBuildWorldPeer(PeerSettings(name="world", kind="fetchbuild-world", team="t", params={}))
 
 

@@ -249,7 +249,7 @@ def test_peer_needs_the_lab_and_publishes_the_events_as_they_are(kitting_lab_pat
     from protocols.peer import PeerSettings
     from world.kitting.peer import WorldPeer
 
-    with pytest.raises(ValueError, match="params.lab is missing"):
+    with pytest.raises(ValueError, match="missing required field `lab`"):
         WorldPeer(PeerSettings(name="world", kind="world", team="t", params={}))
     peer = WorldPeer(PeerSettings(name="world", kind="world", team="t", params={"lab": str(kitting_lab_path)}))
     served, sent = [], []

@@ -19,7 +19,7 @@ import msgspec
 
 from protocols.events import KitBuilt, KitFetched, ZoneViolation
 from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldState
-from protocols.peer import Peer, PeerSettings
+from protocols.peer import Peer
 
 from .durations import parse_subtask
 from .lab import FetchBuildLab, load_fetchbuild_lab
@@ -85,12 +85,6 @@ def check_request(req: SkillRequest, lab: FetchBuildLab, *, robot: str, humans: 
 class FetchBuildWorldPeer(Peer):
     kind = "fetchbuild-world"
     settings_type = FetchBuildWorldSettings
-
-    def __init__(self, settings: PeerSettings):
-        if "lab" not in settings.params:
-            raise ValueError(f"fetch/build world peer {settings.name!r}: params.lab is missing: the lab's scenario "
-                             "file (e.g. lab = \"deploy/scenarios/fetchbuild-lab.toml\")")
-        super().__init__(settings)
 
     def setup(self) -> None:
         from .world import FetchBuildWorld  # SAPIEN is imported by the world peer only

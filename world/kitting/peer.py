@@ -13,7 +13,7 @@ import msgspec
 from protocols.actions import COLORS
 from protocols.events import BlockOnConveyor, BlockPicked, BlockPlaced, SkillFailed, ZoneViolation
 from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldState
-from protocols.peer import Peer, PeerSettings
+from protocols.peer import Peer
 
 from .lab import N_SPOTS, load_lab
 
@@ -31,12 +31,6 @@ class WorldSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 class WorldPeer(Peer):
     kind = "world"
     settings_type = WorldSettings
-
-    def __init__(self, settings: PeerSettings):
-        if "lab" not in settings.params:
-            raise ValueError(f"world peer {settings.name!r}: params.lab is missing: the lab's scenario file "
-                             "(e.g. lab = \"deploy/scenarios/kitting-lab.toml\")")
-        super().__init__(settings)
 
     def setup(self) -> None:
         from .world import KittingWorld  # SAPIEN is imported by the world peer only
