@@ -151,7 +151,7 @@ def protocol_schema(out: Path) -> None:
 
 
 @main.command()
-@click.argument("name", type=click.Choice(["protocol", "planner", "scheduler", "study"]))
+@click.argument("name", type=click.Choice(["protocol", "planner", "scheduler", "study", "session"]))
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the figures as JSON here (with the machine, the commit and the date).")
 @click.option("--quick", is_flag=True, help="A short run (fewer repetitions or instances) to check it works.")

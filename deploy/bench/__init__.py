@@ -18,6 +18,7 @@ BENCHES = {
     "planner": "deploy.bench.planner",
     "scheduler": "deploy.bench.scheduler",
     "study": "deploy.bench.study",  # a study's sessions: the local pool against a Dask LocalCluster
+    "session": "deploy.bench.session",  # whole team sessions: realtime factors in lockstep and fast mode
 }
 
 
