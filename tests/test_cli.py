@@ -66,7 +66,7 @@ def test_fast_clock_and_replay(tmp_path, write_team):
     out = tmp_path / "run"
     result = run_team(team, out)
     assert result.outcome == "completed", result.reason
-    assert result.summary["real_time_factor"] > 0  # its speed is `mixteam bench session`'s figure
+    assert result.summary["clock"]["mode"] == "fast"  # its speed is `mixteam bench session`'s figure
     recorded = [r for r in messages(out, "seq >= 0 AND kind != 'tick'")]
 
     r = mixteam("report", str(out))

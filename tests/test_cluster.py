@@ -145,9 +145,8 @@ def test_a_cluster_run_stopped_halfway_resumes(study_file, local_run, tmp_path):
            "--jobs", "2"]
     study = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        deadline = time.monotonic() + 120
-        while len(list(out.glob("sessions/*/summary.json"))) < 3:
-            assert study.poll() is None and time.monotonic() < deadline, "the study did not get halfway"
+        while len(list(out.glob("sessions/*/summary.json"))) < 3:  # bounded by the suite's per-test timeout
+            assert study.poll() is None, "the study ended before it got halfway"
             time.sleep(0.1)
         study.send_signal(signal.SIGTERM)
         output, _ = study.communicate(timeout=60)

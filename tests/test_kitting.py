@@ -87,4 +87,4 @@ def test_fast_clock_session_places_every_block_right(tmp_path):
     `mixteam bench session`, not an assertion here (a busy machine is slower for reasons of its own)."""
     summary, _ = _session(tmp_path, "collaborative-follow", 'mode = "fast"\nspeed = 40.0')
     assert summary["all_placed_correctly"] is True
-    assert summary["realtime_factor"] > 0
+    assert summary["clock"]["mode"] == "fast" and summary["zone_violations"] == 0

@@ -167,9 +167,8 @@ def test_a_terminated_study_stops_its_sessions_and_starts_no_other(tmp_path):
     study = subprocess.Popen([sys.executable, "-m", "deploy.cli", "study", str(path), "--out", str(out), "--jobs", "1"],
                              cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        deadline = time.monotonic() + 120
         while not list(out.glob("sessions/*/summary.json")) or len(list(out.glob("sessions/*"))) < 2:
-            assert study.poll() is None and time.monotonic() < deadline, "the study did not get to its 2nd session"
+            assert study.poll() is None, "the study ended before its 2nd session"  # the per-test timeout bounds it
             time.sleep(0.2)
         study.send_signal(signal.SIGTERM)  # during the second session, with four more queued
         output, _ = study.communicate(timeout=60)

@@ -17,10 +17,10 @@ from typing import Mapping
 
 import msgspec
 
-from protocols.events import KitBuilt, KitFetched, ZoneViolation
+from protocols.events import KitBuilt, KitFetched
 from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldState
-from protocols.peer import Peer
 
+from ..lab_peer import LabPeer
 from .durations import parse_subtask
 from .lab import FetchBuildLab, load_fetchbuild_lab
 
@@ -82,9 +82,10 @@ def check_request(req: SkillRequest, lab: FetchBuildLab, *, robot: str, humans: 
     return ""
 
 
-class FetchBuildWorldPeer(Peer):
+class FetchBuildWorldPeer(LabPeer):
     kind = "fetchbuild-world"
     settings_type = FetchBuildWorldSettings
+    moves = MOVES_KITS
 
     def setup(self) -> None:
         from .world import FetchBuildWorld  # SAPIEN is imported by the world peer only
@@ -93,7 +94,6 @@ class FetchBuildWorldPeer(Peer):
         self.lab = load_fetchbuild_lab(p.lab)
         self.world = FetchBuildWorld(self.lab, seed=self.settings.seed, robot=p.robot, humans=tuple(p.humans))
         self.queued: list[tuple[SkillRequest, float]] = []  # accepted: start at the first tick after it
-        self.next_state = 0.0
         for member in self.world.members():
             self.serve(self.keys.skill(member), self.on_skill)
 
@@ -134,17 +134,7 @@ class FetchBuildWorldPeer(Peer):
         self.queued = [q for q in self.queued if q[1] >= tick.time]
         for req, _ in sorted(due, key=lambda q: q[0].member):
             self._start(req)
-        self.world.step(max(0.0, tick.time - self.world.t))
-        moved = False
-        for event in self.world.events():
-            if isinstance(event, ZoneViolation):
-                self.log.error("zone violation: %s and %s in %s by %.3f m", event.member, event.other, event.zone,
-                               event.depth)
-            self.publish(self.keys.world_event, event)
-            moved |= isinstance(event, MOVES_KITS)
-        if tick.time >= self.next_state or moved:  # a kit that moves is in a state soon after
-            self._publish_state()
-            self.next_state = tick.time + self.params.state_every
+        self.step_and_publish(tick)
 
     def _start(self, req: SkillRequest) -> None:
         kind, kit = parse_subtask(req.subtask)

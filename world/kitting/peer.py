@@ -11,10 +11,10 @@ from __future__ import annotations
 import msgspec
 
 from protocols.actions import COLORS
-from protocols.events import BlockOnConveyor, BlockPicked, BlockPlaced, SkillFailed, ZoneViolation
+from protocols.events import BlockOnConveyor, BlockPicked, BlockPlaced, SkillFailed
 from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldState
-from protocols.peer import Peer
 
+from ..lab_peer import LabPeer
 from .lab import N_SPOTS, load_lab
 
 SKILLS = {"robot": ("pick_and_place", "return_block", "navigate"), "human": ("place", "remove")}
@@ -28,9 +28,10 @@ class WorldSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     state_every: float = 1.0  # simulated seconds between pose publications
 
 
-class WorldPeer(Peer):
+class WorldPeer(LabPeer):
     kind = "world"
     settings_type = WorldSettings
+    moves = MOVES_BLOCKS
 
     def setup(self) -> None:
         from .world import KittingWorld  # SAPIEN is imported by the world peer only
@@ -40,7 +41,6 @@ class WorldPeer(Peer):
         self.bodies = {p.robot: "robot", p.human: "human"}
         self.queued: list[tuple[str, SkillRequest, float]] = []  # accepted: start at the first tick after it
         self.serving: dict[str, SkillRequest] = {}  # body -> the request its latest skill serves
-        self.next_state = 0.0
         for member in self.bodies:
             self.serve(self.keys.skill(member), self.on_skill)
 
@@ -68,17 +68,7 @@ class WorldPeer(Peer):
         self.queued = [q for q in self.queued if q[2] >= tick.time]
         for body, req, _ in sorted(due, key=lambda q: q[0]):
             self._start(body, req)
-        self.world.step(max(0.0, tick.time - self.world.t))
-        moved = False
-        for event in self.world.events():
-            if isinstance(event, ZoneViolation):
-                self.log.error("zone violation: %s %s in the %s by %.3f m", event.member, event.part, event.zone,
-                               event.depth)
-            self.publish(self.keys.world_event, event)
-            moved |= isinstance(event, MOVES_BLOCKS)
-        if tick.time >= self.next_state or moved:  # every block that moves is in a state soon after
-            self._publish_state()
-            self.next_state = tick.time + self.params.state_every
+        self.step_and_publish(tick)
 
     def _start(self, body: str, req: SkillRequest) -> None:
         w = self.world
