@@ -4,7 +4,10 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench clean browser
+
+# The browser tests drive Debian's Chromium through Playwright (no browser download works here).
+CHROMIUM ?= /usr/bin/chromium
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,8 +20,14 @@ demo: $(STAMP)  ## run the main job: a full kitting session in SAPIEN physics
 	$(VENV)/bin/mixteam run deploy/kitting.toml --out runs/kitting
 	$(VENV)/bin/mixteam report runs/kitting
 
-test: $(STAMP)  ## run the test suite (slow studies excluded)
-	$(PY) -m pytest -q
+browser: $(CHROMIUM)  ## Debian's Chromium for the tablet and report tests
+$(CHROMIUM):
+	@command -v apt-get >/dev/null || { echo "no $(CHROMIUM) and no apt-get: install Chromium and set CHROMIUM=path"; exit 1; }
+	@if [ "$$(id -u)" != 0 ]; then SUDO=sudo; fi; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium >/dev/null
+
+test: $(STAMP) $(CHROMIUM)  ## run the test suite (slow studies excluded)
+	MIXTEAM_CHROMIUM=$(CHROMIUM) $(PY) -m pytest -q
 
 bench: $(STAMP)
 	$(VENV)/bin/mixteam bench protocol --out runs/bench-protocol.json

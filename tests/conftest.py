@@ -13,6 +13,8 @@ from deploy.teamfile import load_team
 
 REPO = Path(__file__).resolve().parent.parent
 
+pytest_plugins = ["tests.browser"]  # the `browser` and `page` fixtures (Debian Chromium via Playwright)
+
 
 def run_team(path: Path, out: Path, **kwargs) -> RunResult:
     console = Console(file=io.StringIO(), width=120)
