@@ -134,6 +134,28 @@ def report(rundir: Path) -> None:
         raise click.ClickException(str(e)) from None
 
 
+@main.command()
+@click.argument("rundir", type=click.Path(path_type=Path))
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON instead of a table.")
+def audit(rundir: Path, as_json: bool) -> None:
+    """Check a recording: every subtask done once, nothing acted on twice, board = world at the end, every
+    failure followed by a new schedule. Exit 1 on a violation."""
+    import json as _json
+
+    from .audit import AuditError, audit as run_audit, print_report
+
+    try:
+        rep = run_audit(rundir)
+    except AuditError as e:
+        raise click.ClickException(str(e)) from None
+    if as_json:
+        click.echo(_json.dumps(rep.as_dict(), indent=2))
+    else:
+        print_report(rep)
+    if not rep.ok:
+        raise SystemExit(1)
+
+
 @main.group()
 def protocol() -> None:
     """The wire protocol: schema and documentation for other languages."""
