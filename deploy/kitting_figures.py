@@ -1,4 +1,5 @@
-"""Figures 10-15 of 000, drawn from a kitting study's summary."""
+"""Figures 10-15 of 000, drawn from a kitting study's summary. Constrained layout everywhere (no text
+over text), the colours of deploy/palette.py."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,12 +9,10 @@ import matplotlib
 matplotlib.use("Agg")  # files only: studies run headless
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 
 from .kitting_analysis import COLORS  # noqa: E402
-
-BLOCK_COLORS = {"orange": "#f28e2b", "pink": "#e377c2", "green": "#59a14f", "blue": "#4e79a7"}
-GROUP_COLORS = {"lead": "#4e79a7", "collaborative-lead": "#76b7b2", "collaborative-follow": "#edc948",
-                "follow": "#e15759", "other": "#9c9c9c"}
+from .palette import BLOCK_COLORS, GROUP_COLORS, group_color  # noqa: E402
 
 
 def _test_text(kw: dict) -> str:
@@ -22,21 +21,26 @@ def _test_text(kw: dict) -> str:
 
 def _save(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
 
 
+def _wrap(name: str) -> str:
+    """A group's name on two lines (collaborative-\nfollow), so that five fit side by side."""
+    return name.replace("-", "-\n", 1)
+
+
 def fig10(summary: dict, path: Path) -> Path:
     groups = summary["fig10_op_by_group"]["groups"]
-    names = [g for g in groups if groups[g]["n"]]
-    fig, ax = plt.subplots(figsize=(6.5, 4))
+    order = list(GROUP_COLORS)  # the paper's order, from leading to following
+    names = sorted((g for g in groups if groups[g]["n"]), key=lambda g: order.index(g) if g in order else len(order))
+    fig, ax = plt.subplots(figsize=(7, 4.2), layout="constrained")
     means = [groups[g]["mean"] for g in names]
-    bars = ax.bar(names, means, yerr=[groups[g]["sem"] for g in names], capsize=4,
-                  color=[GROUP_COLORS.get(g, "#bab0ac") for g in names])
+    bars = ax.bar([_wrap(g) for g in names], means, yerr=[groups[g]["sem"] for g in names], capsize=4,
+                  color=[group_color(g) for g in names])
     for bar, g in zip(bars, names):
-        ax.text(bar.get_x() + bar.get_width() / 2, bar.get_height() + 0.02, str(groups[g]["n"]), ha="center")
+        ax.text(bar.get_x() + bar.get_width() / 2, 0.02, f"n = {groups[g]['n']}", ha="center", fontsize=8)
     ax.set_ylabel("estimated overall preference op (to follow)")
     ax.set_xlabel("participants' actual preference (persona group)")
     ax.set_title("Fig. 10: estimated preference by group")
@@ -47,7 +51,7 @@ def fig10(summary: dict, path: Path) -> Path:
 def _by_pattern(block: dict, ylabel: str, title: str, path: Path) -> Path:
     pats = block["patterns"]
     names = [k for k in pats if pats[k]["n"]]
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = plt.subplots(figsize=(5.5, 4), layout="constrained")
     ax.boxplot([pats[k]["values"] for k in names], tick_labels=names, showmeans=True)
     ax.set_xlabel("pattern")
     ax.set_ylabel(ylabel)
@@ -60,7 +64,7 @@ def fig13(summary: dict, path: Path) -> Path:
     labels = {"done_by_participant": "done by participant", "done_by_robot": "done by robot",
               "assigned_by_robot": "assigned by robot (to participant)",
               "assigned_by_participant": "assigned by participant (to robot)"}
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = plt.subplots(figsize=(8, 4.4), layout="constrained")
     x = np.arange(len(COLORS))
     w = 0.2
     hatches = ("", "//", "..", "xx")
@@ -70,13 +74,14 @@ def fig13(summary: dict, path: Path) -> Path:
     ax.set_xticks(x, COLORS)
     ax.set_ylabel("blocks per session")
     ax.set_title("Fig. 13: block colors done and assigned by each member")
-    ax.legend(fontsize=8)
+    keys = [Patch(facecolor="white", edgecolor="black", hatch=h) for h in hatches]  # the bars' colour is the block's
+    fig.legend(keys, list(labels.values()), loc="outside lower center", ncol=2, fontsize=8, frameon=False)
     return _save(fig, path)
 
 
 def fig14(summary: dict, path: Path) -> Path:
     d = summary["fig14_correlations"]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.6), layout="constrained")
     panels = (("assigned_by_robot_to_participant", "robot_assigned_vs_op", "subtasks the robot assigned to the participant"),
               ("assigned_by_participant_to_robot", "participant_assigned_vs_op", "subtasks the participant assigned to the robot"))
     x = np.asarray(d["op"], dtype=float)
@@ -84,16 +89,19 @@ def fig14(summary: dict, path: Path) -> Path:
         y = np.asarray(d[ykey], dtype=float)
         for g in dict.fromkeys(d["group"]):
             sel = [i for i, gg in enumerate(d["group"]) if gg == g]
-            ax.scatter(x[sel], y[sel], label=g, color=GROUP_COLORS.get(g, "#bab0ac"), s=22)
+            ax.scatter(x[sel], y[sel], label=g, color=group_color(g), s=22)
         c = d[ckey]
         if c["pearson_r"] is not None:
             k, b = np.polyfit(x, y, 1)
             xs = np.linspace(x.min(), x.max(), 20)
             ax.plot(xs, k * xs + b, color="black", lw=1)
             ax.set_title(f"r = {c['pearson_r']:.2f} (p = {c['pearson_p']:.3g})", fontsize=10)
-        ax.set_xlabel("estimated following preference op (mean over tasks)")
-        ax.set_ylabel(ylabel + " (3 tasks)")
-    axes[0].legend(fontsize=7)
+        else:
+            ax.set_title("r undefined (too few participants or no spread)", fontsize=10)
+        ax.set_xlabel("estimated following preference op\n(mean over tasks)")
+        ax.set_ylabel(ylabel.replace(" to the", "\nto the") + " (all tasks)")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels) or 1, fontsize=8, frameon=False)
     fig.suptitle("Fig. 14: estimated following preference and assignments")
     return _save(fig, path)
 
@@ -125,7 +133,8 @@ def fig15(summary: dict, path: Path, per_participant: Path | None = None) -> lis
     chosen = chosen[:10]
     cols = min(5, max(1, len(chosen)))
     rows = (len(chosen) + cols - 1) // cols
-    fig, axes = plt.subplots(2 * rows, cols, figsize=(3.2 * cols, 3.6 * rows), squeeze=False, sharex=True)
+    fig, axes = plt.subplots(2 * rows, cols, figsize=(3.2 * cols, 3.6 * rows + 0.6), squeeze=False, sharex=True,
+                             layout="constrained")
     for k, pid in enumerate(chosen):
         r, c = divmod(k, cols)
         _trace_axes(axes[2 * r][c], axes[2 * r + 1][c], traces[pid])
@@ -139,7 +148,7 @@ def fig15(summary: dict, path: Path, per_participant: Path | None = None) -> lis
     out = [_save(fig, path)]
     if per_participant is not None:
         for pid, person in traces.items():
-            f, (a1, a2) = plt.subplots(2, 1, figsize=(5, 4), sharex=True)
+            f, (a1, a2) = plt.subplots(2, 1, figsize=(5, 4), sharex=True, layout="constrained")
             _trace_axes(a1, a2, person)
             a1.set_title(f"{pid} ({person['group']}, {person['persona']})", fontsize=9)
             a1.legend(fontsize=7)
