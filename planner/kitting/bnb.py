@@ -60,11 +60,13 @@ def branch_and_bound(
     deadline: float | None = None,
     memo_cap: int = 200_000,
     prefer_first: Sequence[int] = (),
+    before_v: Sequence[int] = (),
 ) -> BnbResult:
     """Minimise the makespan; ``ub`` is the incumbent's value (only strictly better schedules are returned).
 
     ``preds`` must already contain the in-progress edges (a member's subtask in progress precedes all its
-    others). ``V`` non-empty means the robot's (member 1) first subtask must be in V. Among equally good
+    others). ``V`` non-empty means the robot's (member 1) first subtask must be in V, after any of the zero-time
+    nodes ``before_v`` (eqs. 21-22: V starts at 0; those take no time). Among equally good
     schedules, one whose robot starts with a node of ``prefer_first`` is returned if there is one (those
     branches are searched first)."""
     n = len(d)
@@ -73,6 +75,7 @@ def branch_and_bound(
         for i in preds[j]:
             succs[i].append(j)
     vset = set(V)
+    z0set = set(before_v)
     pref = set(prefer_first)
     need_v = bool(vset)
     npl = [len(p) for p in preds]  # unscheduled predecessors
@@ -206,14 +209,14 @@ def branch_and_bound(
     def dfs(mask: int, n_done: int, cur: float, node_lb: float) -> float:
         """Explore the current partial schedule; return a lower bound on its best completion (valid if the
         search was not stopped)."""
-        robot_open = need_v and not seqs[1]
+        robot_open = need_v and all(k in z0set for k in seqs[1])
         # eligible nodes and their earliest starts; the earliest completion C* and its member m*
         best_c, m_star = float("inf"), -1
         elig: list[tuple[int, float]] = []
         for k in range(n):
             if sched[k] or npl[k]:
                 continue
-            if robot_open and member[k] == 1 and k not in vset:
+            if robot_open and member[k] == 1 and k not in vset and k not in z0set:
                 continue
             m = member[k]
             s = ready[k] if ready[k] > free[m] else free[m]
@@ -221,7 +224,8 @@ def branch_and_bound(
             c = s + d[k]
             if c < best_c - EPS or (c <= best_c + EPS and m != m_star and m == 0):
                 best_c, m_star = c, m
-        children = [(k, s) for k, s in elig if member[k] == m_star and s < best_c - EPS]
+        # (and the nodes completing at C* themselves: a zero-time one starts at C*, e.g. an assignment)
+        children = [(k, s) for k, s in elig if member[k] == m_star and (s < best_c - EPS or s + d[k] <= best_c + EPS)]
         if not children:  # zero-duration corner cases: take the minimiser itself
             children = [min(((k, s) for k, s in elig if member[k] == m_star), key=lambda x: x[1] + d[x[0]])]
         unsched_topo = [k for k in topo if not sched[k]]

@@ -19,11 +19,11 @@ def _list_schedule(inst: Instance, priority: Sequence[float], earliest_first: bo
     started = [False, False]
     eligible = {i for i in range(n) if missing[i] == 0}
     seqs: list[list[int]] = [[], []]
-    vset = set(inst.V)
+    vset, z0set = set(inst.V), set(inst.Z0)
     while eligible:
         cand = eligible
-        if vset and not started[1]:
-            cand = {i for i in eligible if mem[i] == 0 or i in vset}
+        if vset and not started[1]:  # eqs. 21-22: a V node first on the robot, the zero-time Z0 ones before it
+            cand = {i for i in eligible if mem[i] == 0 or i in vset or i in z0set}
         if earliest_first:
             i = min(cand, key=lambda k: (max(ready_at[k], free[mem[k]]), -priority[k], k))
         else:
@@ -31,7 +31,7 @@ def _list_schedule(inst: Instance, priority: Sequence[float], earliest_first: bo
         m = mem[i]
         s = max(ready_at[i], free[m])
         free[m] = s + d[i]
-        started[m] = True
+        started[m] = started[m] or i not in z0set
         seqs[m].append(i)
         eligible.discard(i)
         for j in inst.succs[i]:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from protocols.kitting import HUMAN, ScheduledTask
+from protocols.kitting import HUMAN, PLACE, ScheduledTask
 
 from ..bounds import jackson_preemptive, member_heads_tails, topological_order
 
@@ -39,11 +39,21 @@ class Instance:
                 self.succs[i].add(j)
         self._closure()
         robot_busy = any(self.in_progress[i] and self.member[i] == 1 for i in range(n))
+        # 000 Appendix B: V holds "all feasible subtasks in tau_robot that the robot can immediately perform by
+        # placing the blocks on the shared area": the robot's placements (R1 / R4) free to start now, never an
+        # assignment (R2) or a fix (R3). With no such placement V is empty and eqs. 21-22 do not apply (as
+        # printed, sum b <= |V| - 1 = -1 would make the schedule infeasible).
         self.V = (
-            [i for i in range(n) if self.member[i] == 1 and not self.preds[i]]
+            [i for i in range(n) if self.member[i] == 1 and not self.preds[i] and nodes[i].kind == PLACE]
             if robot_must_start and not robot_busy
             else []
         )
+        # zero-time robot subtasks free to start (an assignment, zero seconds as Appendix B assumes): with eqs.
+        # 21-22 they may come before the V node, at time 0. Putting them first never delays anything (they take
+        # no robot time and only release their successors), so the search puts them there (dominance).
+        self.Z0 = [i for i in range(n) if self.V and self.member[i] == 1 and not self.preds[i]
+                   and self.d[i] <= EPS and i not in self.V]
+        self._vset, self._z0set = set(self.V), set(self.Z0)
         self._heads_tails()
 
     def _toposort(self) -> list[int]:
@@ -95,9 +105,9 @@ class Instance:
         for seq in seqs:
             for a, b in zip(seq, seq[1:]):
                 prev_on[b] = a
-        if self.V:
-            rseq = seqs[1]
-            if not rseq or rseq[0] not in self.V:
+        if self.V:  # eqs. 21-22: the robot's first subtask that takes time is one of V (the Z0 ones at 0 before)
+            first = next((i for i in seqs[1] if i not in self._z0set), None)
+            if first is None or first not in self._vset:
                 return None
         indeg = [len(self.preds[j]) + (1 if prev_on[j] >= 0 and prev_on[j] not in self.preds[j] else 0)
                  for j in range(n)]
@@ -133,14 +143,16 @@ class Instance:
 def reversed_instance(inst: Instance, last: int | None) -> Instance:
     """The time-reversed problem: every edge (the in-progress ones included) turned round, so that a schedule
     of makespan C maps to one of makespan C (s'_i = C - f_i). A node that must be first on its member (in
-    progress, or ``last``: the robot's V node of eqs. 21-22 chosen to start at 0) must be last there."""
+    progress, or ``last``: the robot's V node of eqs. 21-22 chosen to start at 0) must be last there; the zero-time
+    ones that precede the V node (``inst.Z0``) come after it."""
     n = inst.n
     preds = [set(inst.succs[i]) for i in range(n)]
     if last is not None:
         m = inst.member[last]
+        z0 = set(inst.Z0)
         for j in range(n):
             if j != last and inst.member[j] == m:
-                preds[last].add(j)
+                (preds[j] if j in z0 else preds[last]).add(last if j in z0 else j)
     rnodes = tuple(ScheduledTask(nd.kind, nd.subtask, nd.member, nd.duration, tuple(sorted(preds[i])), False)
                    for i, nd in enumerate(inst.nodes))
     return Instance(rnodes, robot_must_start=False)

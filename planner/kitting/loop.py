@@ -140,7 +140,8 @@ class KittingLoop:
         done: list[A.TeamAction] = []
         for ra in self.plan.zero_time_actions + (self.plan.action,):
             if ra.code == "wait":
-                mine = [e.start for e in (self.plan.schedule.entries if self.plan.schedule else ()) if e.member == ROBOT]
+                mine = [e.start for e in (self.plan.schedule.entries if self.plan.schedule else ())
+                        if e.member == ROBOT and e.start > 1e-6]
                 if robot_idle and mine:
                     self.wake_at = now + max(min(mine), 1e-3)
                 continue

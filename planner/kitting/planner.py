@@ -11,7 +11,7 @@ protocols/subtask.py's SubtaskState) and which member is busy with which subtask
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Mapping, Sequence
 
 from .allocation import OpenSubtask, AllocationParams, AllocationResult, solve_allocation
@@ -81,6 +81,10 @@ class PlannerParams:
     allocation: AllocationParams = field(default_factory=AllocationParams)
     schedule: ScheduleParams = field(default_factory=ScheduleParams)
     max_allocation_attempts: int = 5
+    # the robot's time for an assignment (R2) in tau_new: 000 Appendix B assumes zero (the robot tells the human
+    # on the tablet while its arm is free); None: the timing's assign_s. With zero, every assignment the schedule
+    # starts at once is issued with the robot's next action, like R5 / R6.
+    schedule_assign_s: float | None = 0.0
 
     def with_work_limit(self, nodes: int = 300, safety_s: float = 30.0) -> "PlannerParams":
         """The same planner bounded by branch-and-bound nodes instead of seconds: its answers then do not
@@ -111,7 +115,7 @@ WAIT = "wait"
 @dataclass(frozen=True)
 class PlanResult:
     action: RobotAction  # the robot's next action (Algorithm 1 line 12)
-    zero_time_actions: tuple[RobotAction, ...]  # all pending R5/R6 (they take no time, Appendix B)
+    zero_time_actions: tuple[RobotAction, ...]  # pending R6/R5, then R2s scheduled now (they take no time, Appendix B)
     allocation: dict[int, str]  # subtask -> member, for every remaining subtask (busy ones included)
     allocation_result: AllocationResult | None
     schedule: ScheduleResult | None
@@ -149,6 +153,8 @@ def plan(
     params = params or PlannerParams()
     board.validate()
     timing = params.timing
+    if params.schedule_assign_s is not None:
+        timing = replace(timing, assign_s=float(params.schedule_assign_s))
     subtasks = make_subtasks(board.pattern, timing)
     by_id = {s.id: s for s in subtasks}
     state = {i: board.state(i) for i in SUBTASK_IDS}
@@ -227,8 +233,8 @@ def plan(
     allocation.update(busy_place)
     allocation.update({i: ROBOT for i in honoured})
 
-    zero_time = _zero_time_actions(state, allocation)
-    action = _next_action(board, state, sched, zero_time)
+    zero_time = _zero_time_actions(state, allocation) + _assignments_now(sched)
+    action = _next_action(board, state, sched)
     return PlanResult(
         action=action,
         zero_time_actions=zero_time,
@@ -271,14 +277,26 @@ def _zero_time_actions(state: Mapping[int, SubtaskState], allocation: Mapping[in
     return tuple(out)
 
 
-def _next_action(board: BoardState, state, sched: ScheduleResult | None, zero_time) -> RobotAction:
-    if zero_time:
-        return zero_time[0]
+def _assignments_now(sched: ScheduleResult | None) -> tuple[RobotAction, ...]:
+    """The zero-time assignments (R2) the schedule starts now (Appendix B: allocating takes zero seconds)."""
+    if sched is None:
+        return ()
+    now = sorted((e for e in sched.entries if _zero_time_assign(e)), key=lambda e: (e.start, e.subtask))
+    return tuple(RobotAction(R2_ASSIGN, e.subtask, "assigned now (zero time)") for e in now)
+
+
+def _zero_time_assign(e) -> bool:
+    return e.member == ROBOT and e.kind == ASSIGN and e.start <= 1e-6 and e.finish - e.start <= 1e-9
+
+
+def _next_action(board: BoardState, state, sched: ScheduleResult | None) -> RobotAction:
+    """The robot's next action that takes time (the zero-time ones are in PlanResult.zero_time_actions)."""
     if ROBOT in board.busy:
         return RobotAction(WAIT, None, f"busy with {board.busy[ROBOT].kind} of subtask {board.busy[ROBOT].subtask}")
     if sched is None:
         return RobotAction(WAIT, None, "no schedule")
-    mine = sorted((e for e in sched.entries if e.member == ROBOT), key=lambda e: (e.start, e.finish))
+    mine = sorted((e for e in sched.entries if e.member == ROBOT and not _zero_time_assign(e)),
+                  key=lambda e: (e.start, e.finish))
     if not mine:
         return RobotAction(WAIT, None, "nothing allocated to the robot")
     first = mine[0]

@@ -35,7 +35,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
-from protocols.kitting import ASSIGN, HUMAN, ROBOT, ScheduledTask
+from protocols.kitting import HUMAN, ROBOT, ScheduledTask
 
 from ..status import SolveStatus
 from .bnb import branch_and_bound
@@ -62,7 +62,6 @@ class ScheduleParams:
     # of the rest for the time-reversed problem, the remainder forward again (see exact_search; share 0: forward only)
     bnb_forward_probe: float = 0.1
     bnb_reverse_share: float = 0.8
-    tie_break_nodes: int = 0  # (0: off) search for an equally good schedule whose robot starts with a physical subtask
     milp_fallback: bool = True  # the MILP on what time the branch and bound leaves (not after a node budget)
 
 
@@ -124,7 +123,7 @@ def exact_search(inst: Instance, ub: float, seqs: list[list[int]], params: Sched
         if kind == "fwd":
             r = branch_and_bound(inst.d, inst.member, [sorted(p) for p in inst.preds], inst.topo, inst.tail,
                                  inst.V, ub, root_lb=inst.lb, node_budget=None if b_end is None else b_end - used,
-                                 deadline=t_end)
+                                 deadline=t_end, before_v=inst.Z0)
             used += r.nodes
             if r.seqs is not None:
                 ev = inst.evaluate(r.seqs)
@@ -134,7 +133,7 @@ def exact_search(inst: Instance, ub: float, seqs: list[list[int]], params: Sched
                 return ub, seqs, True
             continue
         if rev_order is None:
-            first = seqs[1][0] if seqs[1] else None
+            first = next((i for i in seqs[1] if i in inst.V), None)
             rev_order = sorted(((reversed_instance(inst, v), v) for v in (inst.V or [None])),
                                key=lambda x: (x[0].lb, x[1] != first))
         proven_all = True
@@ -201,16 +200,6 @@ def solve_schedule(
             ub, seqs, found_proof = exact_search(inst, ub, seqs, params, budget, deadline)
             if found_proof:
                 proven, status, lower = True, SolveStatus.OPTIMAL, ub
-            # tie-break: the paper's V are subtasks the robot does by placing blocks; if the robot starts with an
-            # assignment, look (briefly, a fixed node budget) for an equally good schedule starting physically
-            phys = [i for i in inst.V if inst.nodes[i].kind != ASSIGN]
-            if params.tie_break_nodes and phys and seqs[1] and inst.nodes[seqs[1][0]].kind == ASSIGN:
-                alt = branch_and_bound(inst.d, inst.member, [sorted(p) for p in inst.preds], inst.topo, inst.tail,
-                                       phys, ub + 1e-6 * max(1.0, ub), root_lb=inst.lb, node_budget=params.tie_break_nodes)
-                if alt.seqs is not None:
-                    ev = inst.evaluate(alt.seqs)
-                    if ev is not None and ev[0] <= ub + EPS:
-                        seqs = alt.seqs
         t_left = deadline - time.perf_counter()
         # with a node budget the search's budget is the work limit: no MILP after it (it would cost seconds)
         if not proven and params.milp_fallback and (
@@ -223,7 +212,9 @@ def solve_schedule(
                 if res.x is not None:
                     s = res.x[:inst.n]
                     cand = [sorted((i for i in range(inst.n) if inst.member[i] == m),
-                                   key=lambda i: (s[i], s[i] + inst.d[i], i)) for m in (0, 1)]
+                                   # rounded: a zero-time node and one starting at the same time must not
+                                   # swap on the solver's noise
+                                   key=lambda i: (round(s[i], 6), round(s[i] + inst.d[i], 6), i)) for m in (0, 1)]
                     ev = inst.evaluate(cand)
                     if ev is not None and ev[0] < ub - EPS:
                         ub, seqs = ev[0], cand

@@ -25,7 +25,8 @@ def check_schedule(nodes, entries, robot_must_start: bool) -> float:
             assert all(entries[j].start >= entries[k].finish - TOL for j, nd in enumerate(nodes)
                        if nd.member == member and j != k), "the member finishes its current subtask first"
     robot_busy = any(nd.in_progress and nd.member == "robot" for nd in nodes)
-    v = [k for k, nd in enumerate(nodes) if nd.member == "robot" and not nd.preds]
-    if robot_must_start and not robot_busy and v:  # eqs. 21-22
-        assert any(abs(entries[k].start) <= TOL for k in v), "the robot starts an immediately feasible subtask"
+    # eqs. 21-22: V holds the robot's placements free to start now (000 Appendix B: "by placing the blocks")
+    v = [k for k, nd in enumerate(nodes) if nd.member == "robot" and not nd.preds and nd.kind == "place"]
+    if robot_must_start and not robot_busy and v:
+        assert any(abs(entries[k].start) <= TOL for k in v), "the robot starts placing a block at once"
     return max((e.finish for e in entries), default=0.0)

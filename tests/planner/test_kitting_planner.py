@@ -30,10 +30,34 @@ def test_initial_board_robot_acts_now():
     b = board()
     res = plan(b, BeliefState.initial())
     check(res, b)
-    assert res.action.code in ("R1", "R2")
-    first = min((e for e in res.schedule.entries if e.member == "robot"), key=lambda e: e.start)
-    assert first.start == pytest.approx(0.0) and first.subtask == res.action.subtask
+    assert res.action.code == "R1"  # eqs. 21-22: the robot starts by placing a block
+    timed = min((e for e in res.schedule.entries if e.member == "robot" and e.finish > e.start),
+                key=lambda e: e.start)
+    assert timed.start == pytest.approx(0.0) and timed.subtask == res.action.subtask
     assert res.timings["total_s"] > 0
+
+
+@pytest.mark.parametrize("params", [PlannerParams(), PlannerParams().with_work_limit()], ids=["time", "lockstep"])
+def test_pattern_b_empty_board_the_robot_starts_with_a_placement(params):
+    """000 Appendix B: V holds the subtasks the robot can do at once "by placing the blocks"; assignments (R2)
+    take zero seconds and go out with it. On Pattern B's empty board the robot places a block now (R1), the
+    assignments it schedules now are issued at once, and no schedule that starts otherwise is shorter."""
+    from protocols.patterns import pattern
+
+    b = board(pattern=pattern("B").colors)
+    res = plan(b, BeliefState.initial(), params)
+    check(res, b)
+    assert res.action.code == "R1"
+    assert b.state(res.action.subtask).value == "initial"
+    robot = [e for e in res.schedule.entries if e.member == "robot"]
+    physical_first = min((e for e in robot if e.finish > e.start), key=lambda e: e.start)
+    assert physical_first.kind == "place" and physical_first.start == pytest.approx(0.0)
+    now = {a.subtask for a in res.zero_time_actions if a.code == "R2"}
+    assert now and now == {e.subtask for e in robot if e.kind == "assign" and e.start <= 1e-9}
+    # the same problem with any robot node allowed first (the rule this replaces) is no shorter
+    from planner.kitting.scheduling import solve_schedule
+    free = solve_schedule(res.tau_new, robot_must_start=False, params=params.schedule)
+    assert res.proven_optimal and res.makespan == pytest.approx(free.makespan)
 
 
 def test_misplaced_block_is_fixed_before_its_spot():
@@ -49,7 +73,7 @@ def test_misplaced_block_is_fixed_before_its_spot():
 def test_wrong_assignment_is_rejected_first():
     b = board({1: "assigned_robot_incorrect"})
     res = plan(b, BeliefState.initial())
-    assert res.action.code == "R6" and res.action.subtask == 1
+    assert res.zero_time_actions[0].code == "R6" and res.zero_time_actions[0].subtask == 1
 
 
 def test_human_assignments_get_assign_subtasks():

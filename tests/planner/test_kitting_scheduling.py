@@ -32,23 +32,29 @@ def semi_active(nodes, seqs):
     return start
 
 
+def v_set(nodes, mem):
+    """V of 000 eqs. 21-22: the robot's placements free to start now (never an assignment or a fix)."""
+    return [i for i in mem[ROBOT] if not nodes[i].preds and nodes[i].kind == "place"]
+
+
 def brute_force(nodes, robot_must_start):
+    """Every pair of member orders; eqs. 21-22 as printed: some node of V starts at 0 (when V is not empty)."""
     mem = {m: [i for i, nd in enumerate(nodes) if nd.member == m] for m in (HUMAN, ROBOT)}
-    v = [i for i in mem[ROBOT] if not nodes[i].preds]
+    v = v_set(nodes, mem)
     best = float("inf")
     for ph in itertools.permutations(mem[HUMAN]):
         for pr in itertools.permutations(mem[ROBOT]):
-            if robot_must_start and v and pr[0] not in v:
-                continue
             st = semi_active(nodes, {HUMAN: ph, ROBOT: pr})
-            if st is not None:
-                best = min(best, max(st[i] + nodes[i].duration for i in st))
+            if st is None or (robot_must_start and v and min(st[i] for i in v) > 1e-9):
+                continue
+            best = min(best, max(st[i] + nodes[i].duration for i in st))
     return best
 
 
 def random_nodes(rng, n_spots):
-    """tau_new of a random small board: a few spots spread over workspaces, random allocation and fixes."""
-    timing = KittingTiming()
+    """tau_new of a random small board: a few spots spread over workspaces, random allocation and fixes;
+    assignments take zero time (000 Appendix B, the planner's default) or one second."""
+    timing = KittingTiming(assign_s=rng.choice([0.0, 1.0]))
     subtasks = make_subtasks([rng.choice(DRAW_ORDER) for _ in range(20)], timing)
     spots = sorted(rng.sample(range(1, 21), n_spots))
     alloc = {i: rng.choice([HUMAN, ROBOT]) for i in spots}
@@ -155,7 +161,7 @@ def test_branch_and_bound_alone_matches_brute_force(seed):
     inst = Instance(nodes, must)
     ub = sum(inst.d) + 1.0
     res = branch_and_bound(inst.d, inst.member, [sorted(p) for p in inst.preds], inst.topo, inst.tail, inst.V, ub,
-                           root_lb=inst.lb)
+                           root_lb=inst.lb, before_v=inst.Z0)
     assert res.proven and res.seqs is not None
     val, start = inst.evaluate(res.seqs)
     assert val == pytest.approx(res.value)
@@ -236,7 +242,7 @@ def brute_force_in_progress(nodes, robot_must_start):
     """brute_force, with a subtask in progress first on its member and the robot's V rule only when idle."""
     mem = {m: [i for i, nd in enumerate(nodes) if nd.member == m] for m in (HUMAN, ROBOT)}
     prog = {nd.member: i for i, nd in enumerate(nodes) if nd.in_progress}
-    v = [i for i in mem[ROBOT] if not nodes[i].preds] if ROBOT not in prog else []
+    v = v_set(nodes, mem) if ROBOT not in prog else []
     best = float("inf")
     for ph in itertools.permutations(mem[HUMAN]):
         if HUMAN in prog and ph[0] != prog[HUMAN]:
@@ -244,11 +250,10 @@ def brute_force_in_progress(nodes, robot_must_start):
         for pr in itertools.permutations(mem[ROBOT]):
             if ROBOT in prog and pr[0] != prog[ROBOT]:
                 continue
-            if robot_must_start and v and pr[0] not in v:
-                continue
             st = semi_active(nodes, {HUMAN: ph, ROBOT: pr})
-            if st is not None:
-                best = min(best, max(st[i] + nodes[i].duration for i in st))
+            if st is None or (robot_must_start and v and min(st[i] for i in v) > 1e-9):
+                continue
+            best = min(best, max(st[i] + nodes[i].duration for i in st))
     return best
 
 
