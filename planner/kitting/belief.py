@@ -18,7 +18,8 @@ the belief the same way and the counts would cancel. We read them as a mixture o
            F2 = the human performs a subtask the robot assigned (following),
            F3 = the human refrains from performing a subtask the robot assigned (not following).
   eq. 27:  pi_e(y) = (m1 / (m1 + m2)) * y + (m2 / (m1 + m2)) * (1 - y)
-           M1 = an erroneous action, M2 = a correct action not assigned to the human by the robot.
+           M1 = an erroneous action, M2 = a correct one, each only if the robot did not assign it to the human
+           (a block placed on the robot's assignment, H4, counts as neither; see loop.py).
 
 So three F1 in a row multiply the belief by (1 - y)^3 (toward leading), while a window with balanced evidence
 leaves it unchanged: the estimate is sensitive to sustained changes, not to one odd action.

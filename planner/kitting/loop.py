@@ -98,10 +98,11 @@ class KittingLoop:
                     open_["fixed_by"] = role
                     open_["how"] = ("returned by the robot on the conveyor (R3)" if activity.code is C.R3
                                     else "taken back by the human (H3)")
-            if activity.code is C.H1:  # a block the human chose to place: M1 if wrong, M2 if right
+            # 000 Appendix C after eq. 26: M1 and M2 count for alpha_e only "if they are not assigned to the
+            # human by the robot": a block the human chose (H1) does, one the robot assigned (H4) does not,
+            # right or wrong (a wrong one is still returned, R3, and counted in the figures)
+            if activity.code is C.H1:
                 self._observe(None, ErrorObs.ERROR if wrong else ErrorObs.CORRECT)
-            elif activity.code is C.H4 and wrong:  # following the robot, but with the wrong block
-                self._observe(None, ErrorObs.ERROR)
         self.needs_plan = True
         return None
 

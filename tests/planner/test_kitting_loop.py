@@ -84,3 +84,25 @@ def test_infeasible_actions_leave_the_board_and_belief_unchanged():
     assert msgspec.structs.asdict(loop.board) == msgspec.structs.asdict(board)
     assert loop.belief is belief and dict(loop.counts) == counts
     assert loop.rejected == 4
+
+
+def test_only_the_humans_own_choices_count_for_alpha_e():
+    """000 Appendix C after eq. 26: right and wrong actions count for alpha_e "if they are not assigned to the
+    human by the robot". A block placed on the robot's assignment (H4), right or wrong, leaves alpha_e alone;
+    the same wrong block chosen by the human (H1) raises it, a right one lowers it."""
+    def after(code: str, right: bool) -> KittingLoop:
+        loop = KittingLoop(PATTERN)
+        color = PATTERN[0] if right else next(c for c in A.COLORS if c != PATTERN[0])
+        if code == "H4":
+            assert loop.apply_robot(A.make_action("R2", 1, color=PATTERN[0]), 0.0)
+        assert loop.human_action(A.make_action(code, 1, color=color), 0.0).feasible
+        assert loop.finished("human", 1) is None
+        assert (loop.board.state(1) is SubtaskState.MISPLACED) is not right
+        return loop
+
+    prior = BeliefState.initial().p_error
+    for right in (True, False):
+        followed = after("H4", right)
+        assert followed.belief.error_history == () and followed.belief.p_error == prior
+    assert after("H1", False).belief.p_error > prior > after("H1", True).belief.p_error
+    assert after("H4", False).misplaced == 1  # still a mistake on the board, returned and counted
