@@ -144,7 +144,8 @@ def fig15(summary: dict, path: Path, per_participant: Path | None = None) -> lis
         r, c = divmod(k, cols)
         axes[2 * r][c].axis("off")
         axes[2 * r + 1][c].axis("off")
-    fig.suptitle("Fig. 15: the robot's estimates of following preference and error-proneness (normalised time)")
+    fig.suptitle("Fig. 15: the robot's estimates of following preference\nand error-proneness (normalised time)",
+                 fontsize=10 if cols < 3 else 12)
     out = [_save(fig, path)]
     if per_participant is not None:
         for pid, person in traces.items():

@@ -3,6 +3,7 @@ reader understands, the planned and actual schedules, and (kitting) the belief t
 timeline, or (fetch/build) the measures of 003 and 001; the same as report.pdf for a paper."""
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 
 import matplotlib
@@ -156,7 +157,8 @@ def _pdf_cover(pdf, title: str, rows: list[tuple[str, object, str]]) -> None:
     plt.close(fig)
 
 
-def make_run_report(rundir: str | Path) -> list[Path]:
+def make_run_report(rundir: str | Path, *, pdf: bool = True) -> list[Path]:
+    """Write the run report of ``rundir``; ``pdf=False`` leaves out report.pdf (a study's many sessions)."""
     rec = load_run(rundir)
     rundir = rec.rundir
     if rec.scenario == "unknown":
@@ -165,18 +167,18 @@ def make_run_report(rundir: str | Path) -> list[Path]:
     s = rec.summary
     measures = _kitting_measures(rec) if rec.scenario == "kitting" else _fetchbuild_measures(rec)
     title = f"{s.get('team', rundir.name)}: {s.get('scenario', rec.scenario)} session"
-    with PdfPages(rundir / "report.pdf") as pdf:
-        _pdf_cover(pdf, title, [(a, b if not isinstance(b, Raw) else "", "") for a, b in _outcome(rec)
-                                if not isinstance(b, Raw)] + measures)
+    with (PdfPages(rundir / "report.pdf") if pdf else nullcontext()) as sink:
+        if sink is not None:
+            _pdf_cover(sink, title, [(a, b, "") for a, b in _outcome(rec) if not isinstance(b, Raw)] + measures)
         if rec.scenario == "kitting":
-            figs = [F.kitting_gantt(rec, rundir / "gantt.png", pdf), F.board_timeline(rec, rundir / "board.png", pdf)]
+            figs = [F.kitting_gantt(rec, rundir / "gantt.png", sink), F.board_timeline(rec, rundir / "board.png", sink)]
             if rec.beliefs:
-                figs.append(F.belief_traces(rec, rundir / "belief.png", pdf))
+                figs.append(F.belief_traces(rec, rundir / "belief.png", sink))
         else:
-            figs = [F.fetchbuild_gantt(rec, rundir / "gantt.png", pdf),
-                    F.fetchbuild_measures(rec, rundir / "measures.png", pdf)]
+            figs = [F.fetchbuild_gantt(rec, rundir / "gantt.png", sink),
+                    F.fetchbuild_measures(rec, rundir / "measures.png", sink)]
     body = ["<nav><a href='#outcome'>outcome</a><a href='#measures'>measures</a><a href='#figures'>figures</a>"
-            "<a href='#incidents'>incidents</a><a href='report.pdf'>PDF</a></nav>",
+            "<a href='#incidents'>incidents</a>" + ("<a href='report.pdf'>PDF</a>" if pdf else "") + "</nav>",
             "<div class='grid'><section id='outcome'><h2>Outcome</h2>",
             table(["", ""], _outcome(rec), cls="outcome"), "</section><section id='team'><h2>Members</h2>",
             _members(rec), "</section></div>",
@@ -192,7 +194,7 @@ def make_run_report(rundir: str | Path) -> list[Path]:
     lede = esc(f"Recorded in {rundir}: {len(rec.members)} peers, {fmt(s.get('sim_duration'))} simulated seconds.")
     out = rundir / "report.html"
     out.write_text(page(title, lede, "".join(body)))
-    return [f.path for f in figs] + [out, rundir / "report.pdf"]
+    return [f.path for f in figs] + [out] + ([rundir / "report.pdf"] if pdf else [])
 
 
 __all__ = ["make_run_report", "spot_label"]

@@ -1,0 +1,225 @@
+"""``mixteam report STUDYDIR`` (and the end of every study): one page (report.html in the study folder)
+with the findings table, every figure with its caption and the paper figure it corresponds to, the
+design (participants, groups, orders, seeds), the parameters of the personas and the planner, and a
+link to each session's own report (drawn here when missing, without its PDF)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .report_html import Raw, badge, esc, figure, fmt, page, table
+
+# figure file -> (title, the paper's figure, caption)
+CAPTIONS: dict[str, tuple[str, str, str]] = {
+    "fig10_op_by_group.png": ("Estimated preference by group", "000 Fig. 10",
+                              "The robot's estimate of each participant's overall preference to follow (op: the area "
+                              "from t0 under the degree-4 fit of the estimated following preference, V.B.1), by the "
+                              "persona group the participant was drawn from; bars: mean and standard error."),
+    "fig11_op_by_pattern.png": ("op by pattern", "000 Fig. 11",
+                                "op per session by colour pattern, with the Kruskal-Wallis test."),
+    "fig12_assigned_by_pattern.png": ("Subtasks the robot assigned, by pattern", "000 Fig. 12",
+                                      "Subtasks the robot assigned to the participant (R2) per session, by pattern."),
+    "fig13_colors.png": ("Block colours done and assigned by each member", "000 Fig. 13",
+                         "Per block colour: blocks each member placed, and subtasks each assigned to the other, "
+                         "per session."),
+    "fig14_correlations.png": ("Estimated following preference and assignments", "000 Fig. 14",
+                               "Per participant: op (mean over tasks) against the subtasks the robot assigned to the "
+                               "participant and those the participant assigned to the robot, with Pearson's r."),
+    "fig15_belief_traces.png": ("The robot's estimates over time", "000 Fig. 15",
+                                "Following preference and error-proneness as the robot estimated them over normalised "
+                                "time, for participants chosen across personas (one line per task)."),
+    "authority.png": ("Assembly and rescheduling time by decision-making authority", "003 Fig. 3",
+                      "Mean and standard error per authority condition (manual, semi-autonomous, autonomous) of the "
+                      "assembly time (003 Fig. 3) and the rescheduling time (003 V.B)."),
+}
+
+
+def _load(folder: Path) -> tuple[dict, dict]:
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{folder / 'summary.json'} not found: the study has not been analysed yet "
+                                "(run `mixteam study` on it again to resume)") from None
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{folder / 'summary.json'} is not JSON: {e}") from None
+    design = json.loads((folder / "study.json").read_text()) if (folder / "study.json").exists() else {}
+    return summary, design
+
+
+def _origin(f: dict) -> Raw | str:
+    """Whether a finding emerged from the sessions or was set by an input (a persona or planner parameter)."""
+    if "emerged" in f:
+        if f["emerged"]:
+            return "emerged"
+        return "set by an input" + (f": {f['set_by']}" if f.get("set_by") else "")
+    for key in ("origin", "source"):
+        if key in f:
+            return str(f[key])
+    return Raw("—")
+
+
+def _findings(summary: dict) -> str:
+    rows = summary.get("findings")
+    if rows is None and summary.get("study") == "fetchbuild":
+        return _fetchbuild_findings(summary)
+    if not rows:
+        return "<p>This study's summary lists no findings.</p>"
+    return table(["finding", "figure or test", "value here", "holds", "emerged or set by an input"],
+                 [(f.get("finding", ""), f.get("figure") or f.get("test") or _figure_of(f.get("finding", "")),
+                   f.get("value", ""), badge(f.get("holds")), _origin(f)) for f in rows], cls="findings")
+
+
+def _figure_of(text: str) -> str:
+    head = text.split(":", 1)[0]
+    return f"000 {head}" if head.startswith(("Fig.", "V.")) else "—"
+
+
+def _fetchbuild_findings(summary: dict) -> str:
+    """A fetch/build study's summary without a findings list: 003's direction per measure, from its analysis."""
+    a = summary.get("analysis") or {}
+    rows = []
+    for key, name in (("assembly_time", "assembly time"), ("rescheduling_time", "rescheduling time")):
+        m = a.get(key)
+        if not m:
+            continue
+        means = ", ".join(f"{c} {fmt(v['mean'])}" for c, v in m["conditions"].items())
+        p = (m.get("rm_anova") or {}).get("p")
+        rows.append((f"003 V.B: {name} lowest under autonomous authority", "003 Fig. 3, RM-ANOVA",
+                     f"{means}; p {fmt(p)}", badge(m.get("lowest") == "autonomous"), Raw("—")))
+    return table(["finding", "figure or test", "value here", "holds", "emerged or set by an input"], rows,
+                 cls="findings")
+
+
+def _figures(folder: Path, summary: dict) -> str:
+    files = [f for f in summary.get("figure_files", []) if (folder / f).exists()]
+    main = [f for f in files if "/traces/" not in f]
+    traces = [f for f in files if "/traces/" in f]
+    out = []
+    for f in main:
+        title, paper, caption = CAPTIONS.get(Path(f).name, (Path(f).stem.replace("_", " "), "", ""))
+        out.append(figure(f, f"{title} ({paper})" if paper else title, caption))
+    if traces:
+        out.append(f"<details><summary>belief traces of every participant ({len(traces)})</summary><div class='grid'>"
+                   + "".join(figure(f, Path(f).stem, "") for f in traces) + "</div></details>")
+    return "".join(out) or "<p>No figures were drawn.</p>"
+
+
+def _design(summary: dict, design: dict) -> str:
+    if summary.get("study") == "kitting":
+        spec = design.get("study", {})
+        rows = [(p["id"], p["group"], p["persona"], " → ".join(p["order"]),
+                 ", ".join(f"{k} {fmt(v)}" for k, v in (p.get("params") or {}).items()))
+                for p in design.get("design") or summary.get("participant_records", [])]
+        head = (f"<p>{esc(summary.get('participants'))} simulated participants, seed {esc(summary.get('seed'))}, "
+                f"patterns {esc(', '.join(spec.get('patterns', [])))}, groups "
+                f"{esc(', '.join(f'{g} {n}' for g, n in (spec.get('groups') or {}).items()))}; each participant "
+                f"its group's persona with a spread of ±{esc(spec.get('jitter', '?'))} on its parameters; team "
+                f"file {esc(spec.get('team', ''))}.</p>")
+        return head + table(["participant", "group", "persona", "pattern order", "persona parameters"], rows)
+    sessions = summary.get("sessions") or []
+    people: dict = {}
+    for r in sessions:
+        people.setdefault(r["participant"], r)
+    rows = [(f"p{pid:02d}" if isinstance(pid, int) else pid, r.get("persona"), " → ".join(r.get("order", [])),
+             ", ".join(str(s["seed"]) for s in sessions if s["participant"] == pid))
+            for pid, r in people.items()]
+    head = (f"<p>{esc(summary.get('participants'))} simulated participants ({esc(', '.join(summary.get('personas', [])))}),"
+            f" seed {esc(summary.get('seed'))}, preference setting {esc(summary.get('preference'))}, the three "
+            f"authority conditions in balanced orders; team file {esc(summary.get('team', ''))}.</p>")
+    return head + table(["participant", "persona", "condition order", "session seeds"], rows)
+
+
+def _parameters(summary: dict, design: dict) -> str:
+    """The study's parameter table when its summary has one; else the planner's parameters of the team file."""
+    params = summary.get("parameters")
+    if params:
+        return _param_table(params)
+    team = (design.get("study") or {}).get("team") or summary.get("team")
+    planner = _planner_params(team) if team else {}
+    if not planner:
+        return "<p>—</p>"
+    return ("<p>This study's summary has no parameter table; the planner's parameters from the team file:</p>"
+            + table(["peer", "parameter", "value"], [(peer, k, fmt(v)) for peer, ps in planner.items()
+                                                    for k, v in ps.items()]))
+
+
+def _param_table(params) -> str:
+    if isinstance(params, dict):
+        rows = []
+        for who, ps in params.items():
+            if isinstance(ps, dict):
+                rows += [(who, k, _value(v)) for k, v in ps.items()]
+            else:
+                rows.append((who, "", _value(ps)))
+        return table(["who", "parameter", "value"], rows, cls="parameters")
+    if isinstance(params, list) and params and isinstance(params[0], dict):
+        keys = list(dict.fromkeys(k for p in params for k in p))
+        return table(keys, [[_value(p.get(k)) for k in keys] for p in params], cls="parameters")
+    return f"<p>{esc(params)}</p>"
+
+
+def _value(v) -> str:
+    if isinstance(v, dict):
+        return ", ".join(f"{k} {_value(x)}" for k, x in v.items())
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_value(x) for x in v)
+    return fmt(v)
+
+
+def _planner_params(team: str) -> dict:
+    from .teamfile import TeamFileError, load_team
+
+    try:
+        t = load_team(Path(team))
+    except (TeamFileError, OSError, ValueError):
+        return {}
+    return {p.name: dict(p.params) for p in t.peers if "planner" in p.kind and p.params}
+
+
+def _sessions(folder: Path, summary: dict, draw: bool) -> str:
+    from .report_run import make_run_report
+
+    rows = []
+    for d in sorted(p for p in (folder / "sessions").glob("*") if (p / "session.sqlite").exists()):
+        rep = d / "report.html"
+        if draw and not rep.exists():
+            try:
+                make_run_report(d, pdf=False)
+            except (ValueError, OSError) as e:
+                rows.append((d.name, "", f"no report: {e}"))
+                continue
+        s = json.loads((d / "summary.json").read_text()) if (d / "summary.json").exists() else {}
+        link = Raw(f"<a href='{esc(rep.relative_to(folder))}'>{esc(d.name)}</a>") if rep.exists() else d.name
+        f = s.get("figures") or {}
+        key = "makespan" if "makespan" in f else "assembly_time"
+        rows.append((link, s.get("outcome", "?"), fmt(f.get(key)), fmt(s.get("realtime_factor"))))
+    return table(["session", "outcome", "makespan / assembly time (s)", "realtime factor"], rows, cls="sessions",
+                 num=[2, 3])
+
+
+def make_study_report(folder: str | Path, *, session_reports: bool = True) -> list[Path]:
+    """Write ``folder/report.html``; ``session_reports``: draw each session's report that is missing."""
+    folder = Path(folder)
+    summary, design = _load(folder)
+    kind = summary.get("study", "?")
+    if kind == "kitting" and "fig10_op_by_group" in summary:  # redrawn, so that an older study gets today's figures
+        from .kitting_figures import draw_all
+
+        draw_all(summary, folder / "figures")
+    n = summary.get("sessions")
+    n = len(n) if isinstance(n, list) else n
+    lede = esc(f"{kind} study in {folder}: {summary.get('participants', '?')} simulated participants, {n} sessions"
+               + (f", {summary['completed']} completed" if "completed" in summary else "")
+               + (f"; wall time {fmt(summary['wall_seconds'])} s" if "wall_seconds" in summary else "") + ".")
+    body = ["<nav><a href='#findings'>findings</a><a href='#figures'>figures</a><a href='#design'>design</a>"
+            "<a href='#parameters'>parameters</a><a href='#sessions'>sessions</a></nav>",
+            "<section id='findings'><h2>Findings</h2>", _findings(summary), "</section>",
+            "<section id='figures'><h2>Figures</h2>", _figures(folder, summary), "</section>",
+            "<section id='design'><h2>Design</h2>", _design(summary, design), "</section>",
+            "<section id='parameters'><h2>Parameters</h2>", _parameters(summary, design), "</section>",
+            "<section id='sessions'><h2>Sessions</h2>", _sessions(folder, summary, session_reports), "</section>"]
+    title = {"kitting": "Kitting study (000, To Lead or to Follow?)",
+             "fetchbuild": "Fetch/build study (003, decision-making authority)"}.get(kind, f"{kind} study")
+    out = folder / "report.html"
+    out.write_text(page(title, lede, "".join(body)))
+    return [out]
