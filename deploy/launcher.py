@@ -31,6 +31,7 @@ from protocols.security import LAUNCHER_SENDER, Guard, encode_dropped
 from .recorder import open_db
 from .registry import peer_class
 from .resolve import member_params
+from .tablet import launch as tablet_launch
 from .security import SecurityError, check_keys, make_keys, roster, router_config, security_on, tls_on
 from .teamfile import ClockSettings, PeerEntry, TeamFile
 
@@ -116,6 +117,9 @@ class Launcher:
         for p in self.team.peers:  # fail early on a kind nobody implements
             if not p.external:
                 peer_class(p.kind)
+        if (why := tablet_launch.check_clock(self.team, self.clock_settings.mode)) is not None:
+            raise LaunchError(why)
+        self.tablet_urls: dict[str, str] = {}
 
     # --- callbacks (Zenoh's thread: record only) --------------------------------------
     def _on_token(self, sample: zenoh.Sample) -> None:
@@ -158,6 +162,7 @@ class Launcher:
             raise LaunchError(f"{entry.name}: cannot resolve its params ({entry.kind}): {e}") from None
         if entry.kind == "recorder":
             params.setdefault("path", str(self.out / "session.sqlite"))
+        params = tablet_launch.with_url_file(entry.kind, entry.name, params, self.out)
         net = self.team.zenoh
         mesh = net.mode == "peer"
         zset = ZenohSettings(mode=net.mode, connect=(self._member_endpoint(endpoint),) + net.extra_connect,
@@ -313,6 +318,10 @@ class Launcher:
             for p in self.team.peers:
                 if p.kind != "recorder" and not p.external:
                     self._spawn(p, endpoint)
+            self.tablet_urls = tablet_launch.wait_urls(
+                self.team, self.out, lambda n: self.procs[n].proc.poll() is None, START_TIMEOUT)
+            for name, url in self.tablet_urls.items():  # a person opens the page: the member joins then
+                self.console.print(f"[bold]tablet for {name}: {url}[/] (the session starts when the page is open)")
             externals = [p.name for p in self.team.peers if p.external]
             if externals:
                 self.console.print(f"waiting for external members to join at {endpoint}: {', '.join(externals)}")
@@ -320,7 +329,7 @@ class Launcher:
                     for name in externals:
                         self.console.print(f"  {name}: credential {self.team_keys.credential(name)}"
                                            + (f", team CA {self.team_keys.ca}" if self.tls else ""))
-            self._wait_up([p.name for p in self.team.peers], START_TIMEOUT + (300 if externals else 0))
+            self._wait_up([p.name for p in self.team.peers], START_TIMEOUT + (300 if externals or self.tablet_urls else 0))
             self.lockstep_members = {p.name for p in self.team.peers if p.lockstep and p.kind != "recorder"}
             cs = self.clock_settings
             clock = ClockSource(session, self.keys, cs.mode, cs.dt, cs.speed, set(self.lockstep_members))
@@ -434,6 +443,7 @@ class Launcher:
             "real_time_factor": round(sim_time / self.run_wall, 3) if self.run_wall > 0 else None,
             "realtime_factor": round(sim_time / self.run_wall, 3) if self.run_wall > 0 else None,
             "router": endpoint,
+            "tablets": dict(self.tablet_urls),  # member -> the page's URL (kind "tablet")
             "peers": [{"name": pp.entry.name, "kind": pp.entry.kind, "pid": pp.pid, "exit_code": pp.exit_code,
                        "started": pp.started, "ended": pp.ended, "instance": pp.instance}
                       for pp in self.retired + list(self.procs.values())],

@@ -14,6 +14,7 @@ PEER_KINDS: dict[str, str] = {
     "fetchbuild-planner": "planner.fetchbuild.peer:FetchBuildPlanner",
     "pr2": "agents.fetchbuild.member:PR2Member",
     "fb-human": "agents.fetchbuild.participant:FetchBuildHuman",
+    "tablet": "deploy.tablet.gateway:TabletGateway",  # a person on a web page (deploy/web/tablet/)
 }
 
 

@@ -110,6 +110,15 @@ def _fetchbuild_human(name: str, p: Params, scenario: Params) -> Params:
     return {**_fetchbuild_member(name, p, scenario), "personas": _path(p, "personas", paths.FETCHBUILD_PERSONAS)}
 
 
+def _tablet(name: str, p: Params, scenario: Params) -> Params:
+    """A tablet in a fetch/build team (its team has an authority mode) gets its duration bounds."""
+    if "authority" in scenario or p.get("problem") or p.get("scenario") == "fetchbuild":
+        problem = _path(p, "problem", paths.FETCHBUILD_PROBLEM)
+        p = {k: v for k, v in p.items() if k != "problem"}
+        p.setdefault("bounds", _problem_bounds(problem).get(name, {}))
+    return p
+
+
 RESOLVERS: dict[str, Callable[[str, Params, Params], Params]] = {
     "world": _world(paths.KITTING_LAB),
     "fetchbuild-world": _world(paths.FETCHBUILD_LAB),
@@ -118,6 +127,7 @@ RESOLVERS: dict[str, Callable[[str, Params, Params], Params]] = {
     "fetchbuild-planner": _fetchbuild_planner,
     "pr2": _fetchbuild_member,
     "fb-human": _fetchbuild_human,
+    "tablet": _tablet,
 }
 
 

@@ -132,6 +132,9 @@ class Peer:
     # On stop, keep handling what is still arriving until this long passes in quiet
     # (the recorder: the others have stopped, their last messages may be in flight).
     drain_on_stop: ClassVar[float] = 0.0
+    # Declare the member's liveliness token when the peer starts. A tablet gateway declares it itself,
+    # only while a page is connected (the person on the page is the member).
+    alive_on_start: ClassVar[bool] = True
 
     def __init__(self, settings: PeerSettings):
         self.settings = settings
@@ -416,7 +419,8 @@ class Peer:
 
             self._entities.append(self.session.declare_subscriber(self.keys.clock, _direct(on_tick_sample)))
             self.setup()
-            self._entities.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
+            if self.alive_on_start:
+                self._entities.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
             self.log.info("%s %s up", self.settings.kind, self.name)
             self._running = True
             while True:

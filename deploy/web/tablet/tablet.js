@@ -1,0 +1,344 @@
+// The mixteam tablet: one WebSocket to the gateway, which is this page's member on the team.
+// The gateway sends whole views ({type: "view"}); the page sends actions, allocations, starts and answers.
+// Plain JavaScript, nothing fetched from elsewhere.
+"use strict";
+
+const $ = (sel) => document.querySelector(sel);
+const el = (tag, attrs = {}, text = "") => {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v !== null && v !== undefined) e.setAttribute(k, v);
+  }
+  if (text) e.textContent = text;
+  return e;
+};
+
+let ws = null;
+let view = null;
+let everConnected = false;
+let retry = 500;
+let selected = null;  // the spot the person tapped ("W1-3")
+let chosenColor = {};  // spot -> color the person picked for it
+let alloc = {};  // subtask -> member (the allocation being made)
+let allocKey = "";  // which request `alloc` belongs to
+const log = [];
+
+function setStatus(connection, text) {
+  const s = $("#status");
+  s.dataset.connection = connection;
+  const session = view ? view.status : "waiting";
+  s.dataset.status = connection === "open" ? session : connection;
+  s.textContent = text;
+}
+
+function notice(text) {
+  const n = $("#notice");
+  n.textContent = text;
+  n.hidden = !text;
+}
+
+function addLog(text, cls) {
+  log.unshift({ text, cls });
+  log.length = Math.min(log.length, 30);
+  for (const id of ["#log", "#fb-log"]) {
+    const ul = $(id);
+    ul.replaceChildren(...log.map((m) => el("li", m.cls ? { class: m.cls } : {}, m.text)));
+  }
+}
+
+function send(frame) {
+  if (!ws || ws.readyState !== WebSocket.OPEN) {
+    notice("Not connected: your action was not sent. Waiting for the connection to come back…");
+    return false;
+  }
+  ws.send(JSON.stringify(frame));
+  return true;
+}
+
+function connect() {
+  const proto = location.protocol === "https:" ? "wss:" : "ws:";
+  ws = new WebSocket(`${proto}//${location.host}/ws${location.search}`);
+  setStatus("connecting", everConnected ? "Reconnecting…" : "Connecting…");
+  ws.onopen = () => {
+    retry = 500;
+    if (everConnected) notice("Connected again.");
+    everConnected = true;
+    setStatus("open", "Connected");
+  };
+  ws.onmessage = (ev) => onFrame(JSON.parse(ev.data));
+  ws.onclose = () => {
+    if (view && view.status === "ended") {
+      setStatus("ended", "Session over");
+      $("#status").dataset.connection = "closed";
+      return;
+    }
+    setStatus("lost", "Connection lost");
+    notice("Connection lost. Trying again…");
+    setTimeout(connect, retry);
+    retry = Math.min(retry * 2, 5000);
+  };
+}
+
+function onFrame(f) {
+  if (f.type === "hello") {
+    $("#title").textContent = `${f.member} — ${f.team} (${f.scenario})`;
+    document.body.dataset.scenario = f.scenario;
+  } else if (f.type === "view") {
+    view = f;
+    render();
+  } else if (f.type === "error") {
+    addLog(`Not sent: ${f.reason}`, "rejected");
+    $("#why").textContent = f.reason;
+    $("#why").dataset.why = f.reason;
+  } else if (f.type === "rejected") {
+    addLog(`Rejected by the planner (${f.kind}): ${f.reason}`, "rejected");
+    const r = $("#why");
+    r.textContent = `Rejected: ${f.reason}`;
+    r.dataset.why = f.reason;
+    r.dataset.rejected = f.reason;
+  }
+}
+
+function statusText(v) {
+  if (v.status === "ended") return `Session over: ${v.end_reason || ""}`;
+  if (v.status === "running") return "Connected — session running";
+  return "Connected — waiting for the session to start";
+}
+
+function render() {
+  const v = view;
+  const s = $("#status");
+  if (s.dataset.connection === "open") {
+    s.dataset.status = v.status;
+    s.textContent = statusText(v);
+  }
+  $("#clock").textContent = `t = ${Math.round(v.time)} s`;
+  $("#clock").dataset.time = v.time;
+  if (v.scenario === "kitting") renderKitting(v);
+  else renderFetchBuild(v);
+}
+
+// --- kitting (000 Fig. 7) ---------------------------------------------------------------------------
+let lastKitting = "";
+function renderKitting(v, force = false) {
+  $("#kitting").hidden = false;
+  if (!v.workspaces) return;
+  // redraw only what changed (a view comes with every tick): controls stay put under the finger
+  const sig = JSON.stringify([v.workspaces, v.controls, v.light, v.robot, v.mine, v.next, selected, chosenColor]);
+  if (sig === lastKitting && !force) { logHistory(v); return; }
+  lastKitting = sig;
+  const board = $("#board");
+  board.replaceChildren(...v.workspaces.map((spots, w) => {
+    const box = el("div", { class: "workspace", "data-workspace": `W${w + 1}` });
+    box.append(el("h3", {}, `W${w + 1}`));
+    for (const sp of spots) {
+      const color = sp.on_spot || sp.known || sp.assigned;
+      const b = el("button", {
+        class: "spot", "data-spot": sp.spot, "data-state": sp.state, "data-color": color || "unknown",
+        "data-known": sp.known || "", "data-busy": sp.busy ? "true" : "false", "aria-pressed": sp.spot === selected ? "true" : "false",
+        title: sp.known ? `needs ${sp.known}` : `the sheet shows ${sp.choices.join(" or ")}`,
+      });
+      b.append(el("span", { class: `swatch c-${color || "unknown"}` }));
+      b.append(document.createTextNode(`${sp.spot} ${sp.known || (sp.on_spot ? sp.on_spot : "?")}`));
+      const state = sp.state.replaceAll("_", " ") + (sp.busy ? ` · ${sp.busy}` : "")
+        + (sp.assigned ? ` · ${sp.assigned}` : "");
+      b.append(el("span", { class: "state" }, state));
+      b.onclick = () => { selected = sp.spot; $("#why").textContent = ""; renderKitting(view, true); };
+      box.append(b);
+    }
+    return box;
+  }));
+  const light = $("#light");
+  light.dataset.light = v.light ? "on" : "off";
+  light.title = v.light ? "the robot is working in the shared area" : "the light is off";
+  const ra = $("#robot-action");
+  ra.textContent = v.robot ? v.robot.text : "idle";
+  ra.dataset.robotSpot = v.robot ? v.robot.spot : "";
+  ra.dataset.robotCode = v.robot ? v.robot.code : "";
+  $("#my-action").textContent = v.mine ? v.mine.text : "idle";
+  const nx = (n) => (n ? `${n.label} (${Math.round(n.start)}–${Math.round(n.finish)} s)` : "–");
+  $("#next-robot").textContent = nx(v.next.robot);
+  $("#next-me").textContent = nx(v.next.participant);
+  renderActions(v);
+  logHistory(v);
+}
+
+function logHistory(v) {
+  for (const h of v.history || []) {
+    if (h.outcome && h.outcome !== "sent" && !h.logged) {
+      const key = `${h.seq}:${h.outcome}`;
+      if (!renderKitting.seen) renderKitting.seen = new Set();
+      if (!renderKitting.seen.has(key)) {
+        renderKitting.seen.add(key);
+        addLog(`${h.code} on ${h.spot}: ${h.outcome}`, h.outcome.startsWith("rejected") ? "rejected" : "");
+      }
+    }
+  }
+}
+
+function renderActions(v) {
+  const sel = $("#selected");
+  const actions = $("#actions");
+  const colors = $("#colors");
+  if (!selected || !v.controls[selected]) {
+    sel.textContent = "Tap a spot";
+    sel.dataset.selected = "";
+    actions.replaceChildren();
+    colors.replaceChildren();
+    return;
+  }
+  const spot = v.workspaces.flat().find((s) => s.spot === selected);
+  sel.textContent = selected;
+  sel.dataset.selected = selected;
+  $("#selected-state").textContent = spot ? `(${spot.state.replaceAll("_", " ")}; sheet: ${spot.choices.join(" or ")})` : "";
+  const row = v.controls[selected];
+  const pick = chosenColor[selected];
+  colors.replaceChildren(...v.colors.map((c) => {
+    const b = el("button", { class: `c-${c}`, "data-color": c, "data-spot": selected,
+      "aria-pressed": pick === c ? "true" : "false", title: `use a ${c} block` }, c[0].toUpperCase());
+    b.onclick = () => { chosenColor[selected] = c; renderKitting(view, true); };
+    return b;
+  }));
+  actions.replaceChildren(...Object.entries(row).map(([code, c]) => {
+    const b = el("button", { "data-code": code, "data-spot": selected, "data-enabled": c.enabled ? "true" : "false",
+      "aria-disabled": c.enabled ? "false" : "true", title: c.enabled ? c.title : `${c.title}: not now — ${c.why}`,
+      "data-why": c.why || "" });
+    b.append(el("span", { class: "code" }, code), document.createTextNode(c.title));
+    b.onclick = () => {
+      const why = $("#why");
+      if (!c.enabled) {
+        why.textContent = `${code} not possible: ${c.why}`;
+        why.dataset.why = c.why;
+        return;
+      }
+      const color = ["H1", "H2", "H4"].includes(code) ? (pick || c.color) : null;
+      if (["H1", "H2", "H4"].includes(code) && !color) {
+        why.textContent = `${code}: the sheet shows two colors for ${selected}; pick the block's color first`;
+        why.dataset.why = why.textContent;
+        return;
+      }
+      const frame = { type: "action", code, spot: selected };
+      if (color) frame.color = color;
+      if (send(frame)) {
+        why.textContent = `Sent ${code} on ${selected}${color ? ` (${color})` : ""}`;
+        why.dataset.why = "";
+        delete why.dataset.rejected;
+        addLog(why.textContent);
+      }
+    };
+    return b;
+  }));
+}
+
+// --- fetch/build (001, 003) ---------------------------------------------------------------------------
+function renderFetchBuild(v) {
+  $("#fetchbuild").hidden = false;
+  const a = v.allocation;
+  const panel = $("#allocation");
+  panel.hidden = !a;
+  if (a) {
+    const key = `${a.attempt}:${a.mode}`;
+    if (key !== allocKey) { allocKey = key; alloc = {}; }
+    $("#alloc-mode").textContent = `(${a.mode}${a.attempt ? `, attempt ${a.attempt + 1}` : ""})`;
+    $("#alloc-note").textContent = a.note ? `Your last allocation was refused: ${a.note}` : "";
+    const dec = $("#decision");
+    dec.textContent = Math.round(a.decision_s);
+    dec.dataset.decision = a.decision_s;
+    $("#prefers-label").hidden = a.mode === "manual";
+    const members = a.mode === "semi" ? [v.member] : a.members;
+    const head = el("tr");
+    head.append(el("th", {}, "subtask"), ...members.map((m) => el("th", {}, m)));
+    const rows = a.items.map((it) => {
+      const tr = el("tr", { "data-subtask": it.subtask });
+      tr.append(el("td", {}, `${it.subtask} (${it.kind})`));
+      for (const m of members) {
+        const td = el("td");
+        if (m in it.durations) {
+          const b = el("button", { "data-subtask": it.subtask, "data-member": m,
+            "aria-pressed": alloc[it.subtask] === m ? "true" : "false" }, `${it.durations[m]} s`);
+          b.onclick = () => {
+            if (alloc[it.subtask] === m && a.mode === "semi") delete alloc[it.subtask];
+            else alloc[it.subtask] = m;
+            renderFetchBuild(view);
+          };
+          td.append(b);
+        } else td.textContent = "–";
+        tr.append(td);
+      }
+      return tr;
+    });
+    $("#alloc-table").replaceChildren(head, ...rows);
+    $("#send-allocation").onclick = () => {
+      const frame = { type: "allocate", assignments: alloc };
+      const p = $("#prefers").value;
+      if (p) frame.prefers = p;
+      if (send(frame)) addLog(`Sent the ${a.mode} allocation (${Object.keys(alloc).length} subtasks)`);
+    };
+  }
+  const head = el("tr");
+  head.append(...["subtask", "window", "state", ""].map((t) => el("th", {}, t)));
+  $("#dispatch").replaceChildren(head, ...v.dispatch.map((d) => {
+    const tr = el("tr", { "data-subtask": d.subtask, "data-dispatch": d.state });
+    tr.append(el("td", {}, d.subtask), el("td", {}, `start ${d.earliest}–${d.latest} s`),
+      el("td", {}, d.state + (d.started !== null ? ` (at ${d.started} s)` : "") + (d.finished !== null ? ` → ${d.finished} s` : "")));
+    const td = el("td");
+    if (d.state === "dispatched") {
+      const b = el("button", { "data-subtask": d.subtask, "data-act": "start" }, "Start");
+      b.onclick = () => send({ type: "start", subtask: d.subtask });
+      td.append(b);
+    } else if (d.state === "started") {
+      const b = el("button", { "data-subtask": d.subtask, "data-act": "finish" }, "Finished");
+      b.onclick = () => send({ type: "finish", subtask: d.subtask });
+      td.append(b);
+    }
+    tr.append(td);
+    return tr;
+  }));
+  const sg = v.sagat;
+  $("#sagat").hidden = !sg;
+  if (sg && $("#sagat").dataset.at !== String(sg.at)) {
+    $("#sagat").dataset.at = String(sg.at);
+    $("#sagat-questions").replaceChildren(...sg.questions.map((q) => {
+      const box = el("div", { "data-question": q.question });
+      box.append(el("h3", {}, `${q.question}. ${q.text}`));
+      for (const m of sg.members) {
+        const line = el("div", { class: "tasks", "data-agent": m });
+        line.append(el("strong", {}, m));
+        for (const t of sg.tasks) {
+          const lab = el("label");
+          lab.append(el("input", { type: "checkbox", "data-question": q.question, "data-agent": m, "data-task": t }), document.createTextNode(t));
+          line.append(lab);
+        }
+        box.append(line);
+      }
+      return box;
+    }));
+    $("#send-sagat").onclick = () => {
+      const responses = [];
+      for (const q of sg.questions) for (const m of sg.members) {
+        const tasks = [...document.querySelectorAll(`input[data-question="${q.question}"][data-agent="${m}"]:checked`)].map((i) => i.dataset.task);
+        responses.push({ question: q.question, agent: m, tasks });
+      }
+      if (send({ type: "sagat", responses })) addLog("Sent the answers");
+    };
+  }
+  const sh = el("tr");
+  sh.append(...["subtask", "member", "start", "finish"].map((t) => el("th", {}, t)));
+  $("#schedule").replaceChildren(sh, ...v.schedule.map((e) => {
+    const tr = el("tr", { "data-scheduled": e.subtask, "data-assignee": e.member, class: e.member === v.member ? "mine" : "" });
+    tr.append(el("td", {}, e.subtask), el("td", {}, e.member), el("td", {}, String(e.start)), el("td", {}, String(e.finish)));
+    return tr;
+  }));
+  for (const h of v.history || []) {
+    if (h.outcome && h.outcome !== "sent") {
+      if (!renderFetchBuild.seen) renderFetchBuild.seen = new Set();
+      const key = `${h.seq}:${h.outcome}`;
+      if (!renderFetchBuild.seen.has(key)) {
+        renderFetchBuild.seen.add(key);
+        addLog(`${h.kind}: ${h.outcome}`, h.outcome.startsWith("rejected") ? "rejected" : "");
+      }
+    }
+  }
+}
+
+connect();
