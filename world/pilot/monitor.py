@@ -1,0 +1,112 @@
+"""FCL checks of 004 eqs. 6-7 in the pilot lab: tasks that share space do not overlap in time.
+
+Every ``every`` physics substeps (25 Hz at 250 Hz physics: a youBot at 0.8 m/s moves 3.2 cm between checks, a
+walker 5.2 cm; the zones' margins are larger) the monitor poses every member's shapes (a youBot's link shapes and
+the bin it holds; a human's capsule) and reports who entered and left which zone (``StationEntered`` /
+``StationLeft``), two members in one zone at once (``ZoneViolation``, zone = the zone's name) and a youBot closer
+than the lab's separation to a human or to the other youBot (``ZoneViolation``, zone = "separation"); each once per
+occurrence. Unlike ``world.zones.StationMonitor`` (one robot) it watches two robots."""
+
+from __future__ import annotations
+
+import math
+
+import fcl
+
+from protocols.events import StationEntered, StationLeft, ZoneViolation
+from world.geometry import qmul, qrot
+from world.pilot.lab import PilotLab
+from world.zones import _geometry, box_object
+
+
+class PilotMonitor:
+    def __init__(self, lab: PilotLab, robots: tuple[str, ...], humans: tuple[str, ...], spec, every: int = 10):
+        self.zones = {n: box_object(lo, hi) for n, (lo, hi) in lab.zones().items()}
+        self.robots, self.humans = tuple(robots), tuple(humans)
+        self.members = self.robots + self.humans
+        self.every = every
+        self._shapes = {r: [(l.name, fcl.CollisionObject(g, fcl.Transform()), s.pos, q)
+                            for l in spec.links for s in l.shapes for g, q in [_geometry(s)]] for r in robots}
+        self._bins = {r: fcl.CollisionObject(fcl.Box(*lab.bin.size), fcl.Transform()) for r in robots}
+        h = lab.human
+        self._half_h = h.height / 2
+        self._caps = {m: fcl.CollisionObject(fcl.Capsule(h.radius, max(h.height - 2 * h.radius, 0.0)), fcl.Transform())
+                      for m in humans}
+        self.sep = {}
+        for i, a in enumerate(self.members):
+            for b in self.members[i + 1:]:
+                if a in self.robots and b in self.robots:
+                    self.sep[(a, b)] = lab.separation.robot_robot
+                elif a in self.robots or b in self.robots:
+                    self.sep[(a, b)] = lab.separation.robot_human
+        self.inside: dict[str, set[str]] = {m: set() for m in self.members}
+        self.active: set[str] = set(self.members)  # members whose bodies are on the floor (a parked robot is not)
+        self._reported: set = set()
+        self._n = 0
+        self.checks = 0
+        self.violations = 0
+        self.min_distance = {p: math.inf for p in self.sep}
+
+    @staticmethod
+    def _signed(a, b) -> float:
+        return float(fcl.distance(a, b, fcl.DistanceRequest(enable_signed_distance=True), fcl.DistanceResult()))
+
+    def _objects(self, m, link_poses, held, human_xy):
+        if m in self.robots:
+            out = []
+            for name, obj, lp, lq in self._shapes[m]:
+                p, q = link_poses[m][name]
+                wp = qrot(q, lp)
+                obj.setTransform(fcl.Transform(qmul(q, lq), (p[0] + wp[0], p[1] + wp[1], p[2] + wp[2])))
+                out.append(obj)
+            if held.get(m) is not None:
+                p, q = held[m]
+                self._bins[m].setTransform(fcl.Transform(tuple(map(float, q)), tuple(map(float, p))))
+                out.append(self._bins[m])
+            return out
+        x, y = human_xy[m]
+        c = self._caps[m]
+        c.setTransform(fcl.Transform((float(x), float(y), self._half_h)))
+        return [c]
+
+    def step(self, t: float, link_poses, held, human_xy) -> list:
+        """``link_poses()``: robot -> link -> (p, q); ``held()``: robot -> (p, q) of its bin or None; ``human_xy``:
+        human -> (x, y). Returns the events of this check (none between checks)."""
+        self._n += 1
+        if self._n % self.every:
+            return []
+        self.checks += 1
+        lp, hd = link_poses(), held()
+        objs = {m: self._objects(m, lp, hd, human_xy) for m in self.members if m in self.active}
+        out: list = []
+        for m, ob in objs.items():
+            now = {z for z, zo in self.zones.items() if min(self._signed(o, zo) for o in ob) < 0}
+            out += [StationEntered(t=t, member=m, station=z) for z in sorted(now - self.inside[m])]
+            out += [StationLeft(t=t, member=m, station=z) for z in sorted(self.inside[m] - now)]
+            self.inside[m] = now
+        for m in self.members:
+            if m not in objs and self.inside[m]:
+                out += [StationLeft(t=t, member=m, station=z) for z in sorted(self.inside[m])]
+                self.inside[m] = set()
+        for z in self.zones:
+            occ = [m for m in self.members if z in self.inside[m]]
+            for i, a in enumerate(occ):
+                for b in occ[i + 1:]:
+                    if (z, a, b) not in self._reported:
+                        self._reported.add((z, a, b))
+                        out.append(ZoneViolation(t=t, member=b, other=a, zone=z, depth=0.0))
+        self._reported = {k for k in self._reported if k[0] == "separation" or
+                          (k[0] in self.inside[k[1]] and k[0] in self.inside[k[2]])}
+        for (a, b), sep in self.sep.items():
+            if a not in objs or b not in objs:
+                continue
+            d = min(self._signed(oa, ob) for oa in objs[a] for ob in objs[b])
+            self.min_distance[(a, b)] = min(self.min_distance[(a, b)], d)
+            key = ("separation", a, b)
+            if d < sep and key not in self._reported:
+                self._reported.add(key)
+                out.append(ZoneViolation(t=t, member=a, other=b, zone="separation", depth=sep - d))
+            elif d >= sep:
+                self._reported.discard(key)
+        self.violations += sum(isinstance(e, ZoneViolation) for e in out)
+        return out
