@@ -40,8 +40,11 @@ def main() -> None:
               help="Fetch/build team: how the robot treats the participant's fetch-or-build preference "
                    "(positive: at most one non-preferred subtask; negative: at most one preferred).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
+@click.option("--live", is_flag=False, flag_value="127.0.0.1:0", default=None, metavar="[HOST:PORT]",
+              help="Serve the experimenter's read-only live view (board, schedule, belief, members' liveliness and "
+                   "lag, rejections and faults) on HOST:PORT (alone: a free port on 127.0.0.1); wall clock only.")
 def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern, authority, preference,
-        quiet) -> None:
+        quiet, live) -> None:
     """Run a team session: every peer of TEAMFILE as its own process.
 
     Waits until every member's liveliness token is up, runs the clock until a peer
@@ -63,7 +66,7 @@ def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern
         clock = msgspec.structs.replace(clock, **changes) if changes else clock
         team = with_choices(team, persona=persona, pattern=pattern, authority=authority, preference=preference)
         out = out or Path("runs") / f"{team.team}-{time.strftime('%Y%m%d-%H%M%S')}"
-        result = Launcher(team, out, seed=seed, clock=clock, progress=not quiet).run()
+        result = Launcher(team, out, seed=seed, clock=clock, progress=not quiet, live=live).run()
     except (TeamFileError, LaunchError, ValueError) as e:
         raise click.ClickException(str(e)) from None
     click.echo(f"run folder: {out}")
@@ -109,12 +112,15 @@ def study(studyfile: Path, participants, seed, out, jobs, cluster) -> None:
 @click.option("--connect", multiple=True, help="Zenoh endpoint to connect to (repeatable).")
 @click.option("--listen", multiple=True, help="Zenoh endpoint to listen on (repeatable; default tcp/127.0.0.1:7447 "
                                                  "when no --connect is given).")
-def replay(rundir: Path, speed: float, connect, listen) -> None:
+@click.option("--live", is_flag=False, flag_value="127.0.0.1:0", default=None, metavar="[HOST:PORT]",
+              help="Serve the experimenter's live view of the replay on HOST:PORT (alone: a free port on 127.0.0.1).")
+def replay(rundir: Path, speed: float, connect, listen, live) -> None:
     """Publish the recording of RUNDIR again, on the same keys, at any speed."""
     from .replay import replay_run
 
     try:
-        n = replay_run(rundir, speed=speed, connect=tuple(connect), listen=tuple(listen))
+        n = replay_run(rundir, speed=speed, connect=tuple(connect), listen=tuple(listen), live=live,
+                       on_live=lambda url: click.echo(f"live view: {url}", err=True))
     except (FileNotFoundError, ValueError) as e:
         raise click.ClickException(str(e)) from None
     click.echo(f"replayed {n} messages")
@@ -123,8 +129,9 @@ def replay(rundir: Path, speed: float, connect, listen) -> None:
 @main.command()
 @click.argument("rundir", type=click.Path(exists=True, file_okay=False, path_type=Path))
 def report(rundir: Path) -> None:
-    """Draw a session's Gantt chart (planned and actual), belief traces and board timeline
-    into RUNDIR (PNG files and report.html)."""
+    """Draw the report of a run folder (report.html, report.pdf and the PNG figures: outcome, measures,
+    Gantt charts, board timeline, belief traces; fetch/build: 003/001's measures) or of a study folder
+    (report.html: findings, figures, design, parameters, links to each session's report)."""
     from .report import make_report
 
     try:

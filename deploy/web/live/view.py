@@ -1,0 +1,87 @@
+"""The experimenter's live view: a read-only page of a running team (or a replay), served on its own
+thread beside a Zenoh session that the caller already holds (the launcher's router, the replay's peer).
+
+It only subscribes: it publishes nothing and declares no liveliness token, so the team cannot tell it is
+there. The page (deploy/web/live/static/) polls ``/state`` twice a second."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import zenoh
+from starlette.applications import Starlette
+from starlette.requests import Request
+from starlette.responses import FileResponse, JSONResponse
+from starlette.routing import Mount, Route
+from starlette.staticfiles import StaticFiles
+
+from protocols.keys import TeamKeys
+
+from ... import palette
+from ..serve import PageServer
+from .state import LiveState
+
+STATIC = Path(__file__).parent / "static"
+
+
+def live_app(state: LiveState) -> Starlette:
+    async def index(_: Request):
+        return FileResponse(STATIC / "index.html")
+
+    async def snapshot(request: Request):
+        try:
+            since = max(0, int(request.query_params.get("since", "0")))
+        except ValueError:
+            since = 0
+        return JSONResponse(state.snapshot(since))
+
+    async def colors(_: Request):
+        return JSONResponse(palette.as_json())
+
+    return Starlette(routes=[Route("/", index), Route("/state", snapshot), Route("/palette.json", colors),
+                             Mount("/static", StaticFiles(directory=STATIC))])
+
+
+def parse_address(text: str) -> tuple[str, int]:
+    """``HOST:PORT`` (port 0: a free one) for ``--live``."""
+    host, sep, port = text.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise ValueError(f"--live takes HOST:PORT (e.g. 127.0.0.1:8080, or 127.0.0.1:0 for a free port), got {text!r}")
+    return host.strip("[]"), int(port)
+
+
+class LiveView:
+    """``LiveView(session, team, members).start()`` -> the page's URL; ``stop()`` ends it."""
+
+    def __init__(self, session: zenoh.Session, team: str, members: list[tuple[str, str]], *, mode: str = "",
+                 address: str = "127.0.0.1:0"):
+        self.keys = TeamKeys(team)
+        self.state = LiveState(team, members, mode)
+        self._session = session
+        self._entities: list = []
+        host, port = parse_address(address)
+        self.server = PageServer(live_app(self.state), host, port)
+        self.url = ""
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        self.state.hear(str(sample.key_expr), sample.payload.to_bytes())
+
+    def _on_token(self, sample: zenoh.Sample) -> None:
+        member = self.keys.member_of(str(sample.key_expr))
+        if member:
+            self.state.hear_token(member, sample.kind == zenoh.SampleKind.PUT)
+
+    def start(self) -> str:
+        self._entities = [self._session.declare_subscriber(self.keys.everything, self._on_sample),
+                          self._session.liveliness().declare_subscriber(self.keys.all_alive, self._on_token,
+                                                                         history=True)]
+        self.url = self.server.start()
+        return self.url
+
+    def stop(self) -> None:
+        for e in self._entities:
+            try:
+                e.undeclare()
+            except Exception:  # noqa: BLE001 - the session may be closing already
+                pass
+        self._entities = []
+        self.server.stop()
