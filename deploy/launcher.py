@@ -84,13 +84,16 @@ def _with_recorder(team: TeamFile) -> TeamFile:
 
 class Launcher:
     def __init__(self, team: TeamFile, out: Path, *, seed: int | None = None, clock: ClockSettings | None = None,
-                 console: Console | None = None, progress: bool = True):
+                 console: Console | None = None, progress: bool = True, live: str | None = None):
         self.team = _with_recorder(team)
         self.out = Path(out)
         self.seed = team.seed if seed is None else seed
         self.clock_settings = clock or team.clock
         self.console = console or Console(stderr=True)
         self.show_progress = progress
+        self.live_address, self.live_view = live, None  # the experimenter's live view (deploy/web/live), HOST:PORT
+        if live is not None and self.clock_settings.mode == "lockstep":
+            raise LaunchError("the live view is for a team on the wall clock: run it with --clock realtime or fast")
         self.keys = TeamKeys(team.team)
         self.procs: dict[str, PeerProcess] = {}
         self.alive: set[str] = set()
@@ -304,6 +307,10 @@ class Launcher:
         self.session = session
         entities = [session.liveliness().declare_subscriber(self.keys.all_alive, self._on_token, history=True),
                     session.declare_subscriber(self.keys.session, self._on_session)]
+        if self.live_address is not None:
+            from .web.live import start_for_launcher
+            self.live_view = start_for_launcher(session, self.team, self.clock_settings.mode, self.live_address,
+                                                self.out, self.console)
         clock = None
         outcome, reason = "failed", ""
         sim_time = 0.0
@@ -348,6 +355,8 @@ class Launcher:
                 clock.close()
             for e in entities:
                 e.undeclare()
+            if self.live_view is not None:
+                self.live_view.stop()
             session.close()
         wall = time.time() - wall0
         summary = self._summary(outcome, reason, sim_time, wall, endpoint)
