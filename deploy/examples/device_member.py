@@ -83,6 +83,8 @@ class DeviceMember:
             conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": cred["user"], "password": cred["password"]}))
         if args.ca:
             conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(args.ca))
+        if args.lease_ms:  # how long the router waits without hearing from me before it calls me gone
+            conf.insert_json5("transport/link/tx/lease", json.dumps(args.lease_ms))
         self.session = zenoh.open(conf)
         self.pub = self.session.declare_publisher(f"{self.prefix}/action/{self.me}")
         self.subs = [self.session.declare_subscriber(f"{self.prefix}/{k}", lambda s: self.inbox.put(s.payload.to_bytes()))
@@ -162,6 +164,7 @@ def main(argv=None) -> int:
     ap.add_argument("--schema", default=str(SCHEMA), help="messages.schema.json (mixteam protocol schema)")
     ap.add_argument("--credential", default="", help="credentials/<name>.json of a secured team (mixteam keys)")
     ap.add_argument("--ca", default="", help="the team CA (ca.pem), for a tls/ router")
+    ap.add_argument("--lease-ms", type=int, default=0, help="Zenoh lease (ms): a lost link is noticed after it (default 10000)")
     ap.add_argument("--max-wall", type=float, default=3600.0, help="give up after this many wall seconds")
     args = ap.parse_args(argv)
     return DeviceMember(args).run(args.max_wall)
