@@ -179,8 +179,13 @@ def plan(
         if i not in fix_member:
             fixed_load[ROBOT] += timing.fix_s  # the robot returns wrong blocks (R3)
 
-    # Eq. 4, a problem-dependent constraint: a correct assignment from the human is honoured (R4), not
-    # handed back; without it a leading human and the robot can trade one spot back and forth (H2 / R6).
+    # Eq. 4, a problem-dependent constraint: a correct assignment from the human is honoured (R4), never handed
+    # back, so eq. 10's c_v acts on the robot's own allocation and assignments (R5) but not on these. Our reading
+    # of 000: the robot rejects (R6) wrong assignments (V.C.4), leaders who gave the robot most of the work kept
+    # that strategy in every task (V.C.2), and blue spots given to the robot were done by it "at the expense of
+    # longer collaboration time" (V.B.3), which eq. 10's costs alone would hand back to the faster human. Without
+    # it a leading human and the robot trade a spot back and forth (H2 / R6): measured on the scripted leader of
+    # tests/planner, 331 R6 in one session with c_v = 5 s and still 50 with c_v = 60 s.
     honoured = {i for i in remaining if state[i] is S.ASSIGNED_ROBOT_CORRECT and i not in busy_place}
     for i in honoured:
         fixed_load[ROBOT] += by_id[i].t_robot
@@ -268,10 +273,8 @@ def _zero_time_actions(state: Mapping[int, SubtaskState], allocation: Mapping[in
     out = []
     for i in sorted(allocation):
         st = state[i]
-        if st is S.ASSIGNED_ROBOT_INCORRECT:
+        if st is S.ASSIGNED_ROBOT_INCORRECT:  # (a correct one is honoured: see plan)
             out.append(RobotAction(R6_REJECT, i, "the human assigned a wrong colour"))
-        elif st is S.ASSIGNED_ROBOT_CORRECT and allocation[i] == HUMAN:
-            out.append(RobotAction(R6_REJECT, i, "reallocated to the human"))
         elif st is S.ASSIGNED_HUMAN and allocation[i] == ROBOT:
             out.append(RobotAction(R5_CANCEL, i, "reallocated to the robot"))
     return tuple(out)

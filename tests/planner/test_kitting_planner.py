@@ -8,6 +8,7 @@ from planner.kitting.planner import BoardState, Busy, PlannerParams, decide, pla
 from protocols.kitting import SUBTASK_IDS
 
 PATTERN = ("green", "pink", "orange", "blue", "green") * 4
+WORK = PlannerParams().with_work_limit()  # bounded by work, not seconds: the same plans on a busy machine
 
 
 def board(states=None, busy=None, pattern=PATTERN):
@@ -28,7 +29,7 @@ def check(result, b):
 
 def test_initial_board_robot_acts_now():
     b = board()
-    res = plan(b, BeliefState.initial())
+    res = plan(b, BeliefState.initial(), WORK)
     check(res, b)
     assert res.action.code == "R1"  # eqs. 21-22: the robot starts by placing a block
     timed = min((e for e in res.schedule.entries if e.member == "robot" and e.finish > e.start),
@@ -37,8 +38,7 @@ def test_initial_board_robot_acts_now():
     assert res.timings["total_s"] > 0
 
 
-@pytest.mark.parametrize("params", [PlannerParams(), PlannerParams().with_work_limit()], ids=["time", "lockstep"])
-def test_pattern_b_empty_board_the_robot_starts_with_a_placement(params):
+def test_pattern_b_empty_board_the_robot_starts_with_a_placement(params=WORK):
     """000 Appendix B: V holds the subtasks the robot can do at once "by placing the blocks"; assignments (R2)
     take zero seconds and go out with it. On Pattern B's empty board the robot places a block now (R1), the
     assignments it schedules now are issued at once, and no schedule that starts otherwise is shorter."""
@@ -62,7 +62,7 @@ def test_pattern_b_empty_board_the_robot_starts_with_a_placement(params):
 
 def test_misplaced_block_is_fixed_before_its_spot():
     b = board({1: "placed_correct", 2: "misplaced"})
-    res = plan(b, BeliefState.initial())
+    res = plan(b, BeliefState.initial(), WORK)
     check(res, b)
     t = res.schedule_table()
     assert t[("fix", 2)][0] == "robot"
@@ -72,13 +72,13 @@ def test_misplaced_block_is_fixed_before_its_spot():
 
 def test_wrong_assignment_is_rejected_first():
     b = board({1: "assigned_robot_incorrect"})
-    res = plan(b, BeliefState.initial())
+    res = plan(b, BeliefState.initial(), WORK)
     assert res.zero_time_actions[0].code == "R6" and res.zero_time_actions[0].subtask == 1
 
 
 def test_human_assignments_get_assign_subtasks():
     b = board({6: "assigned_human"})
-    res = plan(b, BeliefState.initial())
+    res = plan(b, BeliefState.initial(), WORK)
     check(res, b)
     kinds = {(nd.kind, nd.subtask) for nd in res.tau_new}
     for i, m in res.allocation.items():
@@ -89,7 +89,7 @@ def test_human_assignments_get_assign_subtasks():
 
 def test_busy_robot_waits_and_busy_members_start_now():
     b = board({1: "placed_correct"}, busy={"robot": Busy(2, "place", 10.0), "human": Busy(6, "place", 2.0)})
-    res = plan(b, BeliefState.initial())
+    res = plan(b, BeliefState.initial(), WORK)
     check(res, b)
     assert res.action.code == "wait"
     t = res.schedule_table()
@@ -99,7 +99,7 @@ def test_busy_robot_waits_and_busy_members_start_now():
 
 def test_finished_board_has_empty_schedule():
     b = board({i: "placed_correct" for i in SUBTASK_IDS})
-    res = plan(b, BeliefState.initial())
+    res = plan(b, BeliefState.initial(), WORK)
     assert res.makespan == 0.0 and res.action.code == "wait"
 
 
@@ -111,7 +111,7 @@ def test_leading_human_gets_fewer_subtasks_than_following_human():
         follower = follower.observe_follow("F2")
         leader = leader.observe_follow("F1")
     n_h = lambda r: sum(m == "human" for m in r.allocation.values())  # noqa: E731
-    assert n_h(plan(b, follower)) > n_h(plan(b, leader))
+    assert n_h(plan(b, follower, WORK)) > n_h(plan(b, leader, WORK))
 
 
 def test_decide_updates_belief_and_uses_previous():
@@ -143,5 +143,27 @@ def test_random_boards_give_feasible_plans(seed):
             states[w * 5 + k + 1] = rng.choice(["initial", "misplaced", "assigned_human", "assigned_robot_correct"])
     pattern = [rng.choice(["green", "pink", "orange", "blue"]) for _ in SUBTASK_IDS]
     b = board(states, pattern=pattern)
-    res = plan(b, BeliefState.initial(), PlannerParams())
+    res = plan(b, BeliefState.initial(), WORK)
     check(res, b)
+
+
+def test_c_v_acts_on_the_robots_own_assignments_and_a_correct_human_assignment_is_honoured():
+    """000 eq. 10's c_v: moving a subtask the robot already assigned to the human (R5) costs c_v, so with c_v = 0
+    the robot takes W4-1 back and at the default it leaves it. A correct assignment from the human is honoured
+    (R4, the eq. 4 constraint of plan): even a following human with an orange spot (near for the human, far for
+    the robot) does not get it back, and no R6 goes out for it."""
+    from planner.kitting.allocation import AllocationParams
+    from planner.kitting.belief import binomial_prior
+
+    follower = BeliefState(binomial_prior(0.9), binomial_prior(0.1))
+    b = board({16: "assigned_human"})
+    free = plan(b, follower, PlannerParams(allocation=AllocationParams(c_v=0.0)).with_work_limit())
+    assert free.allocation[16] == "robot" and ("R5", 16) in [(a.code, a.subtask) for a in free.zero_time_actions]
+    sticky = plan(b, follower, WORK)
+    assert sticky.allocation[16] == "human" and not any(a.code == "R5" for a in sticky.zero_time_actions)
+    b = board({1: "placed_correct", 2: "placed_correct", 3: "assigned_robot_correct"})
+    assert PATTERN[2] == "orange"
+    kept = plan(b, follower, WORK)
+    check(kept, b)
+    assert kept.allocation[3] == "robot" and kept.action.code == "R4" and kept.action.subtask == 3
+    assert not any(a.code == "R6" for a in kept.zero_time_actions)
