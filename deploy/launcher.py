@@ -22,12 +22,13 @@ from rich.console import Console
 from rich.table import Table
 
 from protocols import codec
-from protocols.clock import ClockSource, LockstepStalled
+from protocols.clock import ClockSource, ClockSpec, ClockWatch, LockstepStalled
 from protocols.keys import TeamKeys
 from protocols.messages import Fault, SessionEnd
 from protocols.peer import PeerSettings, ZenohSettings, free_endpoint, open_session
 from protocols.security import LAUNCHER_SENDER, Guard, encode_dropped
 
+from .lag import pace_warnings, session_lags
 from .recorder import open_db
 from .registry import peer_class
 from .resolve import member_params
@@ -120,6 +121,10 @@ class Launcher:
         for p in self.team.peers:  # fail early on a kind nobody implements
             if not p.external:
                 peer_class(p.kind)
+        # On the wall clock a world owns time: it publishes each tick once its physics reached it (lockstep keeps
+        # the launcher's clock: it waits for every acknowledgement, the world's among them).
+        self.time_owner = next((p.name for p in self.team.peers if not p.external and self.clock_settings.mode != "lockstep"
+                                and getattr(peer_class(p.kind), "owns_time", False)), None)
         if (why := tablet_launch.check_clock(self.team, self.clock_settings.mode)) is not None:
             raise LaunchError(why)
         self.tablet_urls: dict[str, str] = {}
@@ -176,7 +181,9 @@ class Launcher:
         settings = PeerSettings(name=entry.name, kind=entry.kind, team=self.team.team, zenoh=zset, params=params,
                                 lockstep=entry.lockstep and self.clock_settings.mode == "lockstep", seed=self.seed,
                                 recording=str((self.out / "session.sqlite").resolve()), restarted=instance,
-                                scenario=dict(self.team.scenario_params), roster=self.roster)
+                                scenario=dict(self.team.scenario_params), roster=self.roster,
+                                own_clock=self._own_clock() if entry.name == self.time_owner else None,
+                                pace_ack_every=1 if self.time_owner and entry.name in self._paced_members() else 0)
         spec = self.out / "peers" / f"{entry.name}.json"
         spec.write_bytes(msgspec.json.encode(settings))
         pp = PeerProcess(entry, self.out / "logs" / f"{entry.name}.log", instance=instance)
@@ -190,6 +197,15 @@ class Launcher:
             self.retired.append(self.procs[entry.name])
         self.procs[entry.name] = pp
         return pp
+
+    def _paced_members(self) -> tuple[str, ...]:
+        """The simulated members a world-owned fast clock keeps within its slack (they acknowledge ticks)."""
+        return tuple(p.name for p in self.team.peers if p.lockstep and not p.external and p.kind != "recorder"
+                     and p.name != self.time_owner)
+
+    def _own_clock(self) -> ClockSpec:
+        cs = self.clock_settings
+        return ClockSpec(cs.mode, cs.dt, cs.speed, members=self._paced_members() if cs.mode == "fast" else ())
 
     def _member_endpoint(self, endpoint: str) -> str:
         """Where the launcher's own members connect: loopback when the router listens on every address
@@ -340,6 +356,13 @@ class Launcher:
             self.lockstep_members = {p.name for p in self.team.peers if p.lockstep and p.kind != "recorder"}
             cs = self.clock_settings
             clock = ClockSource(session, self.keys, cs.mode, cs.dt, cs.speed, set(self.lockstep_members))
+            if self.time_owner:  # tick 0 starts the session; from there the world's physics publishes time
+                watch = ClockWatch(session, self.keys, self.time_owner)
+                clock.step()
+                clock.close()
+                clock = watch
+                self.console.print(f"time: {self.time_owner} owns the clock ({cs.mode}"
+                                   + (f", up to x{cs.speed:g}" if cs.mode == "fast" else "") + ")")
             t_run = time.time()
             outcome, reason, sim_time = self._drive(clock)
             self.run_wall = time.time() - t_run
@@ -360,6 +383,11 @@ class Launcher:
             session.close()
         wall = time.time() - wall0
         summary = self._summary(outcome, reason, sim_time, wall, endpoint)
+        try:  # how far each member's messages lagged the clock, from the recording
+            summary["lag"] = session_lags(db)
+        except Exception as e:  # noqa: BLE001 - a figure; the run's outcome stands without it
+            summary["lag"] = {"error": f"cannot read the lags from {db}: {e}"}
+        summary["pace_warnings"] = pace_warnings(summary)
         self._write_peers(db)
         (self.out / "summary.json").write_text(json.dumps(summary, indent=2))
         self._print(summary)
@@ -449,8 +477,8 @@ class Launcher:
             "outcome": outcome, "reason": reason,
             "sim_duration": round(sim_time, 6), "wall_duration": round(wall, 3),
             "run_wall_duration": round(self.run_wall, 3),  # from the first tick to the end (no start-up)
-            "real_time_factor": round(sim_time / self.run_wall, 3) if self.run_wall > 0 else None,
             "realtime_factor": round(sim_time / self.run_wall, 3) if self.run_wall > 0 else None,
+            "clock_owner": self.time_owner or "launcher",
             "router": endpoint,
             "tablets": dict(self.tablet_urls),  # member -> the page's URL (kind "tablet")
             "peers": [{"name": pp.entry.name, "kind": pp.entry.kind, "pid": pp.pid, "exit_code": pp.exit_code,
@@ -485,10 +513,12 @@ class Launcher:
         t.add_row("clock", f"{s['clock']['mode']} (dt {s['clock']['dt']} s)")
         t.add_row("simulated", f"{s['sim_duration']:.1f} s")
         t.add_row("wall", f"{s['wall_duration']:.1f} s, of which the session {s['run_wall_duration']:.1f} s "
-                          f"(x{s['real_time_factor'] or 0:.1f} real time)")
+                          f"(x{s['realtime_factor'] or 0:.1f} real time)")
         for k, v in s["figures"].items():
             t.add_row(k, f"{v:g}" if isinstance(v, float) else str(v))
         t.add_row("peers", ", ".join(f"{p['name']}[{p['pid']}]={p['exit_code']}" for p in s["peers"]))
         self.console.print(t)
+        for w in s.get("pace_warnings", ()):
+            self.console.print(f"[yellow]warning: {w}[/]")
         if s["outcome"] != "completed":
             self.console.print(f"[red]{s['reason']}[/]")

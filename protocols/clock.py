@@ -9,6 +9,7 @@ import threading
 import time
 from typing import Callable
 
+import msgspec
 import zenoh
 
 from . import codec
@@ -103,3 +104,127 @@ class ClockSource:
         if self._acks is not None:
             self._acks.undeclare()
         self._pub.undeclare()
+
+
+class ClockSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """The clock a world peer owns on the wall clock (the launcher gives it in PeerSettings.own_clock)."""
+
+    mode: ClockMode
+    dt: float
+    speed: float = 1.0
+    # fast mode: the simulated members that acknowledge ticks (PeerSettings.pace_ack_every) and how far (simulated
+    # s) the clock may run ahead of the slowest of them, so that on a busy machine the team slows down together
+    # instead of drifting apart. A member whose liveliness token goes is not waited for (until it acks again), nor
+    # one silent for ``stall_s`` wall seconds (a member stuck for good must not stop the team).
+    members: tuple[str, ...] = ()
+    slack: float = 2.0
+    stall_s: float = 60.0
+
+
+class PacedClock:
+    """The world's clock in ``fast`` and ``realtime`` mode: its owner steps physics to a tick's time first and
+    publishes the tick after, so no tick is ever ahead of the physics.
+
+    fast: tick k is due at ``wall0 + k*dt/speed`` at the earliest; when the physics is slower, ticks come as it
+    goes (the session runs slower than asked, members never drift from the world), and the pace starts again
+    from there. realtime: due by the wall clock; when the physics falls more than a tick behind, the next tick
+    jumps to the wall clock's time (the owner steps the whole gap at once) and ``behind`` says by how much."""
+
+    def __init__(self, spec: ClockSpec):
+        if spec.dt <= 0 or spec.speed <= 0:
+            raise ValueError("the clock needs dt > 0 and speed > 0")
+        self.spec = spec
+        self.rate = spec.speed if spec.mode == "fast" else 1.0
+        self.tick = -1
+        self.time = 0.0
+        self.wall0: float | None = None
+        self.behind_max = 0.0  # realtime: the largest gap (simulated s) a tick had to catch up
+        self.catch_ups = 0
+        self.acked: dict[str, float] = {}  # member -> the time of the last tick it acknowledged
+        self.waiting_for = set(spec.members) if spec.mode == "fast" else set()
+        self.held_s = 0.0  # wall seconds the clock waited for members
+
+    def ack(self, member: str, time_s: float) -> None:
+        self.acked[member] = max(self.acked.get(member, -1.0), time_s)
+        if member in self.spec.members:
+            self.waiting_for.add(member)  # back (or late): wait for it again
+
+    def slowest(self) -> list[str]:
+        """The members more than ``slack`` behind the clock (the next tick waits for them)."""
+        limit = self.time - self.spec.slack
+        return sorted(m for m in self.waiting_for if self.acked.get(m, -1.0) < limit - 1e-9)
+
+    @property
+    def started(self) -> bool:
+        return self.wall0 is not None
+
+    def start(self, tick: int, time_s: float) -> None:
+        """Take over from ``tick`` (the launcher's tick 0, or where a restarted owner's team is)."""
+        self.tick, self.time = tick, time_s
+        self.wall0 = time.monotonic() - time_s / self.rate
+
+    def due(self) -> float:
+        """The monotonic time the next tick is due."""
+        return self.wall0 + (self.tick + 1) * self.spec.dt / self.rate
+
+    def next(self) -> tuple[int, float, float]:
+        """The next tick's number and time, and how far (simulated s) it jumps to catch up (0 if not)."""
+        now, dt = time.monotonic(), self.spec.dt
+        k = self.tick + 1
+        behind = (now - self.due()) * self.rate  # simulated s the physics is late
+        jump = 0.0
+        if behind > dt:
+            if self.spec.mode == "realtime":  # keep to the wall clock: step the whole gap in one tick
+                k_wall = int((now - self.wall0) * self.rate / dt)
+                jump = (k_wall - k) * dt
+                k = k_wall
+                self.catch_ups += 1
+                self.behind_max = max(self.behind_max, behind)
+            else:  # fast: never ahead of the physics; pace again from here
+                self.wall0 = now - k * dt / self.rate
+        self.tick, self.time = k, round(k * dt, 9)
+        return k, self.time, jump
+
+
+class ClockWatch:
+    """The launcher's view of a clock that a world owns: the time of the last tick heard. It has the parts of
+    ``ClockSource`` the launcher drives (``time``, ``step``, ``forget``...), ``step`` waiting for time to move."""
+
+    mode = "world"
+
+    def __init__(self, session: zenoh.Session, keys: TeamKeys, owner: str):
+        self.owner, self.tick, self.time, self.wall = owner, -1, 0.0, time.monotonic()
+        self._cond = threading.Condition()
+        self._sub = session.declare_subscriber(keys.clock, self._on_tick)
+        self.waiting_for: set[str] = set()
+
+    def _on_tick(self, sample: zenoh.Sample) -> None:  # Zenoh's thread: record and notify only
+        env = codec.decode(sample.payload.to_bytes())
+        if isinstance(env, codec.DecodeError) or not isinstance(env.body, Tick) or env.sender != self.owner:
+            return
+        with self._cond:
+            if env.body.tick > self.tick:
+                self.tick, self.time, self.wall = env.body.tick, env.body.time, time.monotonic()
+            self._cond.notify_all()
+
+    def step(self, should_abort: Callable[[], bool] = lambda: False, stall_timeout: float = 0.0) -> float:
+        with self._cond:
+            self._cond.wait(0.05)
+            return self.time
+
+    def silent_for(self) -> float:
+        """Wall seconds since the owner's last tick."""
+        with self._cond:
+            return time.monotonic() - self.wall
+
+    def note_sent(self, sender: str, key: str, seq: int) -> None:
+        pass  # only lockstep announces messages
+
+    def forget(self, member: str) -> None:
+        pass
+
+    def rejoin(self, member: str) -> None:
+        pass
+
+    def close(self) -> None:
+        self._sub.undeclare()

@@ -27,6 +27,7 @@ class SkillDone(_Event, frozen=True, tag="skill_done"):
     color: str | None = None
     duration: Seconds = 0.0  # from the skill's start to its end
     note: str = ""  # what the skill reports about itself (fetch/build: where it built)
+    request: int | None = None  # the SkillRequest.id it answers (None: a skill the world started itself)
 
 
 class SkillFailed(_Event, frozen=True, tag="skill_failed"):
@@ -38,6 +39,7 @@ class SkillFailed(_Event, frozen=True, tag="skill_failed"):
     subtask: SubtaskRef | None = None
     color: str | None = None
     duration: Seconds = 0.0
+    request: int | None = None  # the SkillRequest.id it answers
 
 
 class ZoneViolation(_Event, frozen=True, tag="zone_violation"):

@@ -143,9 +143,11 @@ KEY_TABLE: list[tuple[str, str, str, str]] = [
      "block_placed, block_stored, block_on_conveyor, block_delivered, light_changed (kitting), station_entered, "
      "station_left, station_queued, kit_fetched, kit_built (fetch/build)"),
     ("skill/<member>", "the member (query)", "world, or a real robot's driver (queryable)",
-     "SkillRequest (pick_and_place, return_block, place, remove, navigate; fetch, build), answered by a SkillReply; "
-     "the skill's end comes as skill_done or skill_failed on world/event"),
-    ("clock/tick", "world, or the launcher before a world exists", "every peer", "Tick: simulation time"),
+     "SkillRequest (pick_and_place, return_block, place, remove, navigate; fetch, build) with the member's request id, "
+     "answered by a SkillReply; its end comes as skill_done or skill_failed on world/event naming that id; "
+     "SkillCancel(id) stops it where physics has it, confirmed by its skill_failed (reason 'cancelled')"),
+    ("clock/tick", "world (on the wall clock: a tick once its physics reached that time), else the launcher",
+     "every peer", "Tick: simulation time"),
     ("clock/ack/<member>", "each simulated member", "clock owner", "TickAck: the member has done all its work for a tick (lockstep)"),
     ("session", "any peer that decides the session is over", "launcher, recorder", "SessionEnd: the outcome and the scenario's figures"),
     ("fault/<member>", "launcher (fault plan), experimenter", "that member", "Fault: an injected failure"),
@@ -161,7 +163,7 @@ ROLES: dict[str, str] = {
     "planner": "the planner peer (the single writer of the board)",
     "world": "the world peer (physics, the skills of simulated bodies)",
     "recorder": "the recorder peer",
-    "clock": "the clock owner (the launcher, until a world owns time; sender 'clock')",
+    "clock": "the launcher's clock (sender 'clock'): lockstep, a team without a world, and tick 0",
     "experimenter": "the launcher and the experimenter's console (sender 'launcher')",
     "safety": "a safety monitor",
 }
@@ -198,7 +200,7 @@ KEY_RULES: tuple[KeyRule, ...] = (
     KeyRule("world/state", frozenset({"world"}), EVERYONE),
     KeyRule("world/event", frozenset({"world"}), EVERYONE),
     KeyRule("skill/<member>", frozenset({"member"}), frozenset({"world"}), message="query", own=True),
-    KeyRule("clock/tick", frozenset({"clock"}), EVERYONE),
+    KeyRule("clock/tick", frozenset({"clock", "world"}), EVERYONE),  # the world owns time once it runs
     KeyRule("clock/ack/<member>", frozenset({"member", "planner", "world"}), frozenset({"clock", "recorder"}), own=True),
     # The planner ends a session it completed (SessionEnd with the figures); the experimenter ends any.
     KeyRule("session", frozenset({"planner", "experimenter"}), EVERYONE),

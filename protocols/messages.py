@@ -99,20 +99,34 @@ SkillName = Literal["pick_and_place", "return_block", "place", "remove", "naviga
 
 class SkillRequest(_Body, frozen=True, tag="skill_request"):
     """A member asks its embodiment (the world's simulated body, or a real robot's driver) to act.
-    Sent as a query on ``skill/<member>``; the reply is a SkillReply, the end a SkillDone or SkillFailed world event."""
+    Sent as a query on ``skill/<member>``; the reply is a SkillReply, the end a SkillDone or SkillFailed world
+    event that names the request's ``id``: every accepted request ends in exactly one of the two."""
 
     member: Name
     skill: SkillName
+    id: Annotated[int, msgspec.Meta(ge=0)] = 0  # the member's number for this request (unique in its life)
     subtask: SubtaskRef | None = None  # the spot (kitting) or the subtask id (fetch/build: "fetch3", "build3")
     color: str | None = None  # the block color to fetch
     target: str | None = None  # a named place, for navigate; the station, for fetch and build
     seconds: Seconds | None = None  # how long the member means to take (a human body fills it with motion and work)
 
 
+class SkillCancel(_Body, frozen=True, tag="skill_cancel"):
+    """A member gives up on its request ``id`` (a query on ``skill/<member>``). The world stops the skill where
+    physics has it (a block stays where it is) and confirms with the skill's SkillFailed, reason "cancelled";
+    the reply says whether there was anything to cancel. The member acts again only after the confirmation
+    (or a reply that the world never had the request), so its view never disagrees with the world's."""
+
+    member: Name
+    id: Annotated[int, msgspec.Meta(ge=0)]
+
+
 class SkillReply(_Body, frozen=True, tag="skill_reply"):
     accepted: bool
     reason: str = ""
     expected_duration: Seconds = 0.0
+    id: int = 0  # the request (or cancel) this answers
+    known: bool = True  # for a cancel: False when the world never accepted that request (nothing will come)
 
 
 class Pose(msgspec.Struct, frozen=True, array_like=True):
@@ -265,6 +279,10 @@ class Fault(_Body, frozen=True, tag="fault"):
 
 
 class EmergencyStop(_Body, frozen=True, tag="estop"):
+    """Engaged: every robot's motion stops (the world holds its drives within one physics step, a moving base
+    brakes at its deceleration limit), no new skill starts, the planner dispatches nothing and marks what ran
+    as paused. Released: the paused skills go on from where physics left them and the planner replans."""
+
     engaged: bool
     reason: str = ""
 
@@ -279,7 +297,7 @@ class Probe(_Body, frozen=True, tag="probe"):
 Body = (
     SelectTask | AssignTask | ReturnBlock | PerformAssigned | CancelAssignment | RejectAssignment
     | TaskBoard | Command | Rejection | Dispatch | AckStart | AckFinish | Schedule | Belief
-    | Tick | TickAck | SessionEnd | Fault | EmergencyStop | Probe | SkillRequest | SkillReply | WorldEvent | WorldState
+    | Tick | TickAck | SessionEnd | Fault | EmergencyStop | Probe | SkillRequest | SkillCancel | SkillReply | WorldEvent | WorldState
     | AllocationRequest | AllocationChoice | SagatFreeze | SagatAnswer
 )
 BODY_TYPES: tuple[type, ...] = Body.__args__  # type: ignore[attr-defined]
@@ -304,7 +322,7 @@ class Envelope(msgspec.Struct, frozen=True):
 __all__ = [
     "SCHEMA_VERSION", "Envelope", "Body", "BODY_TYPES", "KINDS", "Command", "Rejection", "Dispatch",
     "AckStart", "AckFinish", "ScheduledSubtask", "Schedule", "Belief", "Tick", "TickAck", "SessionEnd",
-    "Fault", "EmergencyStop", "Probe", "Sent", "SkillRequest", "SkillReply", "WorldEvent", "WORLD_EVENT_TYPES",
+    "Fault", "EmergencyStop", "Probe", "Sent", "SkillRequest", "SkillCancel", "SkillReply", "WorldEvent", "WORLD_EVENT_TYPES",
     "WorldState", "Pose", "TaskBoard", "TeamAction", "Role", "ClockMode",
     "AuthorityMode", "AUTHORITY_MODES", "AllocationRequest", "AllocationChoice", "AllocationItem", "MemberDurations", "SagatFreeze", "SagatAnswer",
     "SagatResponse",

@@ -17,6 +17,7 @@ import msgspec
 import zenoh
 
 from . import codec
+from .clock import ClockSpec, PacedClock
 from .keys import TeamKeys, check_name
 from .messages import Body, Envelope, Rejection, Sent, Tick, TickAck
 from .security import Guard, encode_dropped
@@ -103,6 +104,12 @@ class PeerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # Every sender name of the team and its role (protocols.keys.ROLES): what the second-line checks
     # compare a sender with. Empty: only the envelope checks run (team, sender of a member's key, replay).
     roster: dict[str, str] = {}
+    # The clock this peer owns on the wall clock (a world peer in fast or realtime mode): it takes over from the
+    # launcher's tick 0 and publishes each tick once its own on_tick (the physics) has reached that time.
+    own_clock: ClockSpec | None = None
+    # fast mode: a simulated member acknowledges every n-th tick, so that the world's clock does not run more than
+    # its slack ahead of it (0: never; lockstep members acknowledge every tick anyway)
+    pace_ack_every: int = 0
 
     def __post_init__(self) -> None:
         check_name(self.name, "peer name")
@@ -112,6 +119,9 @@ class PeerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 AUDIT_RATE = 50  # drop reports a peer publishes per second at most
 
 _STOP = object()
+_OWN_TICK = ("own_tick",)  # the clock this peer owns is due
+FUTURE_TICKS = 2  # a message stamped more than this many ticks ahead of our clock waits for the clock
+PAST_S = 5.0  # one stamped this far behind our clock is logged (and handled, in order)
 # What the inbox holds, each a tuple tagged with one of these (Zenoh's callbacks put them there):
 _MSG, _CLOCK, _QUERY, _MEMBER = "msg", "clock", "query", "member"
 
@@ -164,6 +174,10 @@ class Peer:
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._running = False
         self.exit_code = 0
+        self.clock = PacedClock(settings.own_clock) if settings.own_clock else None
+        self._dt = settings.own_clock.dt if settings.own_clock else 0.1  # the last tick's dt
+        self._future: list[tuple[float, str, int, Callable, Envelope]] = []  # stamped ahead of our clock
+        self.stamps = {"future": 0, "past": 0}  # messages held for the clock, and logged as late
 
     # --- for subclasses ---------------------------------------------------------
     def _params(self, settings: PeerSettings):
@@ -324,13 +338,30 @@ class Peer:
             return
         if self.settings.lockstep:
             self._held.append((handler, env))  # acted on at the next tick boundary
+        elif env.time > self.now + FUTURE_TICKS * self._dt:
+            # stamped ahead of our clock (a sender whose ticks came sooner): wait for the clock, in stamp order
+            self.stamps["future"] += 1
+            if self.stamps["future"] <= 20:
+                self.log.info("%s #%d from %s is stamped t=%.2f, ahead of our clock %.2f: held until then",
+                              env.kind, env.seq, env.sender, env.time, self.now)
+            self._future.append((env.time, env.sender, env.seq, handler, env))
+            self._future.sort(key=lambda f: f[:3])
         else:
+            if env.time < self.now - PAST_S and env.kind != "tick":
+                self.stamps["past"] += 1
+                if self.stamps["past"] <= 20 or self.stamps["past"] % 1000 == 0:
+                    self.log.warning("%s #%d from %s is stamped t=%.2f, %.1f s behind our clock (%d so far)",
+                                     env.kind, env.seq, env.sender, env.time, self.now - env.time, self.stamps["past"])
             handler(env)
 
     def _dispatch(self, item: tuple) -> None:
         """Handle one inbox item on the loop thread."""
         kind = item[0]
-        if kind == _MSG:
+        if item is _OWN_TICK:
+            self._own_tick()
+        elif kind == "wake":
+            pass
+        elif kind == _MSG:
             self._deliver(*item[1:])
         elif kind == _CLOCK:
             env = codec.decode(item[1])
@@ -377,7 +408,7 @@ class Peer:
             except queue.Empty:
                 self.log.warning("tick %d: %d announced messages never came: %s", tick.tick, len(missing), sorted(missing))
                 return
-            if item is _STOP or item[0] in (_MEMBER, _CLOCK):
+            if item is _STOP or item is _OWN_TICK or item[0] in (_MEMBER, _CLOCK):
                 self._deferred.append(item)  # handled after this tick, in order
                 continue
             before = len(self._held)
@@ -387,9 +418,13 @@ class Peer:
 
     def _on_clock(self, env: Envelope) -> None:
         tick = env.body
-        if not isinstance(tick, Tick):
-            return
-        self.now = tick.time
+        if not isinstance(tick, Tick) or env.sender == self.name:
+            return  # our own ticks come back to us: we acted on them already
+        if self.clock is not None:
+            if self.clock.started:
+                return  # the launcher's tick 0 handed time to us; nothing else drives it
+            self.clock.start(tick.tick, tick.time)
+        self._advance(tick)
         if self.settings.lockstep:
             # Act on what the others sent during earlier ticks (not on what this tick
             # already brought), in a fixed order, so the run depends only on the seed.
@@ -400,11 +435,22 @@ class Peer:
             for handler, held_env in due:
                 handler(held_env)
         self.on_tick(tick)
+        if not self.settings.lockstep and self.settings.pace_ack_every and tick.tick % self.settings.pace_ack_every == 0:
+            self.session.put(self.keys.tick_ack(self.name), codec.encode(codec.make(  # not numbered with our messages
+                self.keys.team, self.name, self._answer_seq, self.now, TickAck(tick=tick.tick))))
+            self._answer_seq += 1
         if self.settings.lockstep:
             sent, self._sent = tuple(self._sent), []
             self.publish(self.keys.tick_ack(self.name), TickAck(tick=tick.tick, sent=sent))
             self._acked_tick = tick.tick
             self._sent.clear()  # the acknowledgement itself is not announced
+
+    def _advance(self, tick: Tick) -> None:
+        """Our clock reads the tick's time; what was stamped ahead of it and is now due is handled, in order."""
+        self.now, self._dt = tick.time, tick.dt
+        while self._future and self._future[0][0] <= self.now + 1e-9:
+            *_, handler, held_env = self._future.pop(0)
+            handler(held_env)
 
     def run(self) -> int:
         """Open the session, serve until stopped, close everything. Returns the exit code."""
@@ -418,6 +464,10 @@ class Peer:
                 clock_inbox.put((_CLOCK, sample.payload.to_bytes()))
 
             self._entities.append(self.session.declare_subscriber(self.keys.clock, _direct(on_tick_sample)))
+            if self.clock is not None and self.clock.spec.members:
+                self.subscribe(self.keys.all_tick_acks, self._on_pace_ack)
+                self._entities.append(self.session.liveliness().declare_subscriber(
+                    self.keys.all_alive, _direct(self._on_pace_member)))
             self.setup()
             if self.alive_on_start:
                 self._entities.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
@@ -443,7 +493,52 @@ class Peer:
     def _next_item(self):
         if self._inbox.empty():
             self.on_idle()
-        return self._inbox.get()
+        clock = self.clock
+        if clock is None or not clock.started:
+            return self._inbox.get()
+        slowest = clock.slowest()
+        if slowest:  # members behind by more than the slack: the next tick waits for them (fast mode)
+            t0 = time.monotonic()
+            try:
+                return self._inbox.get(timeout=clock.spec.stall_s)
+            except queue.Empty:
+                self.log.warning("no tick acknowledgement from %s for %.0f s: not waiting for them until they ack "
+                                 "(clock %.2f, acknowledged %s)", ", ".join(slowest), clock.spec.stall_s, clock.time,
+                                 clock.acked)
+                clock.waiting_for -= set(slowest)
+                return _OWN_TICK
+            finally:
+                clock.held_s += time.monotonic() - t0
+        wait = clock.due() - time.monotonic()
+        if wait <= 0:
+            return _OWN_TICK  # due: time goes on even while messages keep coming
+        try:
+            return self._inbox.get(timeout=wait)
+        except queue.Empty:
+            return _OWN_TICK
+
+    def _on_pace_member(self, sample: zenoh.Sample) -> None:  # Zenoh's thread: a set's discard is atomic
+        if sample.kind == zenoh.SampleKind.DELETE and (member := self.keys.member_of(str(sample.key_expr))):
+            self.clock.waiting_for.discard(member)  # gone: the clock no longer waits for it
+            self._inbox.put(("wake",))
+
+    def _on_pace_ack(self, env: Envelope) -> None:
+        if isinstance(env.body, TickAck):
+            self.clock.ack(env.sender, env.time)
+
+    def _own_tick(self) -> None:
+        """The clock we own is due: step (``on_tick``: the physics reaches the tick's time, its events go out),
+        then publish the tick, so no member hears of a time the physics has not reached."""
+        k, t, jump = self.clock.next()
+        spec = self.clock.spec
+        if jump > 0 and (self.clock.catch_ups <= 10 or self.clock.catch_ups % 100 == 0):
+            self.log.warning("the physics is %.2f s behind the wall clock: stepping %.2f s in tick %d to catch up "
+                             "(%d catch-ups so far, at most %.2f s behind)", jump, jump + spec.dt, k,
+                             self.clock.catch_ups, self.clock.behind_max)
+        tick = Tick(tick=k, time=t, dt=spec.dt, mode=spec.mode)
+        self._advance(tick)
+        self.on_tick(tick)
+        self.publish(self.keys.clock, tick)
 
     def close(self) -> None:
         """Undeclare every entity, then close the session (an open callback subscriber hangs exit)."""

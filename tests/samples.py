@@ -4,7 +4,7 @@ from __future__ import annotations
 from protocols import actions as A
 from protocols.messages import (
     AckFinish, AckStart, Belief, Command, Dispatch, EmergencyStop, Fault, Pose, Probe, Rejection, Schedule,
-    ScheduledSubtask, Sent, SessionEnd, SkillReply, SkillRequest, Tick, TickAck, WorldState,
+    ScheduledSubtask, Sent, SessionEnd, SkillCancel, SkillReply, SkillRequest, Tick, TickAck, WorldState,
     AllocationChoice, AllocationItem, AllocationRequest, MemberDurations, SagatAnswer, SagatFreeze, SagatResponse,
 )
 from protocols import events as E
@@ -38,7 +38,8 @@ def sample_bodies() -> list:
         Fault(member="fetch", fault="fail_task", detail="drop the block"),
         EmergencyStop(engaged=True, reason="button"),
         Probe(n=1, action=A.AssignTask(actor="human", subtask=7, color="pink")),
-        SkillRequest(member="fetch", skill="pick_and_place", subtask=3, color="green"),
+        SkillRequest(member="fetch", skill="pick_and_place", id=7, subtask=3, color="green"),
+        SkillCancel(member="fetch", id=7),
         SkillReply(accepted=False, reason="no green block left on the robot's tables"),
         E.SkillDone(t=12.5, member="fetch", skill="pick_and_place", subtask=3, color="green", duration=18.2),
         E.SkillFailed(member="pr2", skill="fetch", reason="station held", subtask="fetch3"),

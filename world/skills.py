@@ -30,6 +30,7 @@ class SkillHandle:
     subtask: int | str | None = None  # what the skill serves: the spot (kitting), "fetch3" (fetch/build)
     color: str | None = None
     requested_s: float | None = None  # how long the member meant to take (fetch/build humans)
+    request: int | None = None  # the member's SkillRequest.id this skill serves (named on its end)
     expected_s: float = 0.0
     expected_fixed: bool = False  # a composite planned its whole duration up front
     phase: str = "starting"
@@ -64,10 +65,10 @@ class SkillHandle:
         duration = t - self.t_start
         if ok:
             self.result = SkillDone(t=t, member=self.member, skill=self.skill, subtask=self.subtask, color=self.color,
-                                    duration=duration, note=self.note)
+                                    duration=duration, note=self.note, request=self.request)
         else:
             self.result = SkillFailed(t=t, member=self.member, skill=self.skill, reason=reason,
-                                           subtask=self.subtask, color=self.color, duration=duration)
+                                      subtask=self.subtask, color=self.color, duration=duration, request=self.request)
         self.phase = "done" if ok else "failed"
         return self.result
 

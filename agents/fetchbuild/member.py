@@ -13,11 +13,10 @@ from __future__ import annotations
 import math
 import random
 
-from protocols.events import SkillDone, SkillEnd
-from protocols.messages import AckFinish, AckStart, Dispatch, Envelope, Rejection, SkillRequest, Tick
+from protocols.messages import AckFinish, AckStart, Dispatch, Envelope, Rejection, Tick
 from protocols.peer import Peer
 
-from ..body import BodySettings, InjectedFaults
+from ..body import BodySettings, InjectedFaults, SkillClient
 
 
 class MemberSettings(BodySettings, frozen=True, forbid_unknown_fields=True):
@@ -42,6 +41,7 @@ class FetchBuildMember(Peer):
         if not self.bounds:
             raise ValueError(f"{self.name}: no subtask bounds; give params.bounds (the launcher reads them from the team's problem file)")
         self.faults = InjectedFaults()
+        self.body = SkillClient(self, self._finish)
         self.done_count = 0
         self.queue: list[Dispatch] = []  # dispatched, not started yet
         self.current: Dispatch | None = None
@@ -73,10 +73,8 @@ class FetchBuildMember(Peer):
         pass
 
     def on_world(self, env: Envelope) -> None:
-        ev = env.body
-        if (isinstance(ev, SkillEnd) and ev.member == self.name and self.current is not None
-                and ev.subtask in (None, self.current.subtask)):
-            self._finish(isinstance(ev, SkillDone), "" if isinstance(ev, SkillDone) else ev.reason)
+        if self.current is not None:
+            self.body.hear(env.body)
 
     # --- doing ----------------------------------------------------------------------------------
     def duration(self, subtask: str) -> float:
@@ -102,8 +100,13 @@ class FetchBuildMember(Peer):
 
     def on_tick(self, tick: Tick) -> None:
         self.dt = tick.dt
+        if self.body.busy:
+            if self.faults.fail_next and not self.body.cancelling:  # fails mid-task: physics stops there
+                self.faults.fail_next = False
+                self.body.cancel("injected failure")
+            self.body.tick()
         if self.current is not None and self.done_at is not None and self.now >= self.done_at - 1e-9:
-            self._finish(True, "")
+            self._finish(*self.faults.outcome(True, ""))
         if self.current is None and self.queue:
             d = self.queue[0]
             if self.start_at is None:
@@ -123,11 +126,8 @@ class FetchBuildMember(Peer):
         if self.params.body == "world":
             lb = self.bounds.get(str(d.subtask), (0.0, 0.0, ""))[0]
             ask = max(lb - 2 * self.dt, seconds - 2 * self.dt, 0.0)  # the body starts a tick later, its end is heard one after
-            reply = self.request(self.keys.skill(self.name), SkillRequest(
-                member=self.name, skill="build" if kind == "build" else "fetch", subtask=d.subtask, seconds=ask),
-                timeout=self.params.skill_timeout)
-            if reply is None or not getattr(reply.body, "accepted", False):
-                why = "no answer from the body" if reply is None else getattr(reply.body, "reason", reply.kind)
+            why = self.body.start("build" if kind == "build" else "fetch", subtask=d.subtask, seconds=ask)
+            if why:
                 self.log.warning("%s refused by the body: %s", d.subtask, why)
                 self.publish(self.keys.action(self.name), AckStart(member=self.name, subtask=d.subtask))
                 self.current = d
@@ -141,7 +141,6 @@ class FetchBuildMember(Peer):
         self.publish(self.keys.action(self.name), AckStart(member=self.name, subtask=d.subtask))
 
     def _finish(self, ok: bool, detail: str) -> None:
-        ok, detail = self.faults.outcome(ok, detail)
         self.publish(self.keys.action(self.name),
                      AckFinish(member=self.name, subtask=self.current.subtask, ok=ok, detail=detail))
         self.current, self.done_at = None, None

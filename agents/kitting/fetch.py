@@ -5,11 +5,10 @@ world, a stand-in that takes the scenario's nominal time."""
 from __future__ import annotations
 
 from protocols import actions as A
-from protocols.events import SkillDone, SkillEnd
-from protocols.messages import AckFinish, AckStart, Command, Envelope, SkillRequest, Tick
+from protocols.messages import AckFinish, AckStart, Command, Envelope, Tick
 from protocols.peer import Peer
 
-from ..body import BodySettings, InjectedFaults
+from ..body import BodySettings, InjectedFaults, SkillClient
 
 
 class FetchSettings(BodySettings, frozen=True, forbid_unknown_fields=True):
@@ -24,6 +23,7 @@ class FetchMember(Peer):
         self.current: A.TeamAction | None = None
         self.done_at: float | None = None  # nominal body: when the current action ends
         self.faults = InjectedFaults()
+        self.body = SkillClient(self, self._finish)
         self.subscribe(self.keys.command(self.name), self.on_command)
         self.subscribe(self.keys.fault(self.name), self.faults.hear)
         if self.params.body == "world":
@@ -41,31 +41,31 @@ class FetchMember(Peer):
             return
         if self.params.body == "world":
             skill = "return_block" if action.code is A.ActionCode.R3 else "pick_and_place"
-            reply = self.request(self.keys.skill(self.name), SkillRequest(
-                member=self.name, skill=skill, subtask=action.subtask, color=getattr(action, "color", None)),
-                timeout=self.params.skill_timeout)
-            if reply is None or not getattr(reply.body, "accepted", False):
-                why = "no answer from the body" if reply is None else getattr(reply.body, "reason", reply.kind)
+            why = self.body.start(skill, subtask=action.subtask, color=getattr(action, "color", None))
+            if why:
                 self.publish(self.keys.action(self.name), AckFinish(member=self.name, subtask=action.subtask,
                                                                     ok=False, detail=why))
                 return
         else:
             t = self.params.timing
             self.done_at = self.now + (t.fix_s if action.code is A.ActionCode.R3 else t.robot_duration(action.color))
-        self.current = action
+        self.current = action  # its end (SkillClient.on_end) comes on a later world event or tick
         self.publish(self.keys.action(self.name), AckStart(member=self.name, subtask=action.subtask))
 
     def on_world(self, env: Envelope) -> None:
-        ev = env.body
-        if isinstance(ev, SkillEnd) and ev.member == self.name and self.current is not None:
-            self._finish(isinstance(ev, SkillDone), "" if isinstance(ev, SkillDone) else ev.reason)
+        if self.current is not None:
+            self.body.hear(env.body)
 
     def on_tick(self, tick: Tick) -> None:
+        if self.body.busy:
+            if self.faults.fail_next and not self.body.cancelling:  # the robot fails mid-task: physics stops there
+                self.faults.fail_next = False
+                self.body.cancel("injected failure")
+            self.body.tick()
         if self.current is not None and self.done_at is not None and self.now >= self.done_at:
-            self._finish(True, "")
+            self._finish(*self.faults.outcome(True, ""))
 
     def _finish(self, ok: bool, detail: str) -> None:
-        ok, detail = self.faults.outcome(ok, detail)
         self.publish(self.keys.action(self.name),
                      AckFinish(member=self.name, subtask=self.current.subtask, ok=ok, detail=detail))
         self.current, self.done_at = None, None

@@ -13,11 +13,10 @@ from typing import Any
 from protocols.patterns import Pattern, pattern
 from protocols import actions as A
 from protocols import subtask as st
-from protocols.events import SkillDone, SkillEnd
-from protocols.messages import AckFinish, Envelope, Rejection, SkillRequest, Tick
+from protocols.messages import AckFinish, Envelope, Rejection, Tick
 from protocols.peer import Peer
 
-from ..body import BodySettings
+from ..body import BodySettings, SkillClient
 from .persona import KittingPersona, kitting_persona
 
 S = st.SubtaskState
@@ -52,6 +51,7 @@ class SimulatedHuman(Peer):
         self.finished: st.Activity | None = None  # the last one I reported done
         self.done_at: float | None = None  # nominal body: when the current action ends
         self.next_decision = 0.0
+        self.body = SkillClient(self, self._report_done)
         self.subscribe(self.keys.board, self.on_board)
         self.subscribe(self.keys.command(self.name), self.on_command)
         if self.params.body == "world":
@@ -82,15 +82,13 @@ class SimulatedHuman(Peer):
             return
         self.done_at = None
         skill = "remove" if work.code is A.ActionCode.H3 else "place"
-        reply = self.request(self.keys.skill(self.name), SkillRequest(
-            member=self.name, skill=skill, subtask=work.subtask, color=work.color), timeout=self.params.skill_timeout)
-        if reply is None or not getattr(reply.body, "accepted", False):
-            self._report_done(False, "no answer from the body" if reply is None else getattr(reply.body, "reason", ""))
+        why = self.body.start(skill, subtask=work.subtask, color=work.color)
+        if why:
+            self._report_done(False, why)
 
     def on_world(self, env: Envelope) -> None:
-        ev = env.body
-        if isinstance(ev, SkillEnd) and ev.member == self.name and self.working is not None:
-            self._report_done(isinstance(ev, SkillDone), "" if isinstance(ev, SkillDone) else ev.reason)
+        if self.working is not None:
+            self.body.hear(env.body)
 
     def _report_done(self, ok: bool, detail: str) -> None:
         self.publish(self.keys.action(self.name), AckFinish(member=self.name, subtask=self.working.subtask,
@@ -106,6 +104,7 @@ class SimulatedHuman(Peer):
 
     # --- what I do ------------------------------------------------------------------------------
     def on_tick(self, tick: Tick) -> None:
+        self.body.tick()
         if self.working is not None and self.done_at is not None and self.now >= self.done_at:
             self._report_done(True, "")
             return

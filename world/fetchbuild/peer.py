@@ -18,7 +18,7 @@ from typing import Mapping
 import msgspec
 
 from protocols.events import KitBuilt, KitFetched
-from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldState
+from protocols.messages import Envelope, Pose, SkillRequest, Tick, WorldState
 
 from ..lab_peer import LabPeer
 from .durations import parse_subtask
@@ -93,9 +93,7 @@ class FetchBuildWorldPeer(LabPeer):
         p = self.params
         self.lab = load_fetchbuild_lab(p.lab)
         self.world = FetchBuildWorld(self.lab, seed=self.settings.seed, robot=p.robot, humans=tuple(p.humans))
-        self.queued: list[tuple[SkillRequest, float]] = []  # accepted: start at the first tick after it
-        for member in self.world.members():
-            self.serve(self.keys.skill(member), self.on_skill)
+        self.serve_bodies(self.world.members())
 
     # ---- requests ----------------------------------------------------------------------------------------------
     def _claims(self) -> tuple[dict[int, str], dict[str, str]]:
@@ -106,21 +104,14 @@ class FetchBuildWorldPeer(LabPeer):
             busy[req.member] = f"{req.subtask} (starting)"
         return claimed, busy
 
-    def on_skill(self, env: Envelope) -> SkillReply:
-        req = env.body
-        if not isinstance(req, SkillRequest):
-            return SkillReply(accepted=False, reason=f"a {env.kind} is not a skill request")
+    def check(self, env: Envelope, req: SkillRequest) -> str:
         claimed, busy = self._claims()
         p = self.params
         reason = check_request(req, self.lab, robot=p.robot, humans=tuple(p.humans), kit_state=self.world.kit_state(),
                                claimed=claimed, busy=busy, sender=env.sender)
-        if reason:
-            self.log.info("refused %s of %s: %s", req.skill, req.member, reason)
-            return SkillReply(accepted=False, reason=reason)
-        self.queued.append((req, env.time))
-        return SkillReply(accepted=True, expected_duration=self._expected(req))
+        return reason
 
-    def _expected(self, req: SkillRequest) -> float:
+    def expected(self, req: SkillRequest) -> float:
         kind, kit = parse_subtask(req.subtask)
         if req.member == self.params.robot:
             return self.world.robot_fetch_seconds(kit)
@@ -130,18 +121,16 @@ class FetchBuildWorldPeer(LabPeer):
         return max(float(req.seconds), least)
 
     def on_tick(self, tick: Tick) -> None:
-        due = [q for q in self.queued if q[1] < tick.time]  # asked during an earlier tick: same on every run
-        self.queued = [q for q in self.queued if q[1] >= tick.time]
-        for req, _ in sorted(due, key=lambda q: q[0].member):
-            self._start(req)
+        self.start_due(tick)
         self.step_and_publish(tick)
 
-    def _start(self, req: SkillRequest) -> None:
+    def start(self, req: SkillRequest):
         kind, kit = parse_subtask(req.subtask)
         if kind == "fetch":
-            self.world.fetch(req.member, kit, req.seconds)
-        else:
-            self.world.build(req.member, kit, req.seconds, req.target)  # a refusal comes back as a SkillFailed
+            handle = self.world.fetch(req.member, kit, req.seconds, request=req.id)
+        else:  # a refusal comes back as a SkillFailed naming the request
+            handle = self.world.build(req.member, kit, req.seconds, req.target, request=req.id)
+        return None if handle.done else handle
 
     # ---- poses -----------------------------------------------------------------------------------------------------
     def _publish_state(self) -> None:

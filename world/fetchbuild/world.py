@@ -32,6 +32,7 @@ from world.fetchbuild.motions import PR2Planner, phases_duration
 from world.fetchbuild.robot_skills import PR2Skills
 from world.fetchbuild.scene import Kit, FetchBuildScene
 from world.robots.pr2 import PR2
+from world.estop import Brake
 from world.skills import Running, RunsUntil, SkillError, SkillHandle
 from world.zones import StationMonitor
 
@@ -61,6 +62,7 @@ class FetchBuildWorld(FetchBuildScene, PR2Skills, HumanSkills, RunsUntil):
         self._events: list[WorldEvent] = []
         self._skill_ids = 0
         self._runs: dict[str, Running] = {}
+        self._brake: Brake | None = None  # the emergency stop is engaged: the PR2 is held (world.estop)
         self._give_way_at = 0.0  # when the walkers next look ahead for each other
         self._claims: dict[str, str] = {}  # station -> the member holding it
         self._entered: set[tuple[str, str]] = set()  # (station, member) the holder has been inside
@@ -85,8 +87,11 @@ class FetchBuildWorld(FetchBuildScene, PR2Skills, HumanSkills, RunsUntil):
 
     def _substep(self) -> None:
         t_next = self.t + self.h
+        if self._brake is not None:
+            self._brake.step()
         for member in list(self._runs):
-            self._tick(member)
+            if self._brake is None or member != self.robot_name:  # the robot's skill waits; humans go on
+                self._tick(member)
         self._give_way(t_next)
         for av in self.avatars.values():
             av.update(t_next)
@@ -132,26 +137,50 @@ class FetchBuildWorld(FetchBuildScene, PR2Skills, HumanSkills, RunsUntil):
         out, self._events = self._events, []
         return out
 
+    def emergency_stop(self, engaged: bool) -> None:
+        """Engage: the PR2's skill stops advancing and the PR2 is held (``world.estop.Brake``). Release: it
+        goes on from where it was held."""
+        if engaged and self._brake is None:
+            self._brake = Brake(self.robot, self.h)
+        elif not engaged:
+            self._brake = None
+
+    @property
+    def stopped(self) -> bool:
+        return self._brake is not None
+
+    def cancel(self, member: str, reason: str = "cancelled") -> SkillHandle | None:
+        """Stop ``member``'s skill where physics has it (a carried kit stays in hand, a build stays partly done);
+        its end is a SkillFailed with ``reason``. None when it runs nothing."""
+        run = self._runs.get(member)
+        if run is None:
+            return None
+        run.gen.close()
+        self._end(member, False, reason)
+        return run.handle
+
     # ---- expected durations (for the peer's replies; the humans' in ``HumanSkills``) -------------------------------
     def robot_fetch_seconds(self, kit: int) -> float:
         """The PR2's fetch of ``kit`` from where it is now (no queueing)."""
         return phases_duration(PR2Planner(self.lab, sample=False).fetch(self._q_cmd, kit))
 
     # ---- skills (public) --------------------------------------------------------------------------------------------
-    def fetch(self, member: str, kit: int, seconds: float | None = None) -> SkillHandle:
-        """Fetch ``kit`` (see the module doc). The robot ignores ``seconds``: its motions set its time."""
+    def fetch(self, member: str, kit: int, seconds: float | None = None, request: int | None = None) -> SkillHandle:
+        """Fetch ``kit`` (see the module doc). The robot ignores ``seconds``: its motions set its time.
+        ``request``: the member's request id its end names."""
         if member == self.robot_name:
-            return self._start(member, "fetch", kit, seconds, self._g_robot_fetch)
-        return self._start(member, "fetch", kit, seconds, self._g_human_fetch)
+            return self._start(member, "fetch", kit, seconds, self._g_robot_fetch, request)
+        return self._start(member, "fetch", kit, seconds, self._g_human_fetch, request)
 
-    def build(self, member: str, kit: int, seconds: float, station: str | None = None) -> SkillHandle:
+    def build(self, member: str, kit: int, seconds: float, station: str | None = None,
+              request: int | None = None) -> SkillHandle:
         """Build ``kit`` at ``station`` (default: the member's own build station if free, else a free one)."""
-        return self._start(member, "build", kit, seconds, lambda h, k: self._g_human_build(h, k, station))
+        return self._start(member, "build", kit, seconds, lambda h, k: self._g_human_build(h, k, station), request)
 
-    def _start(self, member: str, skill: str, kit: int, seconds, gen_fn) -> SkillHandle:
+    def _start(self, member: str, skill: str, kit: int, seconds, gen_fn, request: int | None = None) -> SkillHandle:
         self._skill_ids += 1
         h = SkillHandle(self._skill_ids, skill, member, self.t, {"kit": int(kit)}, subtask=f"{skill}{int(kit)}",
-                        requested_s=None if seconds is None else float(seconds))
+                        requested_s=None if seconds is None else float(seconds), request=request)
         problem = self._refuse(member, skill, kit, seconds)
         if problem:
             self._events.append(h.finish(self.t, False, problem))

@@ -1,18 +1,17 @@
 """The world peer: the kitting lab in SAPIEN physics as a member of the team.
 
 It steps physics with the clock, serves the skill interface of the simulated bodies
-(``skill/<member>``: the Fetch and the participant's avatar), and publishes every
-physical fact (``world/event``: the ``protocols.events`` the world reports, as they are)
-and the poses (``world/state``). A request is answered at once (accepted, or why not);
-the skill starts at the next tick, so a lockstep run does not depend on when the
-request arrived."""
+(``skill/<member>``: the Fetch and the participant's avatar; requests, cancels and the
+emergency stop as ``world.lab_peer`` says), and publishes every physical fact
+(``world/event``: the ``protocols.events`` the world reports, as they are) and the poses
+(``world/state``)."""
 from __future__ import annotations
 
 import msgspec
 
 from protocols.actions import COLORS
 from protocols.events import BlockOnConveyor, BlockPicked, BlockPlaced, SkillFailed
-from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldState
+from protocols.messages import Envelope, Pose, SkillRequest, Tick, WorldState
 
 from ..lab_peer import LabPeer
 from .lab import N_SPOTS, load_lab
@@ -39,38 +38,28 @@ class WorldPeer(LabPeer):
         p = self.params
         self.world = KittingWorld(load_lab(p.lab), seed=self.settings.seed, robot=p.robot, human=p.human)
         self.bodies = {p.robot: "robot", p.human: "human"}
-        self.queued: list[tuple[str, SkillRequest, float]] = []  # accepted: start at the first tick after it
-        self.serving: dict[str, SkillRequest] = {}  # body -> the request its latest skill serves
-        for member in self.bodies:
-            self.serve(self.keys.skill(member), self.on_skill)
+        self.serve_bodies(self.bodies)
 
-    def on_skill(self, env: Envelope) -> SkillReply:
-        req = env.body
-        if not isinstance(req, SkillRequest):
-            return SkillReply(accepted=False, reason=f"a {env.kind} is not a skill request")
+    def check(self, env: Envelope, req: SkillRequest) -> str:
         body = self.bodies.get(req.member)
         if body is None or env.sender != req.member:
-            return SkillReply(accepted=False, reason=f"{env.sender!r} has no body here to move for {req.member!r}")
+            return f"{env.sender!r} has no body here to move for {req.member!r}"
         if req.skill not in SKILLS[body]:
-            return SkillReply(accepted=False, reason=f"the {body} has no skill {req.skill!r}; it has {', '.join(SKILLS[body])}")
+            return f"the {body} has no skill {req.skill!r}; it has {', '.join(SKILLS[body])}"
         if req.skill != "navigate" and not (isinstance(req.subtask, int) and 1 <= req.subtask <= N_SPOTS):
-            return SkillReply(accepted=False, reason=f"{req.skill} needs a spot 1..{N_SPOTS}, got {req.subtask!r}")
+            return f"{req.skill} needs a spot 1..{N_SPOTS}, got {req.subtask!r}"
         if req.skill in ("pick_and_place", "place") and req.color not in COLORS:
-            return SkillReply(accepted=False, reason=f"{req.skill} needs a color of {', '.join(COLORS)}, got {req.color!r}")
-        if self.world.busy(body) or any(b == body for b, _, _ in self.queued):
-            running = self.serving.get(body) if self.world.busy(body) else None
-            return SkillReply(accepted=False, reason=f"the {body} is busy with {(running or req).skill}")
-        self.queued.append((body, req, env.time))
-        return SkillReply(accepted=True)
+            return f"{req.skill} needs a color of {', '.join(COLORS)}, got {req.color!r}"
+        if self.world.busy(body) or any(q[0].member == req.member for q in self.queued):
+            running = self.world.running(body)
+            return f"the {body} is busy with {(running.skill if running else req.skill)}"
+        return ""
 
     def on_tick(self, tick: Tick) -> None:
-        due = [q for q in self.queued if q[2] < tick.time]  # asked during an earlier tick: same on every run
-        self.queued = [q for q in self.queued if q[2] >= tick.time]
-        for body, req, _ in sorted(due, key=lambda q: q[0]):
-            self._start(body, req)
+        self.start_due(tick)
         self.step_and_publish(tick)
 
-    def _start(self, body: str, req: SkillRequest) -> None:
+    def start(self, req: SkillRequest):
         w = self.world
         start = {
             "pick_and_place": lambda: w.robot_pick_and_place(req.color, req.subtask),
@@ -82,11 +71,11 @@ class WorldPeer(LabPeer):
         try:
             handle = start()
         except (ValueError, KeyError) as e:  # a target the lab does not know
-            self.publish(self.keys.world_event, SkillFailed(t=w.t, member=req.member, skill=req.skill, reason=str(e),
-                                                            subtask=req.subtask, color=req.color))
-            return
-        handle.subtask, handle.color = req.subtask, req.color  # its end names the request it serves
-        self.serving[body] = req
+            self._publish_end(SkillFailed(t=w.t, member=req.member, skill=req.skill, reason=str(e),
+                                          subtask=req.subtask, color=req.color, request=req.id))
+            return None
+        handle.subtask, handle.color = req.subtask, req.color  # its end names the spot and color asked for
+        return handle  # (never refused here: ``check`` turned a busy body down already)
 
     def _publish_state(self) -> None:
         snap = self.world.poses()

@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from protocols.events import WorldEvent
+from world.estop import Brake
 from world.geometry import Pose2
 from world.kitting.human_skills import HumanSkills
 from world.kitting.lab import Lab
@@ -70,6 +71,7 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
         self._human_held: Block | None = None
         self._human_hand_target = None  # pose the carried block is driven to (kinematic)
         self._next_delivery_check = 0.0
+        self._brake: Brake | None = None  # the emergency stop is engaged: the robot is held (world.estop)
 
     # ---- time ---------------------------------------------------------------------------------------------
     @property
@@ -94,8 +96,12 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
 
     def _substep(self) -> None:
         t_next = self.t + self.h
-        for role in ROLES:
-            self._tick(role)
+        if self._brake is not None:
+            self._brake.step()  # the robot's skill waits; the human walks on
+            self._tick("human")
+        else:
+            for role in ROLES:
+                self._tick(role)
         self.avatar.update(t_next)
         if self._human_hand_target is not None and self._human_held is not None:
             self._human_held.body.set_kinematic_target(self._human_hand_target)
@@ -139,6 +145,35 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
     def events(self) -> list[WorldEvent]:
         out, self._events = self._events, []
         return out
+
+    def emergency_stop(self, engaged: bool) -> None:
+        """Engage: the robot's skill stops advancing and the robot is held (``world.estop.Brake``); the light
+        stays as it was. Release: the skill goes on from where it was held."""
+        if engaged and self._brake is None:
+            self._brake = Brake(self.robot, self.h)
+        elif not engaged:
+            self._brake = None
+
+    @property
+    def stopped(self) -> bool:
+        return self._brake is not None
+
+    def running(self, who: str) -> SkillHandle | None:
+        run = self._runs[self._role.get(who, who)]
+        return run.handle if run is not None else None
+
+    def cancel(self, who: str, reason: str = "cancelled") -> SkillHandle | None:
+        """Stop the robot's or the human's skill where physics has it: a held block stays held, a placed one
+        placed, the light goes off; its end is a SkillFailed with ``reason``. None when it runs nothing."""
+        role = self._role.get(who, who)
+        run = self._runs[role]
+        if run is None:
+            return None
+        run.gen.close()
+        if run.cleanup:
+            run.cleanup()
+        self._end(role, run.handle.finish(self.t, False, reason))
+        return run.handle
 
     # ---- skill plumbing -------------------------------------------------------------------------------------
     def _start(self, role: str, skill: str, gen_fn, args: dict, cleanup=None) -> SkillHandle:
