@@ -81,6 +81,7 @@ class Schedule(_Body, frozen=True, tag="schedule"):
     makespan: Seconds
     proven_optimal: bool = False
     solve_ms: Seconds = 0.0
+    method: str = ""  # what produced it (kitting: "branch and bound", "HiGHS MILP", ...; see the planner)
 
 
 class Belief(_Body, frozen=True, tag="belief"):

@@ -40,6 +40,7 @@ class KittingLoop:
         self.rejected = 0
         self.misplaced = 0
         self.decision_ms: list[float] = []
+        self.methods: Counter[str] = Counter()  # what produced each schedule (scheduling.METHOD_*), and if proven
         self.infeasible_plans = 0  # planned robot actions the transition table refused (should stay 0)
         self.placements: list[tuple[str, int, str | None, bool]] = []  # (role, subtask, color, right)
         self.misplacements: list[dict] = []  # every wrong block, and who took it away how
@@ -137,6 +138,9 @@ class KittingLoop:
         t0 = time.perf_counter()
         self.plan = plan(self._board_state(now), self.belief, self.params, self.plan)
         self.decision_ms.append((time.perf_counter() - t0) * 1000.0)
+        if self.plan.schedule is not None:
+            sched = self.plan.schedule
+            self.methods[f"{sched.method}, {'proven optimal' if sched.proven_optimal else 'not proven'}"] += 1
         self.plan_time, self.needs_plan, self.wake_at = now, False, None
         done: list[A.TeamAction] = []
         for ra in self.plan.zero_time_actions + (self.plan.action,):
@@ -199,6 +203,7 @@ class KittingLoop:
                            "fixed_by": names.get(m["fixed_by"]) if m["fixed_by"] else None}
                           for m in self.misplacements],
             "belief": {"alpha_f": round(self.belief.p_follow, 4), "alpha_e": round(self.belief.p_error, 4)},
+            "schedule_methods": dict(self.methods),  # how many schedules each method produced
         }
 
     def figures(self, now: float) -> dict[str, float]:

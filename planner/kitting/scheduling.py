@@ -24,7 +24,9 @@ makespan <= UB, so it keeps an optimal one:
     node (symmetry breaking);
   * if the list schedule already meets the lower bound, it is optimal and no MILP is built.
 Since the exact branch and bound of bnb.py proves most steps in milliseconds, it runs first
-(after a lighter heuristic); the MILP only gets the time or node budget the search leaves. The search runs on
+(after a lighter heuristic); the MILP only gets the time the search leaves. With a node budget (lockstep: every
+shipped team file) the MILP never runs: the branch and bound decides, proven or stopped on its budget, and
+ScheduleResult.method says which (also in the planner's Schedule message). The search runs on
 the time-reversed problem first (s'_i = C - f_i: every edge turned round, the robot's V node of eqs. 21-22 and a
 subtask in progress last on their member), then forward on what budget is left; see exact_search.
 """
@@ -87,6 +89,14 @@ class ScheduleResult:
     milp_s: float = 0.0
     n_order_binaries: int = 0
     sequences: dict[str, tuple[tuple[str, int], ...]] = field(default_factory=dict)  # member -> node keys
+    method: str = ""  # what produced the schedule: METHOD_BOUND, METHOD_BNB, METHOD_MILP or METHOD_MILP_ONLY
+
+
+# what produced a schedule (ScheduleResult.method, the Schedule message's ``method``); proven_optimal says the rest
+METHOD_BOUND = "list schedule (met the lower bound)"
+METHOD_BNB = "branch and bound"  # proven, or stopped on its node budget (lockstep) or time
+METHOD_MILP = "branch and bound, then the HiGHS MILP"  # on the time the search left (not with a node budget)
+METHOD_MILP_ONLY = "HiGHS MILP"  # use_bnb off
 
 
 def exact_search(inst: Instance, ub: float, seqs: list[list[int]], params: ScheduleParams,
@@ -176,7 +186,8 @@ def solve_schedule(
     t0 = time.perf_counter()
     params = params or ScheduleParams()
     if not nodes:
-        return ScheduleResult(True, (), 0.0, 0.0, True, SolveStatus.EMPTY, time.perf_counter() - t0, 0.0)
+        return ScheduleResult(True, (), 0.0, 0.0, True, SolveStatus.EMPTY, time.perf_counter() - t0, 0.0,
+                              method=METHOD_BOUND)
     inst = Instance(nodes, robot_must_start)
     prev_idx = None
     if previous:
@@ -190,12 +201,14 @@ def solve_schedule(
                               float("inf"))
     heur = ub
     status, proven, milp_s, n_o = SolveStatus.BOUND, True, 0.0, 0
+    method = METHOD_BOUND
     lower = inst.lb
     if ub > inst.lb + max(EPS, 1e-7 * ub):
         proven = False
         status = SolveStatus.TIME_LIMIT
         deadline = t0 + params.time_limit_s
         if params.use_bnb:
+            method = METHOD_BNB
             budget = None if params.node_limit is None else params.node_limit * params.bnb_nodes_per_limit_node
             ub, seqs, found_proof = exact_search(inst, ub, seqs, params, budget, deadline)
             if found_proof:
@@ -206,6 +219,7 @@ def solve_schedule(
             not params.use_bnb or (params.node_limit is None and t_left > 0.005)
         ):
             out = solve_milp_schedule(inst, ub, seqs, params.node_limit, max(t_left, 0.005))
+            method = METHOD_MILP if params.use_bnb else METHOD_MILP_ONLY
             if out is not None:
                 res, n_o = out
                 milp_s = res.solve_s
@@ -227,4 +241,4 @@ def solve_schedule(
     )
     sequences = {mname: tuple(inst.nodes[i].key for i in seqs[m]) for m, mname in enumerate((HUMAN, ROBOT))}
     return ScheduleResult(True, entries, val, min(lower, val), proven, status, time.perf_counter() - t0, heur, milp_s,
-                          n_o, sequences)
+                          n_o, sequences, method)

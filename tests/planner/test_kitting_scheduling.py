@@ -297,3 +297,16 @@ def test_reverse_and_forward_search_agree_on_kitting_sized_steps(seed):
         assert r.proven_optimal
         assert check_schedule(nodes, r.entries, True) == pytest.approx(r.makespan)
     assert a.makespan == pytest.approx(b.makespan, abs=1e-6)
+
+
+def test_the_schedule_names_the_method_that_produced_it():
+    """With a node budget (lockstep) the MILP never runs: the branch and bound decides (or the list schedule at
+    the lower bound); with the search off the HiGHS MILP does."""
+    from planner.kitting.scheduling import METHOD_BNB, METHOD_BOUND, METHOD_MILP_ONLY
+
+    rng = random.Random(301)
+    nodes = random_nodes(rng, 10)
+    budget = solve_schedule(nodes, params=ScheduleParams(time_limit_s=30.0, node_limit=1))
+    assert budget.method in (METHOD_BNB, METHOD_BOUND) and budget.milp_s == 0.0
+    milp = solve_schedule(nodes, params=ScheduleParams(time_limit_s=5.0, use_bnb=False))
+    assert milp.method == (METHOD_BOUND if milp.status.value == "bound" else METHOD_MILP_ONLY)
