@@ -327,7 +327,8 @@ class TabletGateway(Peer):
                           human=self.name, robot=self.params.robot, pending=pending)
         else:
             body = self.fb.view(self.now)
-        return {"type": "view", "status": self.status, "end_reason": self.end_reason, "member": self.name,
+        status = "frozen" if self.status == "running" and body.get("sagat") else self.status  # the SAGAT probe
+        return {"type": "view", "status": status, "end_reason": self.end_reason, "member": self.name,
                 "rejections": self.rejections[-5:], "history": self.history[-8:], **body}
 
     def push(self, force: bool = False) -> None:

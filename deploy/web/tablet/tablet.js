@@ -102,6 +102,7 @@ function onFrame(f) {
 function statusText(v) {
   if (v.status === "ended") return `Session over: ${v.end_reason || ""}`;
   if (v.status === "running") return "Connected — session running";
+  if (v.status === "frozen") return "Connected — session frozen: answer the questions";
   return "Connected — waiting for the session to start";
 }
 

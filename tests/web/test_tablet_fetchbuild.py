@@ -1,0 +1,109 @@
+"""The fetch/build team (planner, assistant, PR2, recorder; nominal bodies) with the participant on the
+tablet page in a real browser, under manual authority (001 5.1, 003 III.A): the page shows every subtask
+with each member's expected time; the person first sends an allocation that leaves subtasks out (the page
+says why it was not sent), then allocates every subtask, starts each subtask dispatched to them when its
+window opens and says when it is finished, and answers the SAGAT probe when the session freezes."""
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+
+import pytest
+
+from .tablet_session import TeamRun, team_with_tablet
+
+
+def now(page) -> float:
+    return float(page.get_attribute("#clock", "data-time") or 0)
+
+
+def allocate(page) -> dict[str, str]:
+    """Least-loaded by expected time, as a person might do it by feel."""
+    rows = page.eval_on_selector_all("#alloc-table button[data-subtask][data-member]",
+                                     "bs => bs.map(b => [b.dataset.subtask, b.dataset.member, parseFloat(b.textContent)])")
+    options: dict[str, dict[str, float]] = {}
+    for sid, member, secs in rows:
+        options.setdefault(sid, {})[member] = secs
+    load: dict[str, float] = {}
+    choice = {}
+    for sid, durs in options.items():
+        m = min(durs, key=lambda m: load.get(m, 0.0) + durs[m])
+        load[m] = load.get(m, 0.0) + durs[m]
+        choice[sid] = m
+        page.click(f"#alloc-table button[data-subtask='{sid}'][data-member='{m}']")
+    return choice
+
+
+@pytest.mark.timeout(600)
+def test_the_page_allocates_in_manual_mode_and_does_its_subtasks(tmp_path, page):
+    text = team_with_tablet("fetchbuild-nominal.toml", speed=8.0, human="fb-human", params='body = "nominal"')
+    text = text.replace('authority = "autonomous"', 'authority = "manual"').replace("# sagat_at = 200.0", "sagat_at = 150.0")
+    # the first fb-human of the file is the subject; the confederate assistant stays simulated
+    assert 'name = "subject"\nkind = "tablet"' in text and 'kind = "fb-human"' in text
+    out = tmp_path / "run"
+    with TeamRun(text, out) as run:
+        page.goto(run.url("subject"))
+        page.wait_for_selector("#allocation:not([hidden]) #alloc-table button[data-member]", timeout=120_000)
+        assert page.inner_text("#alloc-mode").startswith("(manual")
+        members = set(page.eval_on_selector_all("#alloc-table button[data-member]", "bs => bs.map(b => b.dataset.member)"))
+        assert {"subject", "assistant", "robot"} <= members
+
+        # an allocation that leaves subtasks out is not sent, and the page says why
+        first = page.get_attribute("#alloc-table button[data-member]", "data-subtask")
+        page.click(f"#alloc-table button[data-subtask='{first}'][data-member='subject']")
+        page.click("#send-allocation")
+        page.wait_for_function("document.querySelector('#fb-log').textContent.includes('every subtask needs a member')")
+
+        asked = float(page.get_attribute("#decision", "data-decision"))
+        choice = allocate(page)
+        page.wait_for_timeout(1500)  # the person takes a moment over it: decision time passes
+        page.click("#send-allocation")
+        page.wait_for_selector("#allocation[hidden]", state="attached", timeout=60_000)
+        mine = {s for s, m in choice.items() if m == "subject"}
+        assert mine, choice
+
+        started, finished, answered, shot = set(), set(), False, None
+        deadline = time.monotonic() + 500
+        while page.get_attribute("#status", "data-status") != "ended" and time.monotonic() < deadline:
+            t = now(page)
+            if page.is_visible("#sagat") and not answered:  # the freeze: what is each member doing, what did they do
+                shot = out / "tablet-fetchbuild-sagat.png"
+                page.screenshot(path=str(shot), full_page=True)
+                for box in page.query_selector_all("#sagat input[data-agent='subject']")[:3]:
+                    box.check()
+                page.click("#send-sagat")
+                answered = True
+            for row in page.query_selector_all("#dispatch tr[data-subtask]"):
+                sid, state = row.get_attribute("data-subtask"), row.get_attribute("data-dispatch")
+                sched = page.query_selector(f"#schedule tr[data-scheduled='{sid}']")
+                cells = sched.query_selector_all("td") if sched else []
+                start, end = (float(cells[2].inner_text()), float(cells[3].inner_text())) if cells else (0.0, 0.0)
+                if state == "dispatched" and t >= start and not (started - finished):
+                    page.click(f"#dispatch [data-act='start'][data-subtask='{sid}']")
+                    started.add(sid)
+                    break
+                if state == "started" and t >= end:
+                    page.click(f"#dispatch [data-act='finish'][data-subtask='{sid}']")
+                    finished.add(sid)
+                    break
+            page.wait_for_timeout(200)
+        assert page.get_attribute("#status", "data-status") == "ended"
+        result = run.wait(120)
+
+    assert result.outcome == "completed", result.reason
+    s = result.summary
+    assert s["tablets"]["subject"].startswith("http://")
+    assert answered and "sa_score" in s, sorted(s)
+    assert finished and finished <= started
+    con = sqlite3.connect(out / "session.sqlite")
+    rows = [(sender, kind, json.loads(body)) for sender, kind, body in con.execute(
+        "SELECT sender, kind, body FROM messages WHERE key LIKE '%/action/subject' ORDER BY id")]
+    con.close()
+    assert {sender for sender, _, _ in rows} == {"subject"}
+    choices = [b for _, k, b in rows if k == "allocation_choice"]
+    assert len(choices) == 1 and choices[0]["mode"] == "manual" and choices[0]["assignments"] == choice
+    assert choices[0]["decision_seconds"] > asked  # counted from the request, on the session's clock
+    done = {b["subtask"] for _, k, b in rows if k == "ack_finish" and b["ok"]}
+    assert finished <= done
+    assert any(k == "sagat_answer" for _, k, _ in rows)
