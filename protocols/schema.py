@@ -49,6 +49,31 @@ def protocol_markdown() -> str:
         "from `credentials/<member>.json`) and, on a `tls/` endpoint, trust the team CA "
         "(`transport/link/tls/root_ca_certificate` = `ca.pem`).",
         "",
+        "## Devices: a robot, a tablet or any program as a member",
+        "`deploy/examples/device_member.py` does all of the following with zenoh and a MessagePack codec only "
+        "(no mixteam code) and joins a running team as its robot; a driver in another language does the same.",
+        "",
+        "- **Every member**: declares `alive/<me>` for as long as it is in the team (the team reports it gone when "
+        "the token goes, or when its Zenoh lease runs out on a lost link, and back when it is declared again); "
+        "subscribes to `clock/tick` and stamps every envelope's `time` with the last tick's `time`; numbers its "
+        "envelopes with a `seq` that grows on every message (a peer drops one that does not grow: a replay); "
+        "listens to `command/<me>` for a `rejection` of what it sent (`reason` says why) and to `session` for "
+        "`session_end`.",
+        "- **A robot member** (kitting, 000 Table II): hears `command` on `command/<me>`, whose `action` is R1-R6. "
+        "For a physical one (R1, R3, R4) it publishes `ack_start` on `action/<me>`, does the work, then `ack_finish` "
+        "(`ok` false and a `detail` when it failed); R2, R5 and R6 take no motion (the planner has already put them "
+        "on the `board`). A fetch/build member hears `dispatch` (start within `[earliest_start, latest_start]`) and "
+        "acknowledges start and finish the same way.",
+        "- **A participant's device** (a tablet app) sends the human's Table II actions H1-H6 on `action/<me>` "
+        "(kitting; the transition table below says which are possible on the `board`) or, in the fetch/build team, "
+        "`allocation_choice` after an `allocation_request` and `sagat_answer` after a `sagat_freeze`. mixteam's own "
+        "tablet is a gateway peer of kind `tablet` that does this for a web page.",
+        "- **A robot's body driver** (in place of the simulated world's body): serves the queryable `skill/<member>`: "
+        "each query carries a `skill_request` envelope and is answered at once with a `skill_reply` (`accepted`, or "
+        "the `reason` why not, and the `expected_duration`); when the skill ends it publishes `skill_done` or "
+        "`skill_failed` on `world/event`, naming the `member` and the `subtask` (with security on, only the world's role "
+        "may answer `skill/*` and publish on `world/event`: such a driver joins as the team's world member).",
+        "",
         "## Keys (all under `mixteam/<team>/`)",
         "| key | published by | listened to by | carries |",
         "|---|---|---|---|",
