@@ -88,14 +88,34 @@ def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern
               help="Run the sessions on the Dask scheduler at ADDRESS (e.g. tcp://10.0.0.5:8786; start it with "
                    "`dask scheduler`, workers with `dask worker ADDRESS --nthreads 1`), or `local` for a Dask "
                    "cluster on this machine. Results and analyses are the same either way.")
-def study(studyfile: Path, participants, seed, out, jobs, cluster) -> None:
+@click.option("--explain", type=click.Choice(["table", "markdown", "json"]), is_flag=False, flag_value="table",
+              default=None, help="Run nothing: list every parameter of the study's personas and planner with its "
+                                 "value, what it means and where it comes from (the paper, a measurement of ours, "
+                                 "our choice); `--explain markdown` or `--explain json` for those formats.")
+def study(studyfile: Path, participants, seed, out, jobs, cluster, explain) -> None:
     """Run a study: many team sessions on simulated participants, then its analyses.
 
     Each session is a full team run (its own processes) in DIR/sessions/; a study that is
     interrupted resumes from its folder without redoing finished sessions. Writes
-    DIR/summary.json (every participant's sessions and the aggregates behind each figure)
-    and DIR/figures/.
+    DIR/summary.json (every participant's sessions, the aggregates behind each figure and,
+    under `parameters`, the --explain tables) and DIR/figures/.
     """
+    if explain:
+        import json
+
+        from . import explain as ex
+
+        try:
+            sections = ex.explain(studyfile)
+        except ValueError as e:
+            raise click.ClickException(str(e)) from None
+        if explain == "json":
+            click.echo(json.dumps(sections, indent=1))
+        elif explain == "markdown":
+            click.echo(ex.markdown(sections))
+        else:
+            ex.print_tables(sections)
+        return
     from .study import run_study
 
     try:
@@ -103,6 +123,23 @@ def study(studyfile: Path, participants, seed, out, jobs, cluster) -> None:
     except ValueError as e:
         raise click.ClickException(str(e)) from None
     click.echo(f"study folder: {folder}")
+
+
+@main.command()
+@click.argument("target")
+@click.option("--release", is_flag=True, help="release the stop (the team resumes from where physics left it)")
+@click.option("--reason", default="", help="why (recorded with the message)")
+@click.option("--team", default=None, help="the team's name, when TARGET is an endpoint")
+def estop(target: str, release: bool, reason: str, team: str | None) -> None:
+    """Engage the emergency stop of a running team (TARGET: its run folder, its team file with a fixed router,
+    or an endpoint with --team): every robot holds, nothing new starts; --release lets it go on."""
+    from .estop_command import EstopError, send_estop
+
+    try:
+        t = send_estop(target, engaged=not release, reason=reason, team=team)
+    except EstopError as e:
+        raise click.ClickException(str(e)) from None
+    click.echo(f"emergency stop {'released' if release else 'engaged'} at team time {t:.1f} s")
 
 
 @main.command()

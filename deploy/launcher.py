@@ -321,6 +321,9 @@ class Launcher:
         except Exception as e:  # noqa: BLE001 - zenoh raises its own error type
             raise LaunchError(f"cannot open the team's router on {endpoint}: {e}") from None
         self.session = session
+        (self.out / "endpoint.json").write_text(json.dumps({  # for `mixteam estop DIR` and other tools
+            "router": self._member_endpoint(endpoint), "team": self.team.team,
+            "keys": str(self.team_keys.root.resolve()) if self.team_keys else ""}))
         entities = [session.liveliness().declare_subscriber(self.keys.all_alive, self._on_token, history=True),
                     session.declare_subscriber(self.keys.session, self._on_session)]
         if self.live_address is not None:

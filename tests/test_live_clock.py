@@ -93,3 +93,43 @@ def test_an_injected_failure_cancels_the_skill_in_physics(tmp_path):
     assert [c["member"] for c in cancelled] == ["fetch"] and ends[("fetch", cancelled[0]["request"])] == {"skill_failed"}
     assert [a["detail"] for a in failed_acks] == ["injected failure"]
     assert_world_and_members_agree(tmp_path / "run")
+
+
+def test_emergency_stop_from_the_command_line_pauses_the_team(tmp_path):
+    """`mixteam estop RUN` mid-session (fast clock): while it is engaged the planner sends the robot nothing and the
+    Fetch stays where it stopped; released, the session goes on and completes with every spot right."""
+    import threading
+    import time
+
+    from deploy.estop_command import send_estop
+
+    out = tmp_path / "run"
+    box = {}
+    runner = threading.Thread(target=lambda: box.update(r=run_team(_team(tmp_path, 'mode = "fast"\nspeed = 10.0'), out)))
+    runner.start()
+    try:
+        while not (out / "endpoint.json").exists() and runner.is_alive():
+            time.sleep(0.1)
+        time.sleep(4.0)  # some way into the session
+        t_on = send_estop(str(out), engaged=True, reason="test")
+        time.sleep(3.0)  # 30 simulated s at x10 (less on a busy machine)
+        t_off = send_estop(str(out), engaged=False)
+    finally:
+        runner.join(600)
+    result = box["r"]
+    assert result.outcome == "completed", result.reason
+    assert result.summary["all_placed_correctly"] is True
+    assert t_off > t_on > 0
+    con = sqlite3.connect(out / "session.sqlite")
+    stops = [(t, json.loads(b)["engaged"]) for t, b in con.execute(
+        "SELECT time, body FROM messages WHERE kind = 'estop' ORDER BY id")]
+    commands = [t for (t,) in con.execute("SELECT time FROM messages WHERE kind = 'command' AND sender = 'planner'")]
+    poses = [(t, json.loads(b)["poses"][0]) for t, b in con.execute(
+        "SELECT time, body FROM messages WHERE kind = 'world_state' ORDER BY id")]
+    con.close()
+    assert [e for _, e in stops] == [True, False]
+    on, off = stops[0][0], stops[1][0]
+    assert not [t for t in commands if on + 1.0 < t < off], "the planner dispatched while the stop was engaged"
+    # the Fetch's base comes to rest within its braking time and stays there until the release
+    held = [p for t, p in poses if on + 3.0 < t < off]
+    assert held and max(abs(p[1] - held[0][1]) + abs(p[2] - held[0][2]) for p in held) < 1e-3

@@ -29,8 +29,9 @@ class Brake:
     def step(self) -> None:
         b = self.base
         vb = self.v[b]
-        slower = np.maximum(np.abs(vb) - self.decel * self.h, 0.0)
-        self.v[b] = np.sign(vb) * slower
+        # one braking time for every axis of the base (the longest any needs at its limit), so it stops on its line
+        left = float(np.max(np.abs(vb) / self.decel))
+        self.v[b] = vb * max(0.0, 1.0 - self.h / left) if left > self.h else 0.0
         self.hold[b] += self.v[b] * self.h
         self.robot.set_targets(self.hold, self.v, range(b.start, b.stop))
 

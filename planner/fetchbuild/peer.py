@@ -4,12 +4,13 @@ the problem it is given; the decisions are ``planner.fetchbuild.loop``'s.
 It reads the team's problem file (``params.problem``), drops the kits the scenario says are already fetched
 (``params.prefetched``, else ``scenario_params.prefetched``), takes the PR2's fetch times where the launcher
 gives them (``params.robot_seconds``, from the lab's motions), listens to every member's ``action/<member>``
-and to ``world/event``, and publishes what the loop returns: commands (AllocationRequest, Dispatch,
+and to ``world/event`` and the team's liveliness tokens (a member that dies or comes back:
+``planner.fetchbuild.liveness``), and publishes what the loop returns: commands (AllocationRequest, Dispatch,
 SagatFreeze, Rejection) on ``command/<member>``, the schedule on ``schedule`` and the end on ``session``.
 """
 from __future__ import annotations
 
-from protocols.messages import Envelope, Tick
+from protocols.messages import EmergencyStop, Envelope, Tick
 from protocols.peer import Peer
 
 from .loop import FetchBuildLoop
@@ -29,6 +30,9 @@ class FetchBuildPlanner(Peer):
         for m in self.loop.members:
             self.subscribe(self.keys.action(m), self.on_action)
         self.subscribe(self.keys.world_event, self.on_world)
+        self.subscribe(self.keys.estop, self.on_estop)
+        self.estopped = False
+        self.watch_members()  # a member whose liveliness token goes is gone for the loop (planner.fetchbuild.liveness)
         self.log.info("authority %s, preference %s, %d subtasks%s", p.authority, p.preference, len(base.subtasks),
                       f", prefetched {sorted(fetched)}" if fetched else "")
 
@@ -38,8 +42,19 @@ class FetchBuildPlanner(Peer):
     def on_world(self, env: Envelope) -> None:
         self._send(self.loop.on_world(env, self.now))
 
+    def on_member(self, member: str, alive: bool) -> None:
+        self.loop.on_member(member, alive)
+
+    def on_estop(self, env: Envelope) -> None:
+        """Engaged: nothing new is dispatched (the PR2's running fetch is paused in the world); released: on."""
+        if isinstance(env.body, EmergencyStop) and env.body.engaged != self.estopped:
+            self.estopped = env.body.engaged
+            self.log.warning("emergency stop %s by %s", "engaged: dispatching nothing" if self.estopped else "released",
+                             env.sender)
+
     def on_tick(self, tick: Tick) -> None:
-        self._send(self.loop.on_tick(tick, self.now))
+        if not self.estopped:
+            self._send(self.loop.on_tick(tick, self.now))
 
     def _send(self, out: list[Send]) -> None:
         for s in out:

@@ -16,7 +16,7 @@ import msgspec
 from protocols import actions as A
 from protocols.events import ZoneViolation
 from protocols.kitting import KittingTiming
-from protocols.messages import (AckFinish, AckStart, Belief, Command, Envelope, Schedule, ScheduledSubtask, SessionEnd,
+from protocols.messages import (AckFinish, AckStart, Belief, Command, EmergencyStop, Envelope, Schedule, ScheduledSubtask, SessionEnd,
                                 Tick)
 from protocols.patterns import make_pattern
 from protocols.patterns import pattern as study_pattern
@@ -55,6 +55,8 @@ class PlannerPeer(Peer):
         for member in self.roles:  # first: what comes during recovery waits in the inbox
             self.subscribe(self.keys.action(member), self.on_action)
         self.subscribe(self.keys.world_event, self.on_world)
+        self.subscribe(self.keys.estop, self.on_estop)
+        self.estopped = False
         self.watch_members()
         if self.settings.restarted and self.settings.recording and Path(self.settings.recording).exists():
             self._recover()
@@ -106,6 +108,20 @@ class PlannerPeer(Peer):
             self.log.error("zone violation reported by the world: %s %.3f m inside %s %s", v.member, v.depth, v.zone,
                            v.part or v.other)
 
+    def on_estop(self, env: Envelope) -> None:
+        """Engaged: nothing is dispatched, the robot's running action is paused in the world (it stays on the board
+        as the robot's, paused). Released: replan from the board as physics left it."""
+        if not isinstance(env.body, EmergencyStop) or env.body.engaged == self.estopped:
+            return
+        self.estopped = env.body.engaged
+        running = self.loop.board.activity_of("robot")
+        if self.estopped:
+            self.log.warning("emergency stop engaged by %s: dispatching nothing%s", env.sender,
+                             f"; the robot's {running.code.value} on {running.subtask} is paused" if running else "")
+        else:
+            self.log.warning("emergency stop released by %s: replanning", env.sender)
+            self.loop.needs_plan = True
+
     def on_member(self, member: str, alive: bool) -> None:
         if self.roles.get(member) == "robot" and not alive and self.loop.robot_available:
             self.log.warning("the robot %s is gone; its work and assignments return to the board", member)
@@ -126,6 +142,8 @@ class PlannerPeer(Peer):
             return
         if tick.tick == 0 or self.settings.restarted and self._belief_sent is None:
             self._publish_state()
+        if self.estopped:
+            return
         planned = self.loop.plan
         actions = self.loop.decide(self.now)
         if self.loop.plan is not planned:
