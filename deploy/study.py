@@ -30,11 +30,29 @@ def run_study(path: Path, *, participants: int | None, seed: int | None, out: Pa
     if kind == "kitting":
         from .kitting_study import run_kitting_study
 
-        return out, run_kitting_study(path, raw, participants=participants, seed=seed, out=out, jobs=jobs,
-                                      console=console, cluster=cluster)
-    if kind == "fetchbuild":
+        summary = run_kitting_study(path, raw, participants=participants, seed=seed, out=out, jobs=jobs,
+                                    console=console, cluster=cluster)
+    elif kind == "fetchbuild":
         from .fetchbuild_study import run_fetchbuild_study
 
-        return out, run_fetchbuild_study(path, participants=participants, seed=seed, out=out, jobs=jobs, console=console,
-                                         cluster=cluster)
-    raise ValueError(f"{path}: unknown study {kind!r}; known studies: kitting, fetchbuild")
+        summary = run_fetchbuild_study(path, participants=participants, seed=seed, out=out, jobs=jobs, console=console,
+                                       cluster=cluster)
+    else:
+        raise ValueError(f"{path}: unknown study {kind!r}; known studies: kitting, fetchbuild")
+    summary = with_parameters(path, out, summary)  # every parameter's value, meaning and source (deploy/explain.py)
+    from .report_study import make_study_report
+
+    make_study_report(out)  # DIR/report.html: findings, figures, design, links to each session's report
+    return out, summary
+
+
+def with_parameters(path: Path, out: Path, summary: dict) -> dict:
+    """The study's summary with ``parameters`` (deploy/explain.py: every parameter's value, meaning and
+    source), written back to DIR/summary.json."""
+    import json
+
+    from .explain import explain
+
+    summary["parameters"] = explain(path)
+    (Path(out) / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
+    return summary
