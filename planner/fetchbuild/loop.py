@@ -23,6 +23,7 @@ from protocols.messages import AckFinish, AckStart, AllocationChoice, Envelope, 
 
 from .allocation import Allocation
 from .dispatch import Execution
+from .liveness import Liveness
 from .probe import SagatProbe
 from .settings import FetchBuildPlannerSettings, Send, Session
 from .summary import session_end
@@ -40,6 +41,7 @@ class FetchBuildLoop:
         self.execution = Execution(self.session)
         self.allocation = Allocation(self.session, self.execution)
         self.probe = SagatProbe(self.session, self.execution)
+        self.liveness = Liveness(self.session, self.execution)  # members that die and come back (issue 17)
         self.world_events: dict[str, int] = {}  # type tag -> how many
         self.zone_violations = 0
         self.ended = False
@@ -86,11 +88,16 @@ class FetchBuildLoop:
         if not isinstance(ev, WORLD_EVENT_TYPES):
             return self.session.take()
         self.world_events[env.kind] = self.world_events.get(env.kind, 0) + 1
+        self.liveness.on_world(ev, env.time)
         if isinstance(ev, ZoneViolation):
             self.zone_violations += 1
             self.session.log.error("zone violation reported by the world: %s in %s by %.3f m%s", ev.member, ev.zone,
                                    ev.depth, f" (near {ev.other})" if ev.other else "")
         return self.session.take()
+
+    def on_member(self, member: str, alive: bool) -> None:
+        """A member's liveliness token appeared or disappeared; acted on at the next tick."""
+        self.liveness.hear(member, alive)
 
     # --- the clock ------------------------------------------------------------------------------------------
     def on_tick(self, tick: Tick, now: float) -> list[Send]:
@@ -102,6 +109,7 @@ class FetchBuildLoop:
 
     def _step(self) -> None:
         s, exe = self.session, self.execution
+        self.liveness.apply(has_world=bool(self.world_events))
         if s.phase == "start":
             self.allocation.start()
         elif s.phase == "asking":
@@ -122,6 +130,7 @@ class FetchBuildLoop:
         self.session.phase = "done"
         end = session_end(self.session, self.allocation, self.execution, self.probe, self.world_events,
                           self.zone_violations)
+        end.details["members_down"] = self.liveness.events
         self.session.end(end)
         self.session.log.info("done: assembly %.0f s, rescheduling %.1f s", end.details["assembly_time"],
                               end.details["rescheduling_time"])
