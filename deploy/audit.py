@@ -5,7 +5,8 @@ checks, for the scenario of the run (kitting, fetch/build or the pilot team of 0
 
 - ``completed once``: every subtask completed exactly once. Dispatch teams (fetch/build, pilot): the subtasks are
   those of the first schedule; a completion is the world's ``skill_done`` of that subtask when the world reported
-  any (the world is the authority on what physically happened), else the member's ``ack_finish`` with ok. Kitting:
+  any (the world is the authority on what physically happened: ``kit_fetched`` / ``kit_built``, else ``skill_done``),
+  else the member's ``ack_finish`` with ok. Kitting:
   every spot of the pattern holds a block of its color at the end, no block was put on an occupied spot, and every
   misplaced block was taken away again (000 Fig. 6: misplaced -> initial).
 - ``acted once``: no action was acted on twice: the world answers each skill request with one end at most, a
@@ -160,12 +161,13 @@ def _failures_then_schedule(rows: list[Row]) -> tuple[Check, list[float]]:
 def _audit_dispatch(rows: list[Row], rep: AuditReport) -> None:
     first = next((r for r in rows if r.kind == "schedule"), None)
     subtasks = sorted({str(e["subtask"]) for e in first.body.get("entries", [])}) if first else []
-    world_end = [r for r in rows if r.kind in ("skill_done", "skill_failed") and r.sender != ""]
+    # the world's word: a kit (fetch/build) or bin (pilot) brought to its place or built; else a skill's end
     world_done: dict[str, int] = {}
-    for r in world_end:
-        if r.kind == "skill_done" and r.body.get("subtask") is not None:
-            s = str(r.body["subtask"])
-            world_done[s] = world_done.get(s, 0) + 1
+    facts = [r for r in rows if r.kind in ("kit_fetched", "kit_built")]
+    for r in facts or [r for r in rows if r.kind == "skill_done" and r.body.get("subtask") is not None]:
+        s = (f"{'fetch' if r.kind == 'kit_fetched' else 'build'}{r.body.get('kit')}" if facts
+             else str(r.body["subtask"]))
+        world_done[s] = world_done.get(s, 0) + 1
     acked: dict[str, int] = {}
     for r in rows:
         if r.kind == "ack_finish" and r.body.get("ok", True):
@@ -175,7 +177,7 @@ def _audit_dispatch(rows: list[Row], rep: AuditReport) -> None:
     done = world_done if has_world else acked
     rep.lost = [s for s in subtasks if done.get(s, 0) == 0]
     rep.duplicated = [s for s in subtasks if done.get(s, 0) > 1]
-    by = "the world's skill_done" if has_world else "the members' ack_finish"
+    by = "the world's events" if has_world else "the members' ack_finish"
     if not subtasks:
         rep.checks.append(Check(CHECKS[0], False, "no schedule in the recording"))
     elif rep.lost or rep.duplicated:
@@ -216,8 +218,13 @@ def _audit_dispatch(rows: list[Row], rep: AuditReport) -> None:
 
 
 def _done_by(rows: list[Row], subtask: str) -> str:
-    r = next((r for r in rows if r.kind == "skill_done" and str(r.body.get("subtask")) == subtask), None)
-    return str(r.body.get("member")) if r else ""
+    for r in rows:
+        if r.kind in ("kit_fetched", "kit_built") and \
+                f"{'fetch' if r.kind == 'kit_fetched' else 'build'}{r.body.get('kit')}" == subtask:
+            return str(r.body.get("member"))
+        if r.kind == "skill_done" and str(r.body.get("subtask")) == subtask:
+            return str(r.body.get("member"))
+    return ""
 
 
 # ---- kitting -------------------------------------------------------------------------------------------------------

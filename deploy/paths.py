@@ -11,6 +11,8 @@ FETCHBUILD_PERSONAS = DEPLOY / "fetchbuild-personas.toml"
 KITTING_LAB = DEPLOY / "scenarios" / "kitting-lab.toml"
 FETCHBUILD_LAB = DEPLOY / "scenarios" / "fetchbuild-lab.toml"
 FETCHBUILD_PROBLEM = DEPLOY / "problems" / "fetchbuild.json"
+PILOT_LAB = DEPLOY / "scenarios" / "pilot-lab.toml"
+PILOT_PERSONAS = DEPLOY / "pilot-personas.toml"
 PROBLEMS = DEPLOY / "problems"
 
 

@@ -14,6 +14,10 @@ PEER_KINDS: dict[str, str] = {
     "fetchbuild-planner": "planner.fetchbuild.peer:FetchBuildPlanner",
     "pr2": "agents.fetchbuild.member:PR2Member",
     "fb-human": "agents.fetchbuild.participant:FetchBuildHuman",
+    "pilot-world": "world.pilot.peer:PilotWorldPeer",
+    "pilot-planner": "planner.pilot.peer:PilotPlanner",
+    "youbot": "agents.pilot.member:YouBotMember",
+    "pilot-human": "agents.pilot.human:PilotHuman",
     "tablet": "deploy.tablet.gateway:TabletGateway",  # a person on a web page (deploy/web/tablet/)
 }
 

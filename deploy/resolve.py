@@ -9,7 +9,10 @@ location. So the launcher reads, for each member kind:
 - the fetch/build members: their duration bounds from the team's problem (``problem`` -> ``bounds``), the PR2
   its fetch times from the lab (``lab`` -> ``robot_seconds``);
 - the simulated participants: the presets file of their personas (``personas``);
-- the worlds: their lab file (``lab``).
+- the worlds: their lab file (``lab``);
+- the pilot team (004): the planner its youBots' times from their motions and the human's fetch times from its walks
+  in the lab (``lab`` -> ``robot_seconds``, ``human_fetch_seconds``), the members their nominal times (``seconds``),
+  the human its presets file (``personas``).
 Paths are taken from the repository root when they do not exist from the working folder."""
 from __future__ import annotations
 
@@ -106,6 +109,38 @@ def _fetchbuild_member(name: str, p: Params, scenario: Params) -> Params:
     return p
 
 
+@lru_cache(maxsize=8)
+def _pilot_seconds(lab: str) -> tuple[dict, dict]:
+    """(youBot -> subtask -> s from its motions, subtask -> a human's least fetch s from its walks) in the pilot lab."""
+    from world.pilot.durations import human_fetch_seconds, robot_seconds
+    from world.pilot.lab import load_pilot_lab
+
+    lab_ = load_pilot_lab(lab)
+    return robot_seconds(lab_), human_fetch_seconds(lab_)
+
+
+def _pilot_planner(name: str, p: Params, scenario: Params) -> Params:
+    lab = _path(p, "lab", paths.PILOT_LAB)
+    robots, human = _pilot_seconds(lab)
+    p = {k: v for k, v in p.items() if k != "lab"}
+    p.setdefault("robot_seconds", robots)
+    p.setdefault("human_fetch_seconds", human)
+    return p
+
+
+def _pilot_member(name: str, p: Params, scenario: Params) -> Params:
+    """A youBot's (or the human's) nominal times from the lab; the human also gets its presets file."""
+    lab = _path(p, "lab", paths.PILOT_LAB)
+    robots, human = _pilot_seconds(lab)
+    p = {k: v for k, v in p.items() if k != "lab"}
+    p.setdefault("seconds", robots.get(name, human))
+    return p
+
+
+def _pilot_human(name: str, p: Params, scenario: Params) -> Params:
+    return {**_pilot_member(name, p, scenario), "personas": _path(p, "personas", paths.PILOT_PERSONAS)}
+
+
 def _fetchbuild_human(name: str, p: Params, scenario: Params) -> Params:
     return {**_fetchbuild_member(name, p, scenario), "personas": _path(p, "personas", paths.FETCHBUILD_PERSONAS)}
 
@@ -128,6 +163,10 @@ RESOLVERS: dict[str, Callable[[str, Params, Params], Params]] = {
     "pr2": _fetchbuild_member,
     "fb-human": _fetchbuild_human,
     "tablet": _tablet,
+    "pilot-world": _world(paths.PILOT_LAB),
+    "pilot-planner": _pilot_planner,
+    "youbot": _pilot_member,
+    "pilot-human": _pilot_human,
 }
 
 

@@ -37,7 +37,8 @@ from .teamfile import TeamFile
 
 EXPERIMENTER = "experimenter"
 ROLE_OF_KIND = {"recorder": "recorder", "planner": "planner", "fetchbuild-planner": "planner",
-                "world": "world", "fetchbuild-world": "world", "safety": "safety"}
+                "world": "world", "fetchbuild-world": "world", "safety": "safety",
+                "pilot-planner": "planner", "pilot-world": "world"}
 LOOPBACK_HOSTS = {"127.0.0.1", "localhost", "::1", "[::1]", ""}
 
 

@@ -225,7 +225,9 @@ def with_choices(team: TeamFile, *, persona: str | None = None, pattern: str | N
             continue
         if value not in allowed:
             raise ValueError(f"--{key} must be one of {', '.join(allowed)}, got {value!r}")
-        if not any(p.kind == "fetchbuild-planner" for p in team.peers):
-            raise ValueError(f"--{key}: this team has no fetch/build planner (a peer of kind 'fetchbuild-planner')")
+        takes = ("fetchbuild-planner", "pilot-planner") if key == "authority" else ("fetchbuild-planner",)
+        if not any(p.kind in takes for p in team.peers):
+            raise ValueError(f"--{key}: this team has no planner that takes it (a peer of kind "
+                             f"{' or '.join(repr(k) for k in takes)})")
         team = msgspec.structs.replace(team, scenario_params={**team.scenario_params, key: value})
     return team

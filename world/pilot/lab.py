@@ -184,8 +184,8 @@ class PilotLab(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
         return (be.center[0], be.center[1] - be.size[1] / 2 - self.human.clearance)
 
     def route(self, a: Vec2, b: Vec2) -> list[Vec2]:
-        """The way from ``a`` to ``b`` (the points after ``a``): straight on the open floor; into and out of the
-        benches' band along the lane beside the bench's outer end."""
+        """The way from ``a`` to ``b`` (the points after ``a``): straight on the open floor and along the benches'
+        south side; into and out of the benches' band along the lane beside the bench's outer end."""
         top = self.lane_top_y
 
         def south(p):
@@ -194,8 +194,11 @@ class PilotLab(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
         def lane(p):
             return self.lane_x(1 if p[0] < 0 else 2)
 
+        below = min(be.center[1] - be.size[1] / 2 for be in self.benches) - self.human.radius - 0.1
         pts: list[Vec2] = []
-        if south(a) and south(b) and (a[0] < 0) == (b[0] < 0):
+        if a[1] <= below and b[1] <= below:  # both south of the benches: straight along their south side
+            pass
+        elif south(a) and south(b) and (a[0] < 0) == (b[0] < 0):
             pts += [(lane(a), a[1]), (lane(a), b[1])]
         else:
             if south(a):

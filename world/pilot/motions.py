@@ -1,7 +1,7 @@
 """The youBots' motions in the pilot lab (004 section IV.A): Ruckig segments from rest to rest
 (``world.motion.Segment``) within ``YouBot``'s limits. A fetch: drive to the bin's shelf stand (along the lab's
-route), inspect, pick, drive to the bin's drop at its kit's bench, place, drive home (out of the drop: Kooka's home
-is the middle of the room, Burra's its build stand). A build step (Burra): drive to the bench's
+route), inspect, pick, drive to the bin's drop at its kit's bench, place, drive home (north of the benches, out of
+every zone, so that a robot waiting never stands where another member works). A build step (Burra): drive to the bench's
 build stand, then ``build_strokes`` pick-and-press strokes of the arm over the bench. The same plans give the world
 its motions and the launcher the planner's durations (``world.pilot.durations``)."""
 
