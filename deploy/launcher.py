@@ -483,7 +483,7 @@ class Launcher:
             "realtime_factor": round(sim_time / self.run_wall, 3) if self.run_wall > 0 else None,
             "clock_owner": self.time_owner or "launcher",
             "router": endpoint,
-            "tablets": dict(self.tablet_urls),  # member -> the page's URL (kind "tablet")
+            "tablets": tablet_launch.without_tokens(self.tablet_urls),  # member -> the page's URL (kind "tablet")
             "peers": [{"name": pp.entry.name, "kind": pp.entry.kind, "pid": pp.pid, "exit_code": pp.exit_code,
                        "started": pp.started, "ended": pp.ended, "instance": pp.instance}
                       for pp in self.retired + list(self.procs.values())],

@@ -60,8 +60,10 @@ class PageBridge:
     """The Starlette app and the set of open pages. ``on_open(conn)``, ``on_frame(conn, frame)`` and
     ``on_close(conn)`` are the gateway's; they run on the server's thread."""
 
-    def __init__(self, on_open: Callable, on_frame: Callable, on_close: Callable, title: str = "mixteam tablet"):
+    def __init__(self, on_open: Callable, on_frame: Callable, on_close: Callable, title: str = "mixteam tablet",
+                 check_login: Callable[[str], str | None] | None = None):
         self.on_open, self.on_frame, self.on_close = on_open, on_frame, on_close
+        self.check_login = check_login  # token -> why it is refused, or None; None: no login
         self.title = title
         self.conns: set[Connection] = set()
         self._lock = threading.Lock()
@@ -70,7 +72,16 @@ class PageBridge:
             Route("/", self.index), Route("/health", self.health), Route("/favicon.ico", self.no_icon),
             Route("/static/{name}", self.static), WebSocketRoute("/ws", self.socket)])
 
+    def refused(self, params) -> str | None:
+        if self.check_login is None:
+            return None
+        token = params.get("token")
+        return "no login token: open the URL the launcher printed (it ends in ?token=...)" if not token \
+            else self.check_login(token)
+
     async def index(self, request) -> Response:
+        if (why := self.refused(request.query_params)) is not None:
+            return Response(f"not logged in: {why}", status_code=403, media_type="text/plain")
         return FileResponse(PAGE_DIR / "index.html", media_type="text/html")
 
     async def no_icon(self, request) -> Response:
@@ -98,6 +109,11 @@ class PageBridge:
             return len(self.conns)
 
     async def socket(self, ws: WebSocket) -> None:
+        if (why := self.refused(ws.query_params)) is not None:
+            await ws.accept()  # then close with the reason, so that the page can say it
+            await ws.send_text(json.dumps({"type": "error", "reason": f"not logged in: {why}", "fatal": True}))
+            await ws.close(code=4401, reason="not logged in")
+            return
         await ws.accept()
         with self._lock:
             self._count += 1

@@ -17,6 +17,7 @@ It is not a lockstep member (a person does not acknowledge ticks): teams with a 
 from __future__ import annotations
 
 import json
+import os
 import threading
 import time
 from pathlib import Path
@@ -33,6 +34,7 @@ from protocols.messages import (AckFinish, AckStart, AllocationRequest, Dispatch
 from protocols.patterns import pattern as study_pattern
 from protocols.peer import Peer
 
+from ..security import SecurityError, TeamKeysFolder, issue_token, on_loopback, verify_token
 from ..web.serve import PageServer
 from . import kitting as K
 from .bridge import Connection, PageBridge
@@ -51,6 +53,10 @@ class TabletSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     pattern: str | None = None  # the sheet the participant holds; default: the scenario's pattern
     bounds: dict[str, tuple[float, float, str]] = {}  # fetch/build: subtask -> (lb, ub, kind), from the problem
     url_file: str = ""  # where to write {"url": ...} once the page is served (the launcher reads it)
+    # A page logs in with a short-lived token (deploy.security.issue_token, in the printed URL): "auto" when the
+    # team is secured (the launcher gave this member a credential) or the page is served off loopback.
+    login: Literal["auto", "on", "off"] = "auto"
+    login_ttl: float = 8 * 3600.0  # seconds a printed login URL stays valid
     skill_timeout: float = 10.0  # wall seconds to wait for the body to answer a request
 
 
@@ -91,17 +97,44 @@ class TabletGateway(Peer):
         self.subscribe(self.keys.world_event, self.on_world)
         self.subscribe(self.keys.world_state, self.on_world_state)
         self.subscribe(self.keys.session, self.on_session)
-        self.bridge = PageBridge(self.page_open, self.page_frame, self.page_close, f"{self.name} ({self.scenario})")
+        self.keys_folder = self._login_keys()
+        self.bridge = PageBridge(self.page_open, self.page_frame, self.page_close, f"{self.name} ({self.scenario})",
+                                 check_login=self.check_login if self.keys_folder else None)
         self.server = PageServer(self.bridge.app, p.host, p.port)
         self.url = self.server.start()
-        self.log.info("tablet for %s (%s) at %s", self.name, self.scenario, self.url)
-        print(f"tablet for {self.name}: {self.url}", flush=True)
-        if p.url_file:
+        login_url = self.url
+        if self.keys_folder is not None:
+            login_url = f"{self.url}?token={issue_token(self.keys_folder, self.name, p.login_ttl)}"
+        self.log.info("tablet for %s (%s) at %s%s", self.name, self.scenario, self.url,
+                      " (pages log in with a token)" if self.keys_folder else "")
+        if p.url_file:  # the login URL is a secret for its lifetime: the file is the owner's only
             path = Path(p.url_file)
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(".tmp")
-            tmp.write_text(json.dumps({"member": self.name, "scenario": self.scenario, "url": self.url}))
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+            with os.fdopen(fd, "w") as f:
+                f.write(json.dumps({"member": self.name, "scenario": self.scenario, "url": self.url,
+                                    "login_url": login_url, "login": self.keys_folder is not None}))
             tmp.replace(path)
+
+    def _login_keys(self) -> TeamKeysFolder | None:
+        """The team's keys folder when pages must log in (from this member's credential), else None."""
+        p, cred = self.params, self.settings.zenoh.credential
+        on = p.login == "on" or (p.login == "auto" and (bool(cred) or not on_loopback(f"tcp/{p.host}:0")))
+        if not on:
+            return None
+        if not cred:
+            raise ValueError(f"tablet {self.name!r}: pages must log in (login = {p.login!r}, host {p.host}) but the "
+                             "team has no keys: turn [security] on (mixteam keys) or serve the page on loopback")
+        return TeamKeysFolder(Path(cred).parent.parent)  # <keys>/credentials/<me>.json
+
+    def check_login(self, token: str) -> str | None:
+        """Why a page's token does not let it in, or None."""
+        try:
+            member = verify_token(self.keys_folder, token)
+        except SecurityError as e:
+            return str(e)
+        return None if member == self.name else f"the token is {member!r}'s, this page is {self.name!r}'s"
 
     def teardown(self) -> None:
         with self.lock:
@@ -155,9 +188,10 @@ class TabletGateway(Peer):
         if self.pending is not None:
             a = self.pending[0]
             raise K.FrameError(f"waiting for the planner's answer to {a.code.value} on {self.board.label(a.subtask)}")
+        # The page offers only what the transition table allows on the board it last saw; an action it sends
+        # anyway goes to the planner all the same (the single writer of the board judges, on the newest board)
+        # and its rejection, with the planner's reason, comes back to the page.
         verdict = st.check(self.board, action)
-        if not verdict.feasible:
-            raise K.FrameError(f"{action.code.value} on {self.board.label(action.subtask)}: {verdict.reason}")
         env = self.publish(self.keys.action(self.name), action)
         self.pending = (action, self.board.version, verdict.target)
         self.history.append({"seq": env.seq, "code": action.code.value, "spot": self.board.label(action.subtask),

@@ -35,8 +35,9 @@ def with_url_file(kind: str, name: str, params: dict, out: Path) -> dict:
 
 
 def wait_urls(team, out: Path, running: Callable[[str], bool], timeout: float) -> dict[str, str]:
-    """member -> URL of every tablet, as each gateway writes it once its page is served. A gateway that
-    stops running or takes longer than ``timeout`` is left out (the launcher reports why it failed)."""
+    """member -> the URL a person opens for every tablet (with its login token when pages log in), as each
+    gateway writes it once its page is served. A gateway that stops running or takes longer than
+    ``timeout`` is left out (the launcher reports why it failed)."""
     urls: dict[str, str] = {}
     names = [p.name for p in tablets(team)]
     end = time.monotonic() + timeout
@@ -45,7 +46,7 @@ def wait_urls(team, out: Path, running: Callable[[str], bool], timeout: float) -
             f = url_file(out, n)
             if f.exists():
                 try:
-                    urls[n] = json.loads(f.read_text())["url"]
+                    urls[n] = json.loads(f.read_text())["login_url"]
                     names.remove(n)
                 except (ValueError, KeyError):
                     pass
@@ -53,3 +54,8 @@ def wait_urls(team, out: Path, running: Callable[[str], bool], timeout: float) -
                 names.remove(n)
         time.sleep(0.05)
     return urls
+
+
+def without_tokens(urls: dict[str, str]) -> dict[str, str]:
+    """The URLs for the record (summary.json): a login token is a secret for its lifetime."""
+    return {n: u.split("?", 1)[0] for n, u in urls.items()}

@@ -47,7 +47,8 @@ class TeamRun:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if f.exists():
-                return json.loads(f.read_text())["url"]
+                info = json.loads(f.read_text())
+                return info.get("login_url") or info["url"]
             if not self.thread.is_alive():
                 raise AssertionError(f"the launcher ended before the tablet was up: {self.result and self.result.reason}")
             time.sleep(0.05)
@@ -65,7 +66,10 @@ class TeamRun:
         if not self.launcher.endpoint:
             return
         keys = TeamKeys(self.launcher.team.team)
-        s = open_session(ZenohSettings(mode="client", connect=(self.launcher.endpoint,)))
+        tk = self.launcher.team_keys  # a secured team: the experimenter's own credential
+        s = open_session(ZenohSettings(mode="client", connect=(self.launcher.endpoint,),
+                                       credential=str(tk.credential("experimenter")) if tk else "",
+                                       root_ca=str(tk.ca) if tk and self.launcher.tls else ""))
         try:
             env = codec.make(keys.team, "experimenter", int(time.time()), 0.0, SessionEnd(reason=reason))
             s.put(keys.session, codec.encode(env), congestion_control=zenoh.CongestionControl.BLOCK)

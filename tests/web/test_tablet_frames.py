@@ -64,7 +64,10 @@ def test_bad_frames_get_reasons_and_the_connection_keeps_working(team):
         error_for(ws, {"type": "action", "code": "H9", "spot": "W1-1"}, "unknown action code")
         error_for(ws, {"type": "action", "code": "H1", "spot": "W9-9"}, "does not exist")
         error_for(ws, {"type": "action", "code": "H1", "spot": "W1-1", "color": "purple"}, "unknown color")
-        error_for(ws, {"type": "action", "code": "H1", "spot": "W1-3", "color": "blue"}, "must hold a block")
+        # an action the transition table refuses now goes to the planner, whose reason comes back
+        ws.send(json.dumps({"type": "action", "code": "H5", "spot": "W1-3"}))
+        rejected = frames(ws, lambda f: f["type"] in ("rejected", "error"))[-1]
+        assert rejected["type"] == "rejected" and "H5 needs W1-3 in state" in rejected["reason"], rejected
         error_for(ws, "x" * 70_000, "frame too large")
         ws.send(b"\x00\x01")
         assert "binary" in frames(ws, lambda f: f["type"] == "error")[-1]["reason"]

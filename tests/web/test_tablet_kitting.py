@@ -123,6 +123,10 @@ def test_a_person_on_the_tablet_fills_the_pattern_in_physics(tmp_path, page):
         assert "W1-2 must hold a block" in page.inner_text("#why")
         c = control(page, "W2-1", "H5")
         assert not c["enabled"] and "H5 needs W2-1 in state" in c["why"]
+        # a page that sends it anyway (a stale page, a tool) gets the planner's rejection and its reason
+        page.evaluate("ws.send(JSON.stringify({type: 'action', code: 'H5', spot: 'W2-1'}))")
+        page.wait_for_function("(document.querySelector('#why').dataset.rejected || '').includes('H5 needs W2-1')")
+        assert "Rejected" in page.inner_text("#why")
 
         person, shot, saw_light = Person(page), None, set()
         deadline = time.monotonic() + 800

@@ -66,7 +66,11 @@ function connect() {
     setStatus("open", "Connected");
   };
   ws.onmessage = (ev) => onFrame(JSON.parse(ev.data));
-  ws.onclose = () => {
+  ws.onclose = (ev) => {
+    if (ev.code === 4401) {  // the gateway refused the login: trying again would not help
+      setStatus("refused", "Not logged in");
+      return;
+    }
     if (view && view.status === "ended") {
       setStatus("ended", "Session over");
       $("#status").dataset.connection = "closed";
@@ -86,6 +90,8 @@ function onFrame(f) {
   } else if (f.type === "view") {
     view = f;
     render();
+  } else if (f.type === "error" && f.fatal) {
+    notice(f.reason);
   } else if (f.type === "error") {
     addLog(`Not sent: ${f.reason}`, "rejected");
     $("#why").textContent = f.reason;
