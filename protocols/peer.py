@@ -18,6 +18,7 @@ import zenoh
 
 from . import codec
 from .clock import ClockSpec, PacedClock
+from .inbox import Inbox
 from .keys import TeamKeys, check_name
 from .messages import Body, Envelope, Rejection, Sent, Tick, TickAck
 from .security import Guard, encode_dropped
@@ -164,7 +165,7 @@ class Peer:
         self.guard = Guard(self.keys, settings.roster)
         self.dropped = 0  # messages refused by the guard
         self._audit_window = (0.0, 0, 0)  # (window start, reports sent in it, drops not reported)
-        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self._inbox = Inbox(queue.SimpleQueue())  # one FIFO of everything the loop handles (protocols.inbox)
         self._held: list[tuple[Callable, Envelope]] = []
         self._sent: list[Sent] = []  # published since the last tick acknowledgement (lockstep)
         self._acked_tick = -1
@@ -178,6 +179,7 @@ class Peer:
         self._dt = settings.own_clock.dt if settings.own_clock else 0.1  # the last tick's dt
         self._future: list[tuple[float, str, int, Callable, Envelope]] = []  # stamped ahead of our clock
         self.stamps = {"future": 0, "past": 0}  # messages held for the clock, and logged as late
+        self._ticked = False  # no clock heard yet: nothing to hold a message for
 
     # --- for subclasses ---------------------------------------------------------
     def _params(self, settings: PeerSettings):
@@ -219,13 +221,10 @@ class Peer:
     def subscribe(self, key: str, handler: Callable[[Envelope], None], *, raw: bool = False) -> None:
         """Deliver every message on ``key`` to ``handler(envelope)`` on the peer loop.
         With ``raw=True`` the handler gets ``(key, payload_bytes)`` and nothing is decoded."""
-        inbox = self._inbox
+        if not zenoh.KeyExpr(self.keys.everything).includes(zenoh.KeyExpr(key)):
+            raise ValueError(f"{self.name}: {key!r} is not a key of team {self.keys.team!r} ({self.keys.everything})")
         channel = len(self._patterns)  # the guard's replay check is per subscription
-
-        def on_sample(sample: zenoh.Sample) -> None:  # Zenoh's thread: hand off only
-            inbox.put((_MSG, handler, str(sample.key_expr), sample.payload.to_bytes(), raw, channel))
-
-        self._entities.append(self.session.declare_subscriber(key, _direct(on_sample)))
+        self._inbox.route(key, lambda k, payload: (_MSG, handler, k, payload, raw, channel))
         self._patterns.append(zenoh.KeyExpr(key))
 
     def serve(self, key: str, handler: Callable[[Envelope], Body]) -> None:
@@ -338,7 +337,7 @@ class Peer:
             return
         if self.settings.lockstep:
             self._held.append((handler, env))  # acted on at the next tick boundary
-        elif env.time > self.now + FUTURE_TICKS * self._dt:
+        elif self._ticked and env.time > self.now + FUTURE_TICKS * self._dt:
             # stamped ahead of our clock (a sender whose ticks came sooner): wait for the clock, in stamp order
             self.stamps["future"] += 1
             if self.stamps["future"] <= 20:
@@ -447,7 +446,7 @@ class Peer:
 
     def _advance(self, tick: Tick) -> None:
         """Our clock reads the tick's time; what was stamped ahead of it and is now due is handled, in order."""
-        self.now, self._dt = tick.time, tick.dt
+        self.now, self._dt, self._ticked = tick.time, tick.dt, True
         while self._future and self._future[0][0] <= self.now + 1e-9:
             *_, handler, held_env = self._future.pop(0)
             handler(held_env)
@@ -458,12 +457,8 @@ class Peer:
             if threading.current_thread() is threading.main_thread() else {}
         self.session = open_session(self.settings.zenoh)
         try:
-            clock_inbox = self._inbox
-
-            def on_tick_sample(sample: zenoh.Sample) -> None:
-                clock_inbox.put((_CLOCK, sample.payload.to_bytes()))
-
-            self._entities.append(self.session.declare_subscriber(self.keys.clock, _direct(on_tick_sample)))
+            self._entities.append(self._inbox.open(self.session, self.keys.prefix))
+            self._inbox.route(self.keys.clock, lambda _k, payload: (_CLOCK, payload))
             if self.clock is not None and self.clock.spec.members:
                 self.subscribe(self.keys.all_tick_acks, self._on_pace_ack)
                 self._entities.append(self.session.liveliness().declare_subscriber(
@@ -549,6 +544,7 @@ class Peer:
                 pass
         self._entities.clear()
         self._publishers.clear()
+        self._inbox.close()
         if self.session is not None and not self.session.is_closed():
             self.session.close()
         self.session = None

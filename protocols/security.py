@@ -142,8 +142,10 @@ def acl_rules_for(keys: TeamKeys, name: str, role: str) -> list[dict]:
                 add("ingress", "declare_liveliness_subscriber", any_key)
                 add("ingress", "liveliness_query", any_key)
                 add("egress", "liveliness_token", any_key)
-    if role == "recorder":  # it hears everything: one subscription on the team's root
-        add("ingress", "declare_subscriber", keys.everything)
+    # A mixteam peer declares one subscription, on the team's root (protocols.inbox): what it hears is what the
+    # router passes it, the egress rules above. The recorder hears everything.
+    add("ingress", "declare_subscriber", keys.everything)
+    if role == "recorder":
         add("egress", "put", keys.everything)
     return [{"id": f"{name}/{flow}/{message}", "permission": "allow", "flows": [flow], "messages": [message],
              "key_exprs": sorted(ks)} for (flow, message), ks in sorted(allow.items())]

@@ -179,6 +179,33 @@ class Listener(Peer):
         self.subscribe(self.keys.board, self.taken.append)
 
 
+def test_a_member_subscribed_to_the_whole_team_hears_only_what_its_role_may(team, tmp_path):
+    """Every peer declares one subscription on the team's root (protocols.inbox); the router's egress rules decide
+    what reaches it: the participant does not hear the Fetch's commands nor its faults, but hears its own and
+    the board."""
+    router = Router(team, tmp_path, tls=False)
+    heard: list[str] = []
+    sessions = []
+    try:
+        member = router.client("participant")
+        sessions.append(member)
+        sub = member.declare_subscriber(K.everything, lambda smp: heard.append(str(smp.key_expr)))
+        planner, launcher = router.client("planner"), router.client("experimenter")
+        sessions += [planner, launcher]
+        time.sleep(0.5)
+        planner.put(K.command("fetch"), _env("planner", 0, SessionEnd(reason="not for the participant")))
+        launcher.put(K.fault("fetch"), _env("experimenter", 0, Fault(member="fetch", fault="fail_task")))
+        planner.put(K.command("participant"), _env("planner", 1, SessionEnd(reason="for the participant")))
+        planner.put(K.board, _env("planner", 2, SessionEnd(reason="for everyone")))
+        assert wait_for(lambda: K.board in heard, 5)
+        assert heard == [K.command("participant"), K.board]
+        sub.undeclare()
+    finally:
+        for s in sessions:
+            s.close()
+        router.close()
+
+
 def test_forged_and_replayed_envelopes_are_dropped_with_their_reason_recorded(team, tmp_path):
     """Without credentials (the second line alone): a sender that is not the key's member, another
     team's envelope, a replay and a control message from a member are each dropped and recorded."""

@@ -39,8 +39,10 @@ def _session(team_file: str, mode: str, speed: float | None, out: Path) -> dict:
     team = load_team(DEPLOY / team_file)
     clock = msgspec.structs.replace(team.clock, mode=mode, **({"speed": speed} if speed else {}))
     result = Launcher(team, out, clock=clock, console=Console(file=io.StringIO()), progress=False).run()
+    lag = {m: v["lag_p95_s"] for m, v in (result.summary.get("lag") or {}).items() if isinstance(v, dict)}
     return {"outcome": result.outcome, "realtime_factor": result.summary.get("realtime_factor"),
-            "sim_s": result.summary.get("sim_duration"), "wall_s": result.summary.get("run_wall_duration")}
+            "sim_s": result.summary.get("sim_duration"), "wall_s": result.summary.get("run_wall_duration"),
+            "clock_owner": result.summary.get("clock_owner"), "lag_p95_s": lag}
 
 
 def run(progress: Callable[[str], None] = print, quick: bool = False) -> dict:
@@ -51,8 +53,10 @@ def run(progress: Callable[[str], None] = print, quick: bool = False) -> dict:
             if quick and name not in QUICK:
                 continue
             r = _session(team_file, mode, speed, Path(root) / name)
+            worst = max(r["lag_p95_s"].items(), key=lambda kv: kv[1], default=("-", 0.0))
             progress(f"{name}: {r['outcome']}, x{r['realtime_factor'] or 0:.1f} real time "
-                     f"({r['sim_s']} s simulated in {r['wall_s']} s)")
+                     f"({r['sim_s']} s simulated in {r['wall_s']} s; clock {r['clock_owner']}, "
+                     f"largest p95 lag {worst[1]:g} s ({worst[0]}))")
             cases[name] = r
             figures[f"{name}_x"] = r["realtime_factor"]
             figures[f"{name}_completed"] = r["outcome"] == "completed"
