@@ -206,12 +206,15 @@ def _audit_dispatch(rows: list[Row], rep: AuditReport) -> None:
         ended = any(r.kind == "session_end" for r in rows)
         detail = f"reported done but not by the world, or the reverse: {differ}" if differ else "agree"
         # a member that died cannot report what its body finished: the planner then goes by the world
+        # (or that reported its task failed while its body finished it): the world's word stands
         dead = {r.key.rsplit("/", 1)[-1] for r in rows if r.kind == "member_down"}
+        dead |= {str(r.body.get("member")) for r in rows if r.kind == "ack_finish" and r.body.get("ok") is False}
         excused = [s for s in differ if acked.get(s, 0) == 0 and _done_by(rows, s) in dead]
         real = [s for s in differ if s not in excused]
         rep.checks.append(Check(CHECKS[2], not real and ended,
                                 ("no session end" if not ended else detail if real else
-                                 "agree" + (f" (done by the world for members that died: {excused})" if excused else ""))))
+                                 "agree" + (f" (done by the world for members that died or failed: {excused})"
+                                            if excused else ""))))
     c, lat = _failures_then_schedule(rows)
     rep.checks.append(c)
     rep.failure_to_schedule_s = lat
