@@ -82,6 +82,22 @@ def test_the_fetches_keep_the_shelf_one_at_a_time(both):
         assert not [v for v in shelf if v["zone"] == "shelf"]
 
 
+def test_a_fail_task_of_kooka_goes_by_the_world(tmp_path):
+    """``fault = "fail_task"``: Kooka reports its task failed while its body finished it; the planner goes by the
+    world (the bin is at its bench: done), records the disagreement, and counts Kooka out."""
+    text = TEAM.read_text().replace('fault = "kill"', 'fault = "fail_task"')
+    res, out = _run(tmp_path, "autonomous", text)
+    assert res.outcome == "completed", res.reason
+    assert audit(out).ok
+    end = _end(out)
+    assert end["figures"]["bins_before_failure"] >= 3
+    assert any("done by the world's word" in d for d in end["details"]["disagreements"])
+    failed = [json.loads(m[4]) for m in messages(out, "kind = 'ack_finish'") if not json.loads(m[4])["ok"]]
+    assert [f["member"] for f in failed] == ["kooka"]
+    t = end["figures"]["failure_at"]
+    assert not [m for m in messages(out, "kind = 'dispatch'") if json.loads(m[4])["member"] == "kooka" and m[0] > t]
+
+
 def test_youbot_is_004s_size():
     from world.robots.youbot import YouBot
 
