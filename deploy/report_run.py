@@ -102,10 +102,15 @@ def _members(rec: RunRecord) -> str:
         elif rec.scenario == "fetchbuild":
             row += [fmt((s.get("idle_time") or {}).get(name)), fmt(_pct((s.get("utilization") or {}).get(name))),
                     fmt((s.get("fiwa_by_member") or {}).get(name))]
+        lag = s.get("lag") if isinstance(s.get("lag"), dict) else None
+        if lag is not None:  # the launcher's figure from the recording (deploy/lag.py)
+            row.append(fmt((lag.get(name) or {}).get("lag_p95_s")))
         rows.append(row)
     head = ["member", "kind", "exit code", "restarts"]
     head += {"kitting": ["blocks placed", "assignments made"],
              "fetchbuild": ["idle time (s)", "utilization (%)", "FIWA"]}.get(rec.scenario, [])
+    if isinstance(s.get("lag"), dict):
+        head.append("lag p95 (s)")
     return table(head, rows, num=range(2, len(head)))
 
 

@@ -60,6 +60,8 @@ def _origin(f: dict) -> Raw | str:
 
 def _findings(summary: dict) -> str:
     rows = summary.get("findings")
+    if rows is None and summary.get("points"):
+        return _points(summary)
     if rows is None and summary.get("study") == "fetchbuild":
         return _fetchbuild_findings(summary)
     if not rows:
@@ -90,6 +92,19 @@ def _fetchbuild_findings(summary: dict) -> str:
                  cls="findings")
 
 
+def _points(summary: dict) -> str:
+    """A sweep: one row per point, its parameter values and how many of the paper's findings hold there."""
+    rows = []
+    for r in summary.get("points") or []:
+        values = {k: v for k, v in r.items() if k in ("persona", "params")}
+        held = [f for f in r.get("findings", [])]
+        rows.append((r.get("point"), _value(values), r.get("sessions"), r.get("completed"),
+                     f"{sum(bool(f.get('holds')) for f in held)} of {len(held)}",
+                     "; ".join(f["finding"] for f in held if f.get("holds")) or "—"))
+    return table(["point", "parameters", "sessions", "completed", "findings that hold", "which"], rows,
+                 cls="points", num=[0, 2, 3])
+
+
 def _figures(folder: Path, summary: dict) -> str:
     files = [f for f in summary.get("figure_files", []) if (folder / f).exists()]
     main = [f for f in files if "/traces/" not in f]
@@ -107,7 +122,7 @@ def _figures(folder: Path, summary: dict) -> str:
 def _design(summary: dict, design: dict) -> str:
     if summary.get("study") == "kitting":
         spec = design.get("study", {})
-        rows = [(p["id"], p["group"], p["persona"], " → ".join(p["order"]),
+        rows = [(p.get("id"), p.get("group"), p.get("persona"), " → ".join(p.get("order", [])),
                  ", ".join(f"{k} {fmt(v)}" for k, v in (p.get("params") or {}).items()))
                 for p in design.get("design") or summary.get("participant_records", [])]
         head = (f"<p>{esc(summary.get('participants'))} simulated participants, seed {esc(summary.get('seed'))}, "

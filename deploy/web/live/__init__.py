@@ -10,6 +10,8 @@ def start_for_launcher(session, team, clock_mode: str, address: str, out, consol
     members = [(p.name, p.kind) for p in team.peers]
     view = LiveView(session, team.team, members, mode=clock_mode, address=address)
     url = view.start()
-    (out / "live.url").write_text(url + "\n")
+    tmp = out / "live.url.part"
+    tmp.write_text(url + "\n")
+    tmp.replace(out / "live.url")  # whole or not at all, for a reader polling for it
     console.print(f"[bold]live view: {url}[/]")
     return view

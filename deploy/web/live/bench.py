@@ -1,6 +1,7 @@
 """Does the live view slow the team? The same team file and seed on the fast clock three ways: without a
 live view, with the live view served but no page open, and with the page open in headless Chromium
-(polling twice a second) for the whole session; the session's realtime factor of each, from summary.json.
+(polling twice a second) for the whole session; the session's realtime factor of each, from summary.json,
+and the CPU seconds the team (launcher and peers) used.
 
     .venv/bin/python -m deploy.web.live.bench [--team deploy/demo.toml] [--speed 20] [--repeat 3]
 
@@ -18,7 +19,9 @@ import time
 from pathlib import Path
 
 
-def _session(team: str, speed: float, seed: int, out: Path, live: bool, page) -> float:
+def _session(team: str, speed: float, seed: int, out: Path, live: bool, page) -> tuple[float, float]:
+    """The session's realtime factor and the CPU seconds of the launcher and its peers (the team's cost, less
+    sensitive than the realtime factor to what else the machine runs)."""
     cmd = [sys.executable, "-m", "deploy.cli", "run", team, "--clock", "fast", "--speed", str(speed), "--seed", str(seed),
            "--out", str(out), "--quiet"] + (["--live"] if live else [])
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -28,11 +31,12 @@ def _session(team: str, speed: float, seed: int, out: Path, live: bool, page) ->
             time.sleep(0.02)
         if url_file.exists():
             page.goto(url_file.read_text().strip())
-    proc.wait()
+    _, _, usage = os.wait4(proc.pid, 0)  # the launcher's rusage includes the peers it waited for
+    proc.returncode = 0
     summary = json.loads((out / "summary.json").read_text())
     if summary["outcome"] != "completed":
         raise RuntimeError(f"{out}: the session ended {summary['outcome']}: {summary['reason']}")
-    return float(summary["realtime_factor"])
+    return float(summary["realtime_factor"]), usage.ru_utime + usage.ru_stime
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -47,6 +51,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     chromium = os.environ.get("MIXTEAM_CHROMIUM", "/usr/bin/chromium")
     results: dict[str, list[float]] = {"no live view": [], "live view, page closed": [], "live view, page open": []}
+    cpu: dict[str, list[float]] = {k: [] for k in results}
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=chromium, headless=True,
                                      args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
@@ -55,15 +60,20 @@ def main(argv: list[str] | None = None) -> dict:
                                          ("live view, page open", True, True)):
                 page = browser.new_page() if open_page else None
                 out = Path(tmp) / f"{i}-{len(results[how])}-{live}-{open_page}"
-                results[how].append(_session(args.team, args.speed, args.seed, out, live, page))
+                rf, cpu_s = _session(args.team, args.speed, args.seed, out, live, page)
+                results[how].append(rf)
+                cpu[how].append(round(cpu_s, 2))
                 if page is not None:
                     page.close()
         browser.close()
     report = {"team": args.team, "speed": args.speed, "seed": args.seed, "repeat": args.repeat,
               "realtime_factor": {k: {"median": statistics.median(v), "runs": v} for k, v in results.items()},
+              "team_cpu_seconds": {k: {"median": statistics.median(v), "runs": v} for k, v in cpu.items()},
               "date": time.strftime("%Y-%m-%d %H:%M:%S"), "cpus": os.cpu_count()}
     for how, r in report["realtime_factor"].items():
-        print(f"{how:24s} realtime factor median x{r['median']:.2f}  runs {', '.join(f'{x:.2f}' for x in r['runs'])}")
+        c = report["team_cpu_seconds"][how]
+        print(f"{how:24s} realtime factor median x{r['median']:.2f} (runs {', '.join(f'{x:.2f}' for x in r['runs'])}); "
+              f"team CPU median {c['median']:.1f} s (runs {', '.join(f'{x:.1f}' for x in c['runs'])})")
     if args.out:
         args.out.write_text(json.dumps(report, indent=2))
     return report
