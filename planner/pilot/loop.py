@@ -136,11 +136,22 @@ class PilotLoop:
     def _who(self) -> dict[str, str]:
         return {s: m for s, (m, _) in self.started.items()}
 
+    def _remaining(self, drop: str | None = None) -> Problem:
+        """The problem from now (planner.engine.remaining_problem) of the base problem: work that went back to the
+        pool gets every member's durations again (``current`` keeps only its member's for work that had started)."""
+        return remaining_problem(msgspec.structs.replace(self.base, authority=self.current.authority), self.started,
+                                 self.finished, self.now, self.now + self.dt, drop_member=drop)
+
+    def _without_down(self, p: Problem) -> Problem:
+        """No member that is down can do work not started."""
+        subs = [t if t.id in self.started or t.id in self.finished else
+                msgspec.structs.replace(t, durations={m: d for m, d in t.durations.items() if m not in self.down})
+                for t in p.subtasks]
+        return msgspec.structs.replace(p, subtasks=subs)
+
     def _replan_autonomous(self, why: str) -> None:
-        p = self.current
-        for m in self.down:
-            p = remaining_problem(p, self.started, self.finished, self.now, self.now + self.dt, drop_member=m)
-        p = with_authority(p, "autonomous", self.p.human)
+        p = with_authority(self._without_down(self._remaining(next(iter(sorted(self.down)), None))), "autonomous",
+                           self.p.human)
         self._adopt(p, self._solve(p, self.p.reschedule_seconds), why)
 
     def _ask(self) -> None:
@@ -171,9 +182,8 @@ class PilotLoop:
         self.decision_seconds += max(0.0, env.time - self.asked_at)
         self.option = option
         assign = {**self._who(), **chosen}
-        p = remaining_problem(self.current, self.started, self.finished, self.now, self.now + self.dt)
         try:
-            p = with_authority(p, "manual", self.p.human, assign)
+            p = with_authority(self._without_down(self._remaining()), "manual", self.p.human, assign)
             r = self._solve(p, self.p.reschedule_seconds)
         except ProblemError as e:
             return self._reject(env, f"no schedule with this allocation: {e}")
@@ -272,7 +282,8 @@ class PilotLoop:
 
     def _reschedule_kept(self) -> None:
         """Manual authority, a member's own task failed: the same allocation, sequenced again."""
-        p = remaining_problem(self.current, self.started, self.finished, self.now, self.now + self.dt)
+        assign = {**{a.subtask: a.member for a in self.schedule.assignments}, **self._who()}
+        p = with_authority(self._without_down(self._remaining()), "manual", self.p.human, assign)
         self._adopt(p, self._solve(p, self.p.reschedule_seconds), "a failed task, same allocation")
 
     def on_world(self, env: Envelope, now: float) -> list[Send]:
@@ -306,8 +317,7 @@ class PilotLoop:
         else:
             assign.update({t: self.p.human for t in back})
         assign.update(self._who())
-        p = remaining_problem(self.current, self.started, self.finished, self.now, self.now + self.dt)
-        p = with_authority(p, "manual", self.p.human, assign)
+        p = with_authority(self._without_down(self._remaining()), "manual", self.p.human, assign)
         self._adopt(p, self._solve(p, self.p.reschedule_seconds), f"{back} back to the pool")
 
     # ---- the clock -------------------------------------------------------------------------------------------------
