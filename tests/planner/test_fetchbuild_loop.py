@@ -334,6 +334,7 @@ def _peer(params: dict, scenario: dict | None = None) -> tuple:
                                         scenario=scenario or {}))
     pl.subscribe = lambda key, handler, **kw: sent.append(("subscribed", key))
     pl.publish = lambda key, body: sent.append((key, body))
+    pl.watch_members = lambda: sent.append(("watching", pl.keys.all_alive))  # members that die (issue 17)
     return pl, sent
 
 
@@ -342,7 +343,9 @@ def test_the_peer_publishes_what_the_loop_returns_on_the_teams_keys():
                       "robot_seconds_from": "lab.toml"}, {"authority": "manual", "prefetched": ["fetch2"]})
     pl.setup()
     subscribed = {k for what, k in sent if what == "subscribed"}
-    assert subscribed == {pl.keys.action(m) for m in ("subject", "robot", "assistant")} | {pl.keys.world_event}
+    assert subscribed == {pl.keys.action(m) for m in ("subject", "robot", "assistant")} | {pl.keys.world_event,
+                                                                                           pl.keys.estop}
+    assert ("watching", pl.keys.all_alive) in sent  # the team's liveliness: a member that dies is gone
     assert "fetch2" not in pl.loop.session.subs  # the scenario's prefetched kit
     assert pl.loop.session.subs["fetch1"].durations["robot"].ub == 101.0  # the launcher's robot seconds
     pl.on_tick(Tick(tick=0, time=0.0, dt=1.0, mode="lockstep"))
