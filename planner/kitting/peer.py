@@ -24,6 +24,7 @@ from protocols.peer import Peer
 
 from .belief import GRID
 from .loop import KittingLoop
+from .physical import SpotWatch
 from .planner import PlannerParams
 from .recovery import rebuild
 
@@ -55,6 +56,8 @@ class PlannerPeer(Peer):
         for member in self.roles:  # first: what comes during recovery waits in the inbox
             self.subscribe(self.keys.action(member), self.on_action)
         self.subscribe(self.keys.world_event, self.on_world)
+        self.subscribe(self.keys.world_state, self.on_world)
+        self.spots = SpotWatch()  # what physics has on each spot: the word that counts
         self.subscribe(self.keys.estop, self.on_estop)
         self.estopped = False
         self.watch_members()
@@ -88,7 +91,11 @@ class PlannerPeer(Peer):
         if isinstance(body, AckStart):
             return
         if isinstance(body, AckFinish):
-            problem = self.loop.finished(role, body.subtask, body.ok)
+            ok = self.spots.settle(self.loop.board.activity_of(role), body.ok, env.sender, env.time)
+            if ok != body.ok:  # the world is the authority on what physically happened
+                self.log.warning("%s reported %s on %s %s, the world says otherwise: going by the world", env.sender,
+                                 body.subtask, "done" if body.ok else "failed", "failed" if body.ok else "done")
+            problem = self.loop.finished(role, body.subtask, ok)
             return self.reject(env, problem) if problem else self._publish_state()
         if not isinstance(body, A.ACTION_TYPES):
             return self.reject(env, f"a {env.kind} is not an action; expected a Table II action or an acknowledgement")
@@ -102,6 +109,7 @@ class PlannerPeer(Peer):
         self._publish_state()
 
     def on_world(self, env: Envelope) -> None:
+        self.spots.hear(env.body)
         if isinstance(env.body, ZoneViolation):
             self.zone_violations += 1
             v = env.body
@@ -138,7 +146,8 @@ class PlannerPeer(Peer):
             self.publish(self.keys.session, SessionEnd(reason="every subtask placed correctly",
                                                        figures=self.loop.figures(self.now),
                                                        details={**self.loop.outcome(self.now, names),
-                                                                "zone_violations": self.zone_violations}))
+                                                                "zone_violations": self.zone_violations,
+                                                                "world_disagreements": self.spots.disagreements}))
             return
         if tick.tick == 0 or self.settings.restarted and self._belief_sent is None:
             self._publish_state()

@@ -118,7 +118,7 @@ class FetchBuildWorld(FetchBuildScene, PR2Skills, HumanSkills, RunsUntil):
             next(run.gen)
         except StopIteration:
             self._end(member, True)
-        except SkillError as e:
+        except (SkillError, ValueError) as e:  # a motion the planner cannot make fails the skill too
             self._end(member, False, str(e))
 
     def _end(self, member: str, ok: bool, reason: str = "") -> None:
@@ -156,6 +156,10 @@ class FetchBuildWorld(FetchBuildScene, PR2Skills, HumanSkills, RunsUntil):
         if run is None:
             return None
         run.gen.close()
+        if member == self.robot_name:  # stopped mid-motion: hold here, and plan the next motion from here
+            q = self.robot.qpos()
+            self._q_cmd = q
+            self.robot.set_targets(q, np.zeros(len(q)), range(len(q)))
         self._end(member, False, reason)
         return run.handle
 

@@ -158,6 +158,7 @@ class RobotSkills:
 
     # robot primitives (generators) -----------------------------------------------------------------------------
     def _g_navigate(self, h, target, light: bool | None = None):
+        yield from self._g_recover(h)
         so = self._standoff_of(target)
         if light is None:
             light = self._is_shared_target(target)
@@ -242,12 +243,24 @@ class RobotSkills:
         h.detail.update(block=block.id, color=block.color, spot=spot)
         self._events.append(BlockOnConveyor(t=self.t, block=block.id, color=block.color, spot=spot))
 
+    def _g_recover(self, h):
+        """After a skill stopped mid-motion (a cancel, a failure): the arm back to the carry pose where the robot
+        stands, before anything else moves it."""
+        if self._stopped_mid_motion:
+            self._stopped_mid_motion = False
+            yield from self._follow(h, self.planner.joints(self._q_cmd, self.planner.carry_pose(self._q_cmd), "recover"))
+
     def _g_pick_and_place(self, h, color, spot):
         workspace_and_index(spot)
-        if self._held is not None:
-            raise SkillError(f"already holding {self._held.id}")
         if spot in self.spot_blocks():
             raise SkillError(f"spot {spot} is occupied")
+        yield from self._g_recover(h)
+        if self._held is not None:  # still holding one from a cancelled skill: place it if it is the colour asked
+            if self._held.color != color:
+                raise SkillError(f"already holding {self._held.id}, not a {color} block")
+            yield from self._g_navigate(h, f"spot:{spot}", light=True)
+            yield from self._g_place(h, spot)
+            return
         block = self._robot_block(color)
         if block is None:
             raise SkillError(f"no free {color} block on the robot's tables")
@@ -266,6 +279,7 @@ class RobotSkills:
         workspace_and_index(spot)
         if self.spot_blocks().get(spot) is None:
             raise SkillError(f"spot {spot} is empty")
+        yield from self._g_recover(h)
         plan = self.planner.return_to_conveyor(self._q_cmd, spot)
         h.detail["planned_s"] = h.expected_s = float(sum(total_duration(ph) for ph in plan))
         h.expected_fixed = True

@@ -71,6 +71,7 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
         self._human_held: Block | None = None
         self._human_hand_target = None  # pose the carried block is driven to (kinematic)
         self._next_delivery_check = 0.0
+        self._stopped_mid_motion = False  # a skill was cancelled or failed mid-motion: recover the arm first
         self._brake: Brake | None = None  # the emergency stop is engaged: the robot is held (world.estop)
 
     # ---- time ---------------------------------------------------------------------------------------------
@@ -129,9 +130,11 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
             h.elapsed_s += self.h
         except StopIteration:
             self._end(role, h.finish(self.t, True))
-        except SkillError as e:
+        except (SkillError, ValueError) as e:  # a motion the planner cannot make (out of reach) fails the skill too
             if run.cleanup:
                 run.cleanup()
+            if role == "robot":
+                self._hold_robot_here()
             self._end(role, h.finish(self.t, False, str(e)))
 
     def _end(self, role: str, result: WorldEvent) -> None:
@@ -172,8 +175,19 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
         run.gen.close()
         if run.cleanup:
             run.cleanup()
+        if role == "robot":
+            self._hold_robot_here()
         self._end(role, run.handle.finish(self.t, False, reason))
         return run.handle
+
+    def _hold_robot_here(self) -> None:
+        """After a skill stopped mid-motion: the drives hold where the robot is, the next plan starts there, and the
+        next skill first brings the arm back to its carry pose (``RobotSkills._g_recover``)."""
+        q = self.robot.qpos()
+        q[11:13] = self._q_cmd[11:13]  # the fingers keep their command (a held block stays held)
+        self._q_cmd = q
+        self.robot.set_targets(q, np.zeros(len(q)), range(len(q)))
+        self._stopped_mid_motion = True
 
     # ---- skill plumbing -------------------------------------------------------------------------------------
     def _start(self, role: str, skill: str, gen_fn, args: dict, cleanup=None) -> SkillHandle:
