@@ -27,9 +27,10 @@ class Instance:
             prog = [i for i in range(n) if nodes[i].in_progress and self.member[i] == m]
             if len(prog) > 1:
                 raise ValueError("a member can have at most one subtask in progress")
-            if prog:  # everything else of that member comes after the one in progress
+            if prog:  # everything else of that member comes after the one in progress, but what takes no time:
+                # an assignment (zero seconds, Appendix B) can go out now, while the robot's arm is busy
                 for j in range(n):
-                    if self.member[j] == m and j != prog[0]:
+                    if self.member[j] == m and j != prog[0] and self.d[j] > EPS:
                         self.preds[j].add(prog[0])
         self.in_progress = [nd.in_progress for nd in nodes]
         self.topo = self._toposort()

@@ -22,7 +22,9 @@ def check_schedule(nodes, entries, robot_must_start: bool) -> float:
             assert f1 <= s2 + TOL, f"overlap on {member}: {nodes[a].key} and {nodes[b].key}"
         busy = [k for k, nd in enumerate(nodes) if nd.in_progress and nd.member == member]
         for k in busy:
-            assert all(entries[j].start >= entries[k].finish - TOL for j, nd in enumerate(nodes)
+            assert all(entries[j].start >= entries[k].finish - TOL
+                       or (nd.duration <= TOL and entries[j].finish <= entries[k].start + TOL)  # zero time, now
+                       for j, nd in enumerate(nodes)
                        if nd.member == member and j != k), "the member finishes its current subtask first"
     robot_busy = any(nd.in_progress and nd.member == "robot" for nd in nodes)
     # eqs. 21-22: V holds the robot's placements free to start now (000 Appendix B: "by placing the blocks")

@@ -167,3 +167,16 @@ def test_c_v_acts_on_the_robots_own_assignments_and_a_correct_human_assignment_i
     check(kept, b)
     assert kept.allocation[3] == "robot" and kept.action.code == "R4" and kept.action.subtask == 3
     assert not any(a.code == "R6" for a in kept.zero_time_actions)
+
+
+def test_the_robot_assigns_while_its_arm_is_busy():
+    """Assignments take zero seconds (000 Appendix B): a robot in the middle of a placement still tells the
+    human what to do next (R2 now), and its own next placement waits for the arm."""
+    from planner.kitting.belief import binomial_prior
+
+    b = board({1: "placed_correct"}, busy={"robot": Busy(16, "place", 20.0)})
+    res = plan(b, BeliefState(binomial_prior(0.9), binomial_prior(0.1)), WORK)
+    check(res, b)
+    now = [a.subtask for a in res.zero_time_actions if a.code == "R2"]
+    assert now and all(res.allocation[s] == "human" for s in now)
+    assert res.action.code == "wait"

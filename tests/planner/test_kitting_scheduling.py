@@ -239,19 +239,18 @@ def test_reversed_search_matches_brute_force(seed):
 
 
 def brute_force_in_progress(nodes, robot_must_start):
-    """brute_force, with a subtask in progress first on its member and the robot's V rule only when idle."""
+    """brute_force, with a subtask in progress started now on its member (only zero-time nodes before it) and the
+    robot's V rule only when idle."""
     mem = {m: [i for i, nd in enumerate(nodes) if nd.member == m] for m in (HUMAN, ROBOT)}
     prog = {nd.member: i for i, nd in enumerate(nodes) if nd.in_progress}
     v = v_set(nodes, mem) if ROBOT not in prog else []
     best = float("inf")
     for ph in itertools.permutations(mem[HUMAN]):
-        if HUMAN in prog and ph[0] != prog[HUMAN]:
-            continue
         for pr in itertools.permutations(mem[ROBOT]):
-            if ROBOT in prog and pr[0] != prog[ROBOT]:
-                continue
             st = semi_active(nodes, {HUMAN: ph, ROBOT: pr})
-            if st is None or (robot_must_start and v and min(st[i] for i in v) > 1e-9):
+            if st is None or any(st[i] > 1e-9 for i in prog.values()):
+                continue
+            if robot_must_start and v and min(st[i] for i in v) > 1e-9:
                 continue
             best = min(best, max(st[i] + nodes[i].duration for i in st))
     return best
