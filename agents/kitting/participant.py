@@ -51,6 +51,7 @@ class SimulatedHuman(Peer):
         self.finished: st.Activity | None = None  # the last one I reported done
         self.done_at: float | None = None  # nominal body: when the current action ends
         self.next_decision = 0.0
+        self.left: dict[int, bool] = {}  # partially known spot -> left for the robot (leaves_to_robot)
         self.body = SkillClient(self, self._report_done)
         self.subscribe(self.keys.board, self.on_board)
         self.subscribe(self.keys.command(self.name), self.on_command)
@@ -137,13 +138,24 @@ class SimulatedHuman(Peer):
             return self.rng.choice([c for c in A.COLORS if c != told])
         return told
 
+    def leaves_to_robot(self, s: int) -> bool:
+        """Do I leave spot ``s`` for the robot to tell me (or do)? Decided once per partially known spot, with
+        chance ``defer_unsure`` (V.A.5: with more unknown spots people relied on the robot): such a spot I do
+        not take or hand over myself, and I do it when the robot assigns it to me."""
+        if s not in self.sheet.decoys:
+            return False
+        if s not in self.left:
+            self.left[s] = self.rng.random() < self.persona.defer_unsure
+        return self.left[s]
+
     def choose(self, board: st.TaskBoard) -> A.TeamAction | None:
         """The persona's next action on the board it last saw (possibly stale: the planner judges)."""
         minutes = self.now / 60.0
         p = self.persona
         mine = [s for s in range(1, board.size + 1) if board.state(s) is S.ASSIGNED_HUMAN and not board.activity_on(s)]
         for s in mine:
-            if self.rng.random() < p.following(minutes):
+            # a spot I left for the robot to tell me (V.A.5) I do when it does; any other as I follow
+            if self.leaves_to_robot(s) or self.rng.random() < p.following(minutes):
                 a = A.make_action("H4", s, color=self.assigned_color(board, s))
                 if st.check(board, a).feasible:
                     return a
@@ -154,24 +166,21 @@ class SimulatedHuman(Peer):
             # nothing left to place: re-check the work against the sheet and take back a wrong block
             wrong = [s for s in range(1, board.size + 1) if board.state(s) is S.MISPLACED and not board.activity_on(s)]
             return A.make_action("H3", self.rng.choice(wrong)) if wrong else None
-        unsure = sum(1 for s in free if s in self.sheet.decoys) / len(free)
-        wait = p.waiting(minutes) + p.defer_unsure * unsure * (1.0 - p.waiting(minutes))
+        unsure = sum(1 for s in free if self.leaves_to_robot(s)) / len(free)
+        wait = p.waiting(minutes) + unsure * (1.0 - p.waiting(minutes))
         if board.count(S.PLACED_CORRECT) + board.count(S.MISPLACED) > 0 and self.rng.random() < wait:
             return None  # wait for the robot to say what to do (after a first own task: Remark of IV.D);
             # the more of the open spots I am unsure of, the likelier (V.A.5: Pattern B relied on the robot)
         given = sum(1 for s in board.states if s in (S.ASSIGNED_ROBOT_CORRECT, S.ASSIGNED_ROBOT_INCORRECT))
         if given < self.params.max_assigned_to_robot and self.rng.random() < p.assign:
-            candidates = free
-            if self.rng.random() < p.defer_unsure:  # hand over only what I am sure of, else wait for the robot
-                candidates = [s for s in free if s not in self.sheet.decoys]
-                if not candidates:
-                    return None
+            candidates = [s for s in free if not self.leaves_to_robot(s)]  # I cannot name a color I left
+            if not candidates:
+                return None
             s = self.rng.choice(candidates)
             return A.make_action("H2", s, color=self.recalled_color(board, s))
         placeable = [s for s in free if st.check(board, A.make_action("H1", s, color=board.pattern[s - 1])).feasible]
-        sure = [s for s in placeable if s not in self.sheet.decoys]
-        if len(sure) < len(placeable) and self.rng.random() < p.defer_unsure:
-            placeable = sure  # leave the spots I am unsure of to the robot (V.A.5: Pattern B relied on it)
+        if board.count(S.PLACED_CORRECT) + board.count(S.MISPLACED) > 0:  # (the first task is mine: IV.D)
+            placeable = [s for s in placeable if not self.leaves_to_robot(s)]  # V.A.5: Pattern B relied on it
         if not placeable:
             return None
         s = self.rng.choice(placeable)

@@ -28,7 +28,7 @@ class KittingPersona(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     fatigue_follow: float = 0.0  # per simulated minute
     late_drop_at: float = 1.0
     late_recall: float = 0.85
-    defer_unsure: float = 0.0  # chance to leave a partially known spot to the robot when a sure one is open
+    defer_unsure: float = 0.0  # chance, drawn once per partially known spot, to leave it to the robot (and do it when assigned)
 
     def __post_init__(self) -> None:
         for name in ("follow", "assign", "wait_for_robot", "recall", "slip", "late_drop_at", "late_recall", "defer_unsure"):
