@@ -4,12 +4,13 @@ listen on the non-loopback address in one namespace (security on, as off loopbac
 from ``mixteam keys``), the example device member joins as the robot from the other. The test cuts the link
 during the session: the member's lease runs out and the team reports it gone (the recorder's
 ``member_down``, the planner hands the robot's work back); the link comes back and the member rejoins
-(``member_up``), and the session completes."""
+(``member_up``); the experimenter then ends the session, and every process and the namespaces go."""
 from __future__ import annotations
 
 import json
 import os
 import re
+import signal
 import sqlite3
 import subprocess
 import sys
@@ -21,6 +22,20 @@ from .conftest import DEMO, REPO
 from .test_device_member import EXAMPLE, external_fetch
 
 PY = sys.executable
+END_SESSION = """
+import sys, time, zenoh
+from protocols import codec
+from protocols.keys import TeamKeys
+from protocols.messages import SessionEnd
+from protocols.peer import ZenohSettings, open_session
+endpoint, team, cred, ca = sys.argv[1:5]
+keys = TeamKeys(team)
+s = open_session(ZenohSettings(mode="client", connect=(endpoint,), credential=cred, root_ca=ca))
+env = codec.make(team, "experimenter", int(time.time()), 0.0, SessionEnd(reason="the link test is over"))
+s.put(keys.session, codec.encode(env), congestion_control=zenoh.CongestionControl.BLOCK)
+time.sleep(0.5)
+s.close()
+"""
 
 
 def sh(*cmd: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -122,18 +137,28 @@ def test_member_on_another_host_leaves_when_the_link_is_cut_and_rejoins(tmp_path
               f"link up: fetch back after {rejoined_after:.1f} s")
         assert gone_after > 1.0  # the lease ran out, nothing said goodbye
 
-        rest, _ = launcher.communicate(timeout=300)
-    finally:
-        for p in (launcher, device):
+        # the experimenter ends the session from the router's host (the team's own end is the planner's and the
+        # simulated participant's business, not the link's)
+        end = subprocess.run(["ip", "netns", "exec", h["a"], PY, "-c", END_SESSION, endpoint, "demo",
+                              str(tmp_path / "keys" / "credentials" / "experimenter.json"), str(tmp_path / "keys" / "ca.pem")],
+                             cwd=REPO, capture_output=True, text=True, timeout=60)
+        assert end.returncode == 0, end.stderr
+        rest, _ = launcher.communicate(timeout=120)
+    finally:  # the launcher stops its peers on SIGINT (Ctrl-C), then the device is stopped
+        for p, sig in ((launcher, signal.SIGINT), (device, signal.SIGTERM)):
             if p is not None and p.poll() is None:
-                p.terminate()
+                p.send_signal(sig)
                 try:
-                    p.wait(10)
+                    p.wait(30)
                 except subprocess.TimeoutExpired:
                     p.kill()
                     p.wait()
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["outcome"] == "completed", summary["reason"]
-    assert summary["all_placed_correctly"] is True
+    assert summary["outcome"] == "completed" and "the link test is over" in summary["reason"], summary["reason"]
+    con = sqlite3.connect(out / "session.sqlite")
+    started = con.execute("SELECT count(*) FROM messages WHERE kind = 'ack_start' AND sender = 'fetch' "
+                          "AND key LIKE '%/action/fetch'").fetchone()[0]
+    con.close()
+    assert started >= 1  # the member on the other host did the robot's work over the link
     planner_log = (out / "logs" / "planner.log").read_text()
     assert "the robot fetch is gone" in planner_log  # the team handed the robot's work back
