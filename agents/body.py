@@ -19,6 +19,7 @@ class BodySettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_o
     # Simulated seconds a skill may run before the member gives up on it and cancels it: well above the slowest
     # skill of the labs (about a minute, waits at the light and at stations included), or 3x the body's estimate.
     skill_limit_s: float = 300.0
+    world: str = "world"  # the member whose physics is the body: when it goes, the skill in progress is gone too
 
 
 class InjectedFaults:
@@ -103,6 +104,12 @@ class SkillClient:
                 self._end(True, "")
             else:  # a cancel we asked for says why we asked
                 self._end(False, self.cancelling or ev.reason if ev.reason == "cancelled" else ev.reason)
+
+    def member(self, member: str, alive: bool) -> None:
+        """A liveliness change (the member's ``watch_members``): a world that goes takes the skill in progress
+        with it (a restarted world rebuilds the lab from the recording, without it), so it ends failed here."""
+        if member == self.peer.params.world and not alive and self.current is not None:
+            self._end(False, f"the world ({member}) went away during {self.current.skill} #{self.current.id}")
 
     def tick(self) -> None:
         """Give up on a skill that runs past its limit; ask again about a cancel nobody answered."""

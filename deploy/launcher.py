@@ -428,6 +428,8 @@ class Launcher:
                 if self._restarting(alive):
                     time.sleep(0.01)  # lockstep holds time still while a member restarts
                     continue
+                if isinstance(clock, ClockWatch) and self._owner_back(alive) and clock.silent_for() > 1.0:
+                    clock.hand_over()  # a restarted world takes time over from where the team is
                 if clock.time >= cs.max_time:
                     return "max_time", f"the session did not end within max_time = {cs.max_time:g} s", clock.time
                 clock.step(lambda: self.session_end is not None or self._any_unexpected_exit())
@@ -437,6 +439,10 @@ class Launcher:
         finally:
             if progress:
                 progress.stop()
+
+    def _owner_back(self, alive: set[str]) -> bool:
+        pp = self.procs.get(self.time_owner or "")
+        return pp is not None and pp.instance > 0 and pp.exit_code is None and self.time_owner in alive
 
     def _restarting(self, alive: set[str]) -> bool:
         """A restarted lockstep member is not back yet (it fails the run if it never comes)."""

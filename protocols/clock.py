@@ -192,11 +192,25 @@ class ClockWatch:
 
     mode = "world"
 
-    def __init__(self, session: zenoh.Session, keys: TeamKeys, owner: str):
+    def __init__(self, session: zenoh.Session, keys: TeamKeys, owner: str, sender: str = "clock"):
         self.owner, self.tick, self.time, self.wall = owner, -1, 0.0, time.monotonic()
         self._cond = threading.Condition()
+        self._session, self._keys, self._sender = session, keys, sender
+        self._seq = 1  # the launcher's tick 0 was its seq 0
+        self._last: Tick | None = None
         self._sub = session.declare_subscriber(keys.clock, self._on_tick)
         self.waiting_for: set[str] = set()
+
+    def hand_over(self) -> None:
+        """Give time to a restarted owner: the last tick again, from the launcher, for it to take over from."""
+        with self._cond:
+            last = self._last
+        if last is None:
+            return
+        body = Tick(tick=last.tick, time=last.time, dt=last.dt, mode=last.mode)
+        t = last.time
+        self._session.put(self._keys.clock, codec.encode(codec.make(self._keys.team, self._sender, self._seq, t, body)))
+        self._seq += 1
 
     def _on_tick(self, sample: zenoh.Sample) -> None:  # Zenoh's thread: record and notify only
         env = codec.decode(sample.payload.to_bytes())
@@ -205,6 +219,7 @@ class ClockWatch:
         with self._cond:
             if env.body.tick > self.tick:
                 self.tick, self.time, self.wall = env.body.tick, env.body.time, time.monotonic()
+                self._last = env.body
             self._cond.notify_all()
 
     def step(self, should_abort: Callable[[], bool] = lambda: False, stall_timeout: float = 0.0) -> float:

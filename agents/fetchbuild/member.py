@@ -48,6 +48,8 @@ class FetchBuildMember(Peer):
         self.start_at: float | None = None
         self.done_at: float | None = None
         self.dt = 1.0
+        if self.params.body == "world":
+            self.watch_members()  # a world that goes takes the skill in progress with it (SkillClient.member)
         self.subscribe(self.keys.command(self.name), self.on_command)
         self.subscribe(self.keys.fault(self.name), self.faults.hear)
         if self.params.body == "world":
@@ -71,6 +73,9 @@ class FetchBuildMember(Peer):
 
     def on_other_command(self, env: Envelope) -> None:
         pass
+
+    def on_member(self, member: str, alive: bool) -> None:
+        self.body.member(member, alive)
 
     def on_world(self, env: Envelope) -> None:
         if self.current is not None:

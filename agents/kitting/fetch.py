@@ -24,6 +24,8 @@ class FetchMember(Peer):
         self.done_at: float | None = None  # nominal body: when the current action ends
         self.faults = InjectedFaults()
         self.body = SkillClient(self, self._finish)
+        if self.params.body == "world":
+            self.watch_members()  # a world that goes takes the skill in progress with it (SkillClient.member)
         self.subscribe(self.keys.command(self.name), self.on_command)
         self.subscribe(self.keys.fault(self.name), self.faults.hear)
         if self.params.body == "world":
@@ -51,6 +53,9 @@ class FetchMember(Peer):
             self.done_at = self.now + (t.fix_s if action.code is A.ActionCode.R3 else t.robot_duration(action.color))
         self.current = action  # its end (SkillClient.on_end) comes on a later world event or tick
         self.publish(self.keys.action(self.name), AckStart(member=self.name, subtask=action.subtask))
+
+    def on_member(self, member: str, alive: bool) -> None:
+        self.body.member(member, alive)
 
     def on_world(self, env: Envelope) -> None:
         if self.current is not None:

@@ -53,6 +53,8 @@ class SimulatedHuman(Peer):
         self.next_decision = 0.0
         self.left: dict[int, bool] = {}  # partially known spot -> left for the robot (leaves_to_robot)
         self.body = SkillClient(self, self._report_done)
+        if self.params.body == "world":
+            self.watch_members()  # a world that goes takes the skill in progress with it (SkillClient.member)
         self.subscribe(self.keys.board, self.on_board)
         self.subscribe(self.keys.command(self.name), self.on_command)
         if self.params.body == "world":
@@ -86,6 +88,9 @@ class SimulatedHuman(Peer):
         why = self.body.start(skill, subtask=work.subtask, color=work.color)
         if why:
             self._report_done(False, why)
+
+    def on_member(self, member: str, alive: bool) -> None:
+        self.body.member(member, alive)
 
     def on_world(self, env: Envelope) -> None:
         if self.working is not None:

@@ -7,6 +7,8 @@ emergency stop as ``world.lab_peer`` says), and publishes every physical fact
 (``world/state``)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import msgspec
 
 from protocols.actions import COLORS
@@ -15,6 +17,7 @@ from protocols.messages import Envelope, Pose, SkillRequest, Tick, WorldState
 
 from ..lab_peer import LabPeer
 from .lab import N_SPOTS, load_lab
+from .restore import read_recording
 
 SKILLS = {"robot": ("pick_and_place", "return_block", "navigate"), "human": ("place", "remove")}
 MOVES_BLOCKS = (BlockPlaced, BlockOnConveyor, BlockPicked)  # a pose publication follows soon after these
@@ -38,6 +41,12 @@ class WorldPeer(LabPeer):
         p = self.params
         self.world = KittingWorld(load_lab(p.lab), seed=self.settings.seed, robot=p.robot, human=p.human)
         self.bodies = {p.robot: "robot", p.human: "human"}
+        if self.settings.restarted and self.settings.recording and Path(self.settings.recording).exists():
+            rec = read_recording(self.settings.recording, p.robot, p.human)  # a restart: the lab as recorded
+            self.world.restore(rec.t, rec.on_spots, rec.robot_base, rec.avatar)
+            self.now = rec.t
+            self.log.warning("restarted: the lab rebuilt from %s at t=%.1f: %d blocks on the spots",
+                             self.settings.recording, rec.t, len(rec.on_spots))
         self.serve_bodies(self.bodies)
 
     def check(self, env: Envelope, req: SkillRequest) -> str:

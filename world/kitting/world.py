@@ -29,7 +29,7 @@ import numpy as np
 
 from protocols.events import WorldEvent
 from world.estop import Brake
-from world.geometry import Pose2
+from world.geometry import Pose2, yaw_quat
 from world.kitting.human_skills import HumanSkills
 from world.kitting.lab import Lab
 from world.kitting.motions import MotionPlanner
@@ -206,6 +206,36 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
     def busy(self, who: str) -> bool:
         """Is the robot or the human (a role, or its member's name) running a skill?"""
         return self._runs[self._role.get(who, who)] is not None
+
+    # ---- a restarted world ------------------------------------------------------------------------------------------
+    def restore(self, t: float, on_spots: dict[int, str], robot_base: Pose2 | None = None,
+                avatar: tuple[float, float, float] | None = None) -> None:
+        """Rebuild the state a recording gives (``world.kitting.restore``): the clock at ``t``, each block of
+        ``on_spots`` (spot -> block id) lying on its spot, the robot's base and the avatar where they were.
+        What was in hand or on the belt is not kept: it is back on its table (a departure, README "Faults")."""
+        import sapien
+
+        size = self.lab.block_size
+        for spot, bid in on_spots.items():
+            b = self.blocks.get(bid)
+            if b is None:
+                continue
+            x, y, z = self.lab.spot_position(spot)
+            b.entity.set_pose(sapien.Pose([x, y, z + size / 2]))
+            b.body.set_linear_velocity([0.0, 0.0, 0.0])
+            b.body.set_angular_velocity([0.0, 0.0, 0.0])
+            b.state, b.reserved = "spot", False
+        if robot_base is not None:
+            self.teleport_robot(robot_base, self.planner.ready_q(robot_base)[3:])
+        if avatar is not None:
+            av = self.avatar
+            av.xy, av.heading, av.walk = (avatar[0], avatar[1]), avatar[2], None
+            if av._body is not None:
+                av._body.set_kinematic_target(sapien.Pose([avatar[0], avatar[1], 0.0], yaw_quat(avatar[2])))
+        self._steps = int(round(t * self.rate))
+        self._t_goal = self.t
+        self._next_delivery_check = self.t
+        self.zones.invalidate()
 
     # ---- test / fault hooks -------------------------------------------------------------------------------------
     def teleport_robot(self, base: Pose2, arm_q=None) -> None:
