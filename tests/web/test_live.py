@@ -51,3 +51,28 @@ def test_the_live_view_follows_a_running_team(write_team, tmp_path, page):
 def test_the_live_view_needs_the_wall_clock(write_team, tmp_path):
     with pytest.raises(LaunchError, match="wall clock"):
         run_team(write_team(DEMO), tmp_path / "run", live="127.0.0.1:0")
+
+
+def test_the_live_view_of_a_replay(tmp_path, page):
+    from deploy.replay import replay_run
+    from protocols.peer import free_endpoint
+    from tests.conftest import REPO
+
+    rec = tmp_path / "rec"
+    assert run_team(REPO / "deploy" / "demo.toml", rec).outcome == "completed"
+    urls: list[str] = []
+    done: dict = {}
+    th = threading.Thread(target=lambda: done.update(n=replay_run(rec, speed=15, listen=(free_endpoint(),),
+                                                                  live="127.0.0.1:0", on_live=urls.append)),
+                          daemon=True)
+    th.start()
+    for _ in range(400):
+        if urls:
+            break
+        page.wait_for_timeout(50)
+    page.goto(urls[0])
+    page.wait_for_selector(".spot[data-state=placed_correct]", timeout=30_000)
+    page.wait_for_selector("#gantt rect.bar", timeout=30_000)
+    assert "demo: live view" in page.inner_text("h1")
+    th.join(60)
+    assert done["n"] > 0

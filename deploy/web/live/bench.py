@@ -1,6 +1,7 @@
 """Does the live view slow the team? The same team file and seed on the fast clock three ways: without a
-live view, with the live view served but no page open, and with the page open in headless Chromium
-(polling twice a second) for the whole session; the session's realtime factor of each, from summary.json,
+live view, with the live view served but no page open, with its /state polled twice a second over HTTP (what the page asks,
+without a browser on this machine), and with the page open in headless Chromium (polling twice a second,
+drawing on this machine's cores) for the whole session; the session's realtime factor of each, from summary.json,
 and the CPU seconds the team (launcher and peers) used.
 
     .venv/bin/python -m deploy.web.live.bench [--team deploy/demo.toml] [--speed 20] [--repeat 3]
@@ -15,8 +16,22 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+import urllib.request
 from pathlib import Path
+
+
+def _poll(url: str, proc: subprocess.Popen) -> None:
+    since = belief = 0
+    while proc.poll() is None:
+        try:
+            with urllib.request.urlopen(f"{url}state?since={since}&belief_since={belief}", timeout=2) as r:
+                s = json.loads(r.read())
+            since, belief = s["incident_count"], s["belief_count"]
+        except OSError:
+            pass
+        time.sleep(0.5)
 
 
 def _session(team: str, speed: float, seed: int, out: Path, live: bool, page) -> tuple[float, float]:
@@ -25,12 +40,18 @@ def _session(team: str, speed: float, seed: int, out: Path, live: bool, page) ->
     cmd = [sys.executable, "-m", "deploy.cli", "run", team, "--clock", "fast", "--speed", str(speed), "--seed", str(seed),
            "--out", str(out), "--quiet"] + (["--live"] if live else [])
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    poller = None
     if page is not None:
         url_file = out / "live.url"
         while not url_file.exists() and proc.poll() is None:
             time.sleep(0.02)
         if url_file.exists():
-            page.goto(url_file.read_text().strip())
+            url = url_file.read_text().strip()
+            if page == "http":  # what the page asks, without a browser on this machine's cores
+                poller = threading.Thread(target=_poll, args=(url, proc), daemon=True)
+                poller.start()
+            else:
+                page.goto(url)
     _, _, usage = os.wait4(proc.pid, 0)  # the launcher's rusage includes the peers it waited for
     proc.returncode = 0
     summary = json.loads((out / "summary.json").read_text())
@@ -50,20 +71,22 @@ def main(argv: list[str] | None = None) -> dict:
     from playwright.sync_api import sync_playwright
 
     chromium = os.environ.get("MIXTEAM_CHROMIUM", "/usr/bin/chromium")
-    results: dict[str, list[float]] = {"no live view": [], "live view, page closed": [], "live view, page open": []}
+    results: dict[str, list[float]] = {"no live view": [], "live view, page closed": [],
+                                       "live view, polled over HTTP": [], "live view, page open": []}
     cpu: dict[str, list[float]] = {k: [] for k in results}
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=chromium, headless=True,
                                      args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
         for i in range(args.repeat):  # interleaved, so that the machine's other load falls on each alike
             for how, live, open_page in (("no live view", False, False), ("live view, page closed", True, False),
+                                         ("live view, polled over HTTP", True, "http"),
                                          ("live view, page open", True, True)):
-                page = browser.new_page() if open_page else None
+                page = browser.new_page() if open_page is True else open_page or None
                 out = Path(tmp) / f"{i}-{len(results[how])}-{live}-{open_page}"
                 rf, cpu_s = _session(args.team, args.speed, args.seed, out, live, page)
                 results[how].append(rf)
                 cpu[how].append(round(cpu_s, 2))
-                if page is not None:
+                if open_page is True:
                     page.close()
         browser.close()
     report = {"team": args.team, "speed": args.speed, "seed": args.seed, "repeat": args.repeat,
@@ -72,7 +95,7 @@ def main(argv: list[str] | None = None) -> dict:
               "date": time.strftime("%Y-%m-%d %H:%M:%S"), "cpus": os.cpu_count()}
     for how, r in report["realtime_factor"].items():
         c = report["team_cpu_seconds"][how]
-        print(f"{how:24s} realtime factor median x{r['median']:.2f} (runs {', '.join(f'{x:.2f}' for x in r['runs'])}); "
+        print(f"{how:28s} realtime factor median x{r['median']:.2f} (runs {', '.join(f'{x:.2f}' for x in r['runs'])}); "
               f"team CPU median {c['median']:.1f} s (runs {', '.join(f'{x:.1f}' for x in c['runs'])})")
     if args.out:
         args.out.write_text(json.dumps(report, indent=2))

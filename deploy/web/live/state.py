@@ -48,7 +48,9 @@ class LiveState:
         self._queue.append((time.time(), None, (member, up)))
 
     # --- a page's request: decode what was heard, then answer ------------------------------------------
-    def snapshot(self, since: int = 0) -> dict:
+    def snapshot(self, since: int = 0, belief_since: int = 0) -> dict:
+        """Everything a page draws; incidents and belief points from ``since`` / ``belief_since`` on (a page
+        keeps what it has)."""
         with self._lock:
             while self._queue:
                 wall, key, payload = self._queue.popleft()
@@ -61,7 +63,7 @@ class LiveState:
                        for m in self.members.values()]
             return {"team": self.team, "clock": dict(self.clock), "board": self.board, "schedule": self.schedule,
                     "schedules": self.schedules, "dispatched": list(self.dispatched.values()),
-                    "belief": self.beliefs[-MAX_BELIEF:], "members": members,
+                    "belief": self.beliefs[belief_since:], "belief_count": len(self.beliefs), "members": members,
                     "incidents": self.incidents[since:], "incident_count": len(self.incidents),
                     "ended": self.ended, "lost": self.lost}
 
@@ -100,7 +102,7 @@ class LiveState:
         elif kind == "schedule":
             self.schedule = dict(msgspec.to_builtins(body), at=env.time)
             self.schedules += 1
-        elif kind == "belief":
+        elif kind == "belief" and len(self.beliefs) < MAX_BELIEF:
             self.beliefs.append((env.time, body.mean_following, body.mean_error))
         elif kind in ("dispatch", "ack_start", "ack_finish"):
             self._dispatch(kind, env.time, msgspec.to_builtins(body))

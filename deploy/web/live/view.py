@@ -28,11 +28,13 @@ def live_app(state: LiveState) -> Starlette:
         return FileResponse(STATIC / "index.html")
 
     async def snapshot(request: Request):
-        try:
-            since = max(0, int(request.query_params.get("since", "0")))
-        except ValueError:
-            since = 0
-        return JSONResponse(state.snapshot(since))
+        def number(name: str) -> int:
+            try:
+                return max(0, int(request.query_params.get(name, "0")))
+            except ValueError:
+                return 0
+
+        return JSONResponse(state.snapshot(number("since"), number("belief_since")))
 
     async def colors(_: Request):
         return JSONResponse(palette.as_json())

@@ -5,6 +5,7 @@
 const POLL_MS = 500;
 let palette = null;
 let incidentsSeen = 0;
+let belief = [];  // every point so far (the server sends the new ones)
 let memberColors = {};
 let lastClock = null;
 const SVGNS = "http://www.w3.org/2000/svg";
@@ -141,7 +142,7 @@ function drawGantt(s) {
 function drawBelief(s) {
   const root = document.getElementById("belief");
   root.replaceChildren();
-  const pts = s.belief;
+  const pts = belief;
   if (!pts.length) { root.append(el("p", { class: "muted" }, s.board ? "no belief yet" : "this team publishes no belief")); return; }
   const W = 600, H = 200, l = 36, b = 22;
   const tEnd = Math.max(s.clock.time, pts[pts.length - 1][0], 1);
@@ -192,8 +193,9 @@ function drawIncidents(s) {
 
 async function poll() {
   try {
-    const r = await fetch(`/state?since=${incidentsSeen}`, { cache: "no-store" });
+    const r = await fetch(`/state?since=${incidentsSeen}&belief_since=${belief.length}`, { cache: "no-store" });
     const s = await r.json();
+    belief = belief.concat(s.belief);
     assignMemberColors(s.members);
     drawClock(s); drawBoard(s); drawGantt(s); drawBelief(s); drawMembers(s); drawIncidents(s);
     document.body.dataset.tick = s.clock.tick;
