@@ -13,6 +13,7 @@ World events (``protocols.events``, published as the world reports them): ``Skil
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Mapping
 
 import msgspec
@@ -23,6 +24,7 @@ from protocols.messages import Envelope, Pose, SkillRequest, Tick, WorldState
 from ..lab_peer import LabPeer
 from .durations import parse_subtask
 from .lab import FetchBuildLab, load_fetchbuild_lab
+from .restore import read_recording
 
 SKILLS = ("fetch", "build")
 MOVES_KITS = (KitFetched, KitBuilt)  # a pose publication follows soon after these
@@ -93,6 +95,12 @@ class FetchBuildWorldPeer(LabPeer):
         p = self.params
         self.lab = load_fetchbuild_lab(p.lab)
         self.world = FetchBuildWorld(self.lab, seed=self.settings.seed, robot=p.robot, humans=tuple(p.humans))
+        if self.settings.restarted and self.settings.recording and Path(self.settings.recording).exists():
+            rec = read_recording(self.settings.recording, p.robot, tuple(p.humans))  # a restart: the lab as recorded
+            self.world.restore(rec.t, rec.kits, rec.robot_base, rec.humans)
+            self.now = rec.t
+            self.log.warning("restarted: the lab rebuilt from %s at t=%.1f: %d kits fetched or built",
+                             self.settings.recording, rec.t, len(rec.kits))
         self.serve_bodies(self.world.members())
 
     # ---- requests ----------------------------------------------------------------------------------------------

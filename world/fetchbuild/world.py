@@ -33,6 +33,7 @@ from world.fetchbuild.robot_skills import PR2Skills
 from world.fetchbuild.scene import Kit, FetchBuildScene
 from world.robots.pr2 import PR2
 from world.estop import Brake
+from world.geometry import Pose2, yaw_quat
 from world.skills import Running, RunsUntil, SkillError, SkillHandle
 from world.zones import StationMonitor
 
@@ -136,6 +137,34 @@ class FetchBuildWorld(FetchBuildScene, PR2Skills, HumanSkills, RunsUntil):
     def events(self) -> list[WorldEvent]:
         out, self._events = self._events, []
         return out
+
+    def restore(self, t: float, kits: dict[int, tuple[str, str, str]], robot_base: Pose2 | None = None,
+                humans: dict[str, tuple[float, float, float]] | None = None) -> None:
+        """Rebuild the state a recording gives (``world.fetchbuild.restore``): the clock at ``t``; each kit of
+        ``kits`` (kit -> (state, by, station)) fetched or built, on its build-area slot; the PR2's base and the
+        humans where they stood. A kit in hand when the world died lies where it started (a departure)."""
+        import sapien
+
+        for k, (state, by, station) in kits.items():
+            kit = self.kits.get(k)
+            if kit is None:
+                continue
+            x, y, z = self.lab.slot_center(k)
+            kit.entity.set_pose(sapien.Pose([x, y, z], yaw_quat(self.lab.build_area.robot_yaw)))
+            kit.body.set_linear_velocity([0.0, 0.0, 0.0])
+            kit.body.set_angular_velocity([0.0, 0.0, 0.0])
+            kit.state, kit.by, kit.station, kit.reserved_by = state, by, station, None
+        if robot_base is not None:
+            q = self.planner.ready_q(robot_base)
+            self._q_cmd = q
+            self.robot.set_qpos(q)
+        for name, (x, y, yaw) in (humans or {}).items():
+            av = self.avatars.get(name)
+            if av is not None:
+                av.xy, av.heading, av.walk = (x, y), yaw, None
+                av.body.set_kinematic_target(sapien.Pose([x, y, 0.0], yaw_quat(yaw)))
+        self._steps = int(round(t * self.rate))
+        self._t_goal = self.t
 
     def emergency_stop(self, engaged: bool) -> None:
         """Engage: the PR2's skill stops advancing and the PR2 is held (``world.estop.Brake``). Release: it
