@@ -105,8 +105,14 @@ class PilotLoop:
 
     # ---- planning ---------------------------------------------------------------------------------------------
     def _solve(self, p: Problem, limit: float) -> EngineResult:
+        """The engine's schedule; on a busy machine the time limit may pass before any schedule is found: then once
+        more with 4x, then 20x the limit (an infeasible problem is an error at once)."""
         t0 = time.perf_counter()
-        r = solve(p, time_limit=limit, seed=self.seed)
+        for k in (1, 4, 20):
+            r = solve(p, time_limit=limit * k, seed=self.seed)
+            if r.makespan is not None or "infeasible" in str(r.status).lower():
+                break
+            self.log.warning("no schedule within %.1f s: trying again with more time", limit * k)
         self.planner_seconds.append(time.perf_counter() - t0)
         if r.makespan is None:
             raise ProblemError(r.message or str(r.status))
