@@ -87,11 +87,13 @@ class LiveState:
             return
         body = env.body
         kind = msgspec.inspect.type_info(type(body)).tag
+        m = self.members.get(env.sender)
         if kind == "tick":
             if body.time >= self.clock["time"]:
                 self.clock.update(time=body.time, tick=body.tick, wall=wall, mode=body.mode)
+            if m is not None:  # the clock's owner (a world on the wall clock) is heard with each tick
+                m.update(heard=wall, messages=m["messages"] + 1, lag=0.0)
             return
-        m = self.members.get(env.sender)
         if m is not None:
             m["heard"] = wall
             m["messages"] += 1

@@ -1,8 +1,8 @@
 """The experimenter's live view: a read-only page of a running team (or a replay), served on its own
 thread beside a Zenoh session that the caller already holds (the launcher's router, the replay's peer).
 
-It only subscribes: it publishes nothing and declares no liveliness token, so the team cannot tell it is
-there. The page (deploy/web/live/static/) polls ``/state`` twice a second."""
+It only subscribes (to the keys it draws from, not the world's poses or the clock's acknowledgements): it
+publishes nothing and declares no liveliness token, so the team cannot tell it is there. The page (deploy/web/live/static/) polls ``/state`` twice a second."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -72,10 +72,21 @@ class LiveView:
         if member:
             self.state.hear_token(member, sample.kind == zenoh.SampleKind.PUT)
 
+    def watched(self) -> list[str]:
+        """What the page draws from: not the world's poses (world/state), the lockstep acknowledgements or the
+        skill queries, the team's most frequent messages, so that each costs the launcher nothing here."""
+        k = self.keys
+
+        def every(member_key) -> str:  # member_key("x") -> ".../x" -> ".../*"
+            return member_key("x").rsplit("/", 1)[0] + "/*"
+
+        return [k.board, k.schedule, k.belief, k.clock, k.session, k.estop, k.world_event, k.all_actions,
+                every(k.command), every(k.fault), every(k.audit)]
+
     def start(self) -> str:
-        self._entities = [self._session.declare_subscriber(self.keys.everything, self._on_sample),
-                          self._session.liveliness().declare_subscriber(self.keys.all_alive, self._on_token,
-                                                                         history=True)]
+        self._entities = [self._session.declare_subscriber(key, self._on_sample) for key in self.watched()]
+        self._entities.append(self._session.liveliness().declare_subscriber(self.keys.all_alive, self._on_token,
+                                                                             history=True))
         self.url = self.server.start()
         return self.url
 
