@@ -40,6 +40,8 @@ class SessionSpec:
     choices: dict[str, Any] = field(default_factory=dict)  # with_choices: persona, pattern, authority...
     params: dict[str, dict[str, Any]] = field(default_factory=dict)  # peer name -> params merged into its own
     clock_mode: str | None = None  # realtime | fast | lockstep; default: the team file's
+    faults: tuple[dict[str, Any], ...] = ()  # [[faults]] entries added to the team file's (the fault study)
+    restart: tuple[str, ...] = ()  # members started again when they die (restart = "on-failure")
 
 
 def default_jobs() -> int:
@@ -70,12 +72,14 @@ def run_session(spec: SessionSpec, folder: str) -> dict:
         raise KeyboardInterrupt("the study is stopping")
 
     from .launcher import Launcher
-    from .teamfile import load_team, with_choices
+    from .teamfile import FaultEntry, load_team, with_choices
 
     team = with_choices(load_team(Path(spec.team_file)), **spec.choices)
     peers = tuple(msgspec.structs.replace(p, params={**p.params, **spec.params[p.name]}) if p.name in spec.params else p
                   for p in team.peers)
-    team = msgspec.structs.replace(team, peers=peers)
+    peers = tuple(msgspec.structs.replace(p, restart="on-failure") if p.name in spec.restart else p for p in peers)
+    faults = team.faults + tuple(msgspec.convert(f, FaultEntry) for f in spec.faults)
+    team = msgspec.structs.replace(team, peers=peers, faults=faults)
     clock = msgspec.structs.replace(team.clock, mode=spec.clock_mode) if spec.clock_mode else team.clock
     signal.signal(signal.SIGTERM, _interrupt)  # the launcher then stops this session's peers
     out = Path(folder)

@@ -37,13 +37,18 @@ def run_study(path: Path, *, participants: int | None, seed: int | None, out: Pa
 
         summary = run_fetchbuild_study(path, participants=participants, seed=seed, out=out, jobs=jobs, console=console,
                                        cluster=cluster)
+    elif kind == "faults":  # the fault study (deploy/faults_study.py): kill -9 of a member per session, audited
+        from .faults_study import run_faults_study
+
+        return out, run_faults_study(path, participants=participants, seed=seed, out=out, jobs=jobs, console=console,
+                                     cluster=cluster)
     elif kind == "pilot":  # 004's pilot study (deploy/pilot_study.py); its own summary and table only
         from .pilot_study import run_pilot_study
 
         return out, run_pilot_study(path, participants=participants, seed=seed, out=out, jobs=jobs, console=console,
                                     cluster=cluster)
     else:
-        raise ValueError(f"{path}: unknown study {kind!r}; known studies: kitting, fetchbuild, pilot")
+        raise ValueError(f"{path}: unknown study {kind!r}; known studies: kitting, fetchbuild, pilot, faults")
     summary = with_parameters(path, out, summary)  # every parameter's value, meaning and source (deploy/explain.py)
     from .report_study import make_study_report
 

@@ -30,6 +30,7 @@ class ParticipantSettings(BodySettings, frozen=True, forbid_unknown_fields=True)
     think: float = 1.0  # s between decisions
     max_assigned_to_robot: int = 2  # outstanding H2 assignments before taking spots oneself
     verdict_timeout: float = 30.0  # s without an answer to an action before deciding again
+    robot: str = "fetch"  # the robot member: once its liveliness token is gone I neither wait for it nor assign to it
 
 
 class SimulatedHuman(Peer):
@@ -53,8 +54,8 @@ class SimulatedHuman(Peer):
         self.next_decision = 0.0
         self.left: dict[int, bool] = {}  # partially known spot -> left for the robot (leaves_to_robot)
         self.body = SkillClient(self, self._report_done)
-        if self.params.body == "world":
-            self.watch_members()  # a world that goes takes the skill in progress with it (SkillClient.member)
+        self.robot_up = True
+        self.watch_members()  # the robot gone: do it all myself; a world gone: the skill in progress goes with it
         self.subscribe(self.keys.board, self.on_board)
         self.subscribe(self.keys.command(self.name), self.on_command)
         if self.params.body == "world":
@@ -90,6 +91,8 @@ class SimulatedHuman(Peer):
             self._report_done(False, why)
 
     def on_member(self, member: str, alive: bool) -> None:
+        if member == self.params.robot:
+            self.robot_up = alive  # (a person sees the robot stand still and does the rest alone)
         self.body.member(member, alive)
 
     def on_world(self, env: Envelope) -> None:
@@ -147,7 +150,7 @@ class SimulatedHuman(Peer):
         """Do I leave spot ``s`` for the robot to tell me (or do)? Decided once per partially known spot, with
         chance ``defer_unsure`` (V.A.5: with more unknown spots people relied on the robot): such a spot I do
         not take or hand over myself, and I do it when the robot assigns it to me."""
-        if s not in self.sheet.decoys:
+        if s not in self.sheet.decoys or not self.robot_up:
             return False
         if s not in self.left:
             self.left[s] = self.rng.random() < self.persona.defer_unsure
@@ -173,11 +176,12 @@ class SimulatedHuman(Peer):
             return A.make_action("H3", self.rng.choice(wrong)) if wrong else None
         unsure = sum(1 for s in free if self.leaves_to_robot(s)) / len(free)
         wait = p.waiting(minutes) + unsure * (1.0 - p.waiting(minutes))
-        if board.count(S.PLACED_CORRECT) + board.count(S.MISPLACED) > 0 and self.rng.random() < wait:
+        started = board.count(S.PLACED_CORRECT) + board.count(S.MISPLACED) > 0
+        if self.robot_up and started and self.rng.random() < wait:
             return None  # wait for the robot to say what to do (after a first own task: Remark of IV.D);
             # the more of the open spots I am unsure of, the likelier (V.A.5: Pattern B relied on the robot)
         given = sum(1 for s in board.states if s in (S.ASSIGNED_ROBOT_CORRECT, S.ASSIGNED_ROBOT_INCORRECT))
-        if given < self.params.max_assigned_to_robot and self.rng.random() < p.assign:
+        if self.robot_up and given < self.params.max_assigned_to_robot and self.rng.random() < p.assign:
             candidates = [s for s in free if not self.leaves_to_robot(s)]  # I cannot name a color I left
             if not candidates:
                 return None

@@ -14,6 +14,7 @@ from pathlib import Path
 import msgspec
 
 from protocols import actions as A
+from protocols import subtask as st
 from protocols.events import ZoneViolation
 from protocols.kitting import KittingTiming
 from protocols.messages import (AckFinish, AckStart, Belief, Command, EmergencyStop, Envelope, Schedule, ScheduledSubtask, SessionEnd,
@@ -135,6 +136,7 @@ class PlannerPeer(Peer):
             self.log.warning("the robot %s is gone; its work and assignments return to the board", member)
             self.loop.robot_gone()
             self._publish_state()
+            self._publish_human_schedule()
 
     # --- deciding --------------------------------------------------------------------------------
     def on_tick(self, tick: Tick) -> None:
@@ -173,6 +175,21 @@ class PlannerPeer(Peer):
         if belief != self._belief_sent:
             self.publish(self.keys.belief, belief)
             self._belief_sent = belief
+
+    def _publish_human_schedule(self) -> None:
+        """Without the robot the schedule is the human's alone: what is left, one after another in spot order, at
+        the nominal durations (the replan of a one-member team; Algorithm 1 plans only while the robot is up)."""
+        board, timing, t = self.loop.board, self.params.timing, self.now
+        entries = []
+        for s in range(1, board.size + 1):
+            if board.state(s) is st.SubtaskState.PLACED_CORRECT:
+                continue
+            d = timing.human_duration(board.pattern[s - 1])
+            entries.append(ScheduledSubtask(subtask=s, member=self.params.human, start=t, finish=t + d,
+                                            label=f"H1 {board.label(s)}"))
+            t += d
+        self.publish(self.keys.schedule, Schedule(entries=tuple(entries), makespan=t, proven_optimal=True, solve_ms=0.0,
+                                                  method="the human alone, in spot order (the robot is gone)"))
 
     def _publish_schedule(self) -> None:
         result = self.loop.plan
