@@ -97,7 +97,12 @@ class PlannerPeer(Peer):
                 self.log.warning("%s reported %s on %s %s, the world says otherwise: going by the world", env.sender,
                                  body.subtask, "done" if body.ok else "failed", "failed" if body.ok else "done")
             problem = self.loop.finished(role, body.subtask, ok)
-            return self.reject(env, problem) if problem else self._publish_state()
+            if problem:
+                return self.reject(env, problem)
+            self._publish_state()
+            if not self.loop.robot_available:
+                self._publish_human_schedule()  # the plan of a one-member team, after every change
+            return None
         if not isinstance(body, A.ACTION_TYPES):
             return self.reject(env, f"a {env.kind} is not an action; expected a Table II action or an acknowledgement")
         if role != "human" or body.actor != "human":
@@ -134,6 +139,9 @@ class PlannerPeer(Peer):
     def on_member(self, member: str, alive: bool) -> None:
         if self.roles.get(member) == "robot" and not alive and self.loop.robot_available:
             self.log.warning("the robot %s is gone; its work and assignments return to the board", member)
+            running = self.loop.board.activity_of("robot")
+            if self.spots.happened(running):  # its body finished it before it died: the world's word (Fig. 6)
+                self.loop.finished("robot", running.subtask, True)
             self.loop.robot_gone()
             self._publish_state()
             self._publish_human_schedule()

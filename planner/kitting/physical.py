@@ -33,12 +33,19 @@ class SpotWatch:
             return
         self.heard = True
 
-    def settle(self, activity, reported_ok: bool, member: str, t: float) -> bool:
-        """Did ``activity`` (a placement or a removal) happen? The world's word where there is a world."""
+    def happened(self, activity) -> bool | None:
+        """Has ``activity`` (a placement or a removal) happened in physics? None without a world to say."""
         if not self.heard or activity is None or activity.code not in PLACING + TAKING:
+            return None
+        there = self.spots.get(activity.subtask)
+        return there is not None if activity.code in PLACING else there is None
+
+    def settle(self, activity, reported_ok: bool, member: str, t: float) -> bool:
+        """Did ``activity`` happen? The world's word where there is a world (a disagreement is recorded)."""
+        happened = self.happened(activity)
+        if happened is None:
             return reported_ok
         there = self.spots.get(activity.subtask)
-        happened = there is not None if activity.code in PLACING else there is None
         if happened != reported_ok:
             self.disagreements.append({"t": t, "member": member, "action": activity.code.value,
                                        "subtask": activity.subtask, "reported_ok": reported_ok,

@@ -111,7 +111,7 @@ class HumanSkills:
         st = self.lab.shared_table
         stand_shared = st.human_stand(spot)
         if self._human_held is not None and self._human_held.color != color:
-            raise SkillError(f"holding a {self._human_held.color} block")
+            yield from self._g_put_away(h, self._human_held, "put_back")  # left in hand by a failed skill
         if self._human_held is None:
             block, stand, source = self._human_source(color)
             if block is None:
@@ -162,10 +162,10 @@ class HumanSkills:
     def _g_human_remove(self, h, spot):
         workspace_and_index(spot)
         hp = self.lab.human
-        if self._human_held is not None:
-            raise SkillError(f"hands full ({self._human_held.id})")
         if self.spot_blocks().get(spot) is None:
             raise SkillError(f"spot {spot} is empty")
+        if self._human_held is not None:
+            yield from self._g_put_away(h, self._human_held, "put_back")  # left in hand by a failed skill
         stand_shared = self.lab.shared_table.human_stand(spot)
         h.expected_s = self._expected_human([(self.avatar.xy, stand_shared)]) + hp.handling_s
         yield from self._g_walk(h, stand_shared, "walk_to_shared")
@@ -182,17 +182,21 @@ class HumanSkills:
         self._events.append(BlockPicked(t=self.t, member=self.human_name, block=block.id, color=block.color,
                                         source=f"spot:{spot}"))
         h.detail.update(block=block.id, color=block.color, spot=spot)
+        yield from self._g_put_away(h, block, "put_away")
+
+    def _g_put_away(self, h, block, phase: str):
+        """Carry the block in hand to its colour's table of the human and put it down there."""
         table = self.lab.table_of("human", block.color)
         slot = self._free_slot(table, block.color)
         if slot is None:
             raise SkillError(f"no free slot for {block.id} on {table.name}")
         stand = table.standoff()
-        h.expected_s += self._expected_human([(stand_shared, (stand.x, stand.y))])
+        h.expected_s += self._expected_human([(self.avatar.xy, (stand.x, stand.y))])
         yield from self._g_walk_carrying(h, (stand.x, stand.y), f"walk_to_{table.name}")
         self.avatar.face(slot[:2])
-        yield from self._g_move_block(h, block, block.entity.pose.p, slot, hp.place_s, "put_away")
+        yield from self._g_move_block(h, block, block.entity.pose.p, slot, self.lab.human.place_s, phase)
         self._human_let_go()
-        block.state = "table"
+        block.state, block.reserved = "table", False
         self._events.append(BlockStored(t=self.t, member=self.human_name, block=block.id, color=block.color,
                                         table=table.name))
 
