@@ -72,8 +72,10 @@ class ClockSource:
         with self._cond:
             return sorted(m for m in self.waiting_for if self._acked.get(m, -1) < self.tick)
 
-    def step(self, should_abort: Callable[[], bool] = lambda: False, stall_timeout: float = 30.0) -> float:
-        """Publish the next tick (after pacing or acknowledgements). Returns its sim time."""
+    def step(self, should_abort: Callable[[], bool] = lambda: False, stall_timeout: float = 120.0) -> float:
+        """Publish the next tick (after pacing or acknowledgements). Returns its sim time. A lockstep member silent
+        for ``stall_timeout`` wall seconds stalls the run (long enough for a first compile of the engine's kernels
+        on a busy machine, about 45 s; a dead member is forgotten at once by its liveliness instead)."""
         if self.tick >= 0:
             if self.mode == "lockstep":
                 deadline = time.monotonic() + stall_timeout
