@@ -31,9 +31,9 @@ def test_pages_log_in_with_the_printed_token(tmp_path, page):
             refusal = json.loads(ws.recv(timeout=10))
             assert refusal["type"] == "error" and refusal["fatal"] and "no login token" in refusal["reason"]
         page.goto(login)
-        # logged in: the page is connected and its member is up (whether the secured session then runs on the
-        # fast clock is the clock's business, not the login's)
-        page.wait_for_function("document.querySelector('#status').dataset.connection === 'open'", timeout=60_000)
+        # logged in: the page is connected, its member is up, and the secured session runs with it
+        page.wait_for_function("document.querySelector('#status').dataset.status === 'running'", timeout=60_000)
+        page.wait_for_function("document.querySelectorAll('#board .spot').length === 20", timeout=30_000)
         assert page.inner_text("#title").startswith("participant")
         run.end("the test is over")
         result = run.wait(60)
