@@ -1,7 +1,9 @@
 """The runtime every peer stands on: a Zenoh session opened from explicit
-settings, a liveliness token, subscriptions handed off from Zenoh's callback
-thread to the peer's own loop, the simulation clock, and a clean close of every
-declared entity on exit, SIGTERM and SIGINT."""
+settings, a liveliness token, one inbox of everything the peer's loop handles
+(``protocols.inbox``: the team's messages through one Zenoh FIFO channel, queries
+and liveliness by callback in their place), the simulation clock (the one it
+reads, or on the wall clock the one a world owns: ``own_clock``), and a clean
+close of every declared entity on exit, SIGTERM and SIGINT."""
 from __future__ import annotations
 
 import json
