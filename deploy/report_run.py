@@ -184,9 +184,9 @@ def make_run_report(rundir: str | Path, *, pdf: bool = True) -> list[Path]:
                     F.fetchbuild_measures(rec, rundir / "measures.png", sink)]
     body = ["<nav><a href='#outcome'>outcome</a><a href='#measures'>measures</a><a href='#figures'>figures</a>"
             "<a href='#incidents'>incidents</a>" + ("<a href='report.pdf'>PDF</a>" if pdf else "") + "</nav>",
-            "<div class='grid'><section id='outcome'><h2>Outcome</h2>",
+            "<section id='outcome'><h2>Outcome</h2>",
             table(["", ""], _outcome(rec), cls="outcome"), "</section><section id='team'><h2>Members</h2>",
-            _members(rec), "</section></div>",
+            _members(rec), "</section>",
             "<section id='measures'><h2>Measures</h2>",
             table(["measure", "value", "unit"], [(a, fmt(b), c) for a, b, c in measures], cls="measures", num=[1]),
             "</section><section id='figures'><h2>Figures</h2>"]

@@ -22,6 +22,10 @@ function svg(tag, attrs = {}, text = "") {
   if (text) e.textContent = text;
   return e;
 }
+function ink(hex) {  // black or white text, whichever reads on a fill
+  const n = parseInt(hex.slice(1), 16), r = (n >> 16) / 255, g = ((n >> 8) & 255) / 255, b = (n & 255) / 255;
+  return 0.299 * r + 0.587 * g + 0.114 * b > 0.5 ? "#111" : "#fff";
+}
 function fmt(x, d = 1) { return x === null || x === undefined ? "—" : Number(x).toFixed(d); }
 function spotLabel(i, spots) { return `W${Math.floor(i / spots) + 1}-${(i % spots) + 1}`; }
 function blockColor(c) { return (c && palette.blocks[c]) || palette.no_block; }
@@ -56,7 +60,10 @@ function drawBoard(s) {
   const b = s.board;
   root.replaceChildren();
   if (!b) {
-    if (s.dispatched.length) return drawKits(s, root);
+    if (s.dispatched.length) {
+      document.querySelector("#board-section h2").textContent = "Subtasks dispatched";
+      return drawKits(s, root);
+    }
     root.append(el("p", { class: "muted" }, "no task board yet"));
     return;
   }
@@ -124,13 +131,15 @@ function drawGantt(s) {
     const i = lanes.indexOf(e.member);
     const fill = pattern && typeof e.subtask === "number" ? blockColor(pattern[e.subtask - 1]) : (memberColors[e.member] || "#999");
     const bx = x(e.start), bw = Math.max(1, x(e.finish) - x(e.start)), by = top + i * laneH + 5;
-    const r = svg("rect", { x: bx, y: by, width: bw, height: laneH - 10, fill, stroke: "#333", "stroke-width": 0.5, class: "bar" });
+    const past = e.finish < s.clock.time;  // done by the schedule's reckoning: drawn faint
+    const r = svg("rect", { x: bx, y: by, width: bw, height: laneH - 10, fill, stroke: "#333", "stroke-width": 0.5,
+                            class: past ? "bar past" : "bar", opacity: past ? 0.35 : 1 });
     r.append(svg("title", {}, `${e.member}: ${e.label || e.subtask} ${fmt(e.start)}–${fmt(e.finish)} s`));
     g.append(r);
     const label = e.label || String(e.subtask);
     if (label.length * 6.5 < bw - 4)
       g.append(svg("text", { x: bx + bw / 2, y: by + (laneH - 10) / 2 + 4, "text-anchor": "middle", "font-size": 11,
-                             fill: "#111", "pointer-events": "none" }, label));
+                             fill: ink(fill), opacity: past ? 0.5 : 1, "pointer-events": "none" }, label));
   }
   const now = x(s.clock.time);
   g.append(svg("line", { x1: now, x2: now, y1: top, y2: H - 22, stroke: "#c62828", "stroke-width": 1.5 }));
