@@ -5,7 +5,11 @@ in one of the 3! = 6 orders, the orders balanced over the participants (particip
 i mod 6). Each session is a full team run (deploy/study.py) in DIR/sessions/<name>/; a session whose
 summary.json says it completed is not run again, so an interrupted study resumes. DIR/summary.json holds every session's figures and, per condition,
 assembly and rescheduling time with the paper's tests: the repeated-measures ANOVA (003 V.B), the
-Friedman test, and one-sided paired t-tests and Wilcoxon signed-rank tests between conditions.
+Friedman test, and one-sided paired t-tests and Wilcoxon signed-rank tests between conditions; and, with
+the SAGAT probe (``sagat_at``, 001 6.2.1: about 200 s into execution), the SA score of 001 eqs. 1-2.
+``findings`` checks each direction the papers report (003 V.B, 001 7.2) and says where it comes from: it
+emerged from the members' behaviour (and which persona setting turns it), it follows from the model's
+structure, or it was an input.
 
     mixteam study deploy/fetchbuild-study.toml [--participants N] [--seed S] [--out DIR] [--jobs J]
 """
@@ -26,7 +30,67 @@ from .paths import data_path
 from .sweep import Sweep
 
 CONDITIONS = AUTHORITY_MODES
-MEASURES = ("assembly_time", "rescheduling_time")
+MEASURES = ("assembly_time", "rescheduling_time")  # 003 V.B
+# 001 7.2, when the sessions were probed: the SA score of eq. 2 over every question asked (1, 5, 9, 13, 17), over
+# those of 001 Fig. 3 (1, 5, 9, 13), and of questions 1 and 9 (the differences 001 reports)
+SA_MEASURES = ("sa_score", "sa_fig3", "sa_q1", "sa_q9")
+TIME_PAIRS = (("autonomous", "semi"), ("autonomous", "manual"), ("semi", "manual"))  # (lower, higher)
+SA_PAIRS = (("manual", "autonomous"), ("semi", "autonomous"), ("manual", "semi"))
+
+# The directions the papers report, each checked on the study's means: the measure, the condition that should
+# be lower and the one that should be higher, the paper, and where the direction comes from ("origin"):
+# "emerged" (out of the members' behaviour; ``turns_when`` is a persona setting under which it does not hold,
+# tests/test_fetchbuild_directions.py runs it), "structural" (follows from how the model is built; no persona
+# setting turns it) or "input" (a parameter set to the paper's result); "by objective": as ASSEMBLY_ORIGIN says
+# for the sessions' planner objective. None is an input since issue 18: the
+# decision times and the SAGAT answers come out of the participant's models (agents/fetchbuild/deciding.py,
+# memory.py).
+DIRECTIONS: tuple[dict[str, str], ...] = (
+    {"measure": "rescheduling_time", "lower": "autonomous", "higher": "semi", "paper": "003 V.B (30 vs 108 s)",
+     "origin": "structural",
+     "mechanism": "the robot's allocating takes no simulated time; asking the participant takes at least a tick "
+                  "for the request and the answer, and its decisions their time",
+     "turns_when": "never by a persona: a participant whose every operation takes 0 s still answers a tick later"},
+    {"measure": "rescheduling_time", "lower": "semi", "higher": "manual", "paper": "003 V.B (108 vs 315 s)",
+     "origin": "emerged",
+     "mechanism": "manual asks a decision per subtask among its capable members, semi only the participant's own "
+                  "picks, take or leave; the same operation times in both",
+     "turns_when": "manual_strategy = 'rotate', write_s = 0.5: manual written out in turn, nothing weighed"},
+    {"measure": "assembly_time", "lower": "autonomous", "higher": "semi", "paper": "003 V.B (520 vs 564 s)",
+     "origin": "by objective", "mechanism": "", "turns_when": ""},
+    {"measure": "assembly_time", "lower": "autonomous", "higher": "manual", "paper": "003 V.B (520 vs 582 s)",
+     "origin": "by objective", "mechanism": "", "turns_when": ""},
+    {"measure": "sa_fig3", "lower": "manual", "higher": "autonomous",
+     "paper": "001 Hypothesis 1, Fig. 3 (questions 1, 5, 9, 13)", "origin": "emerged",
+     "mechanism": "what the participant allocated (and did) it knows; the rest it noticed on the display and in "
+                  "the lab, and that fades",
+     "turns_when": "memory_decay = 0, recall_threshold = -10, notice_idle = notice_busy = 1, false_alarm = 0: "
+                   "a participant who notices and keeps everything scores alike in every mode"},
+    {"measure": "sa_q1", "lower": "semi", "higher": "autonomous", "paper": "001 7.2, question 1 (0.67 vs 2.13)",
+     "origin": "emerged", "mechanism": "question 1 from the starts and finishes noticed, while idle or working",
+     "turns_when": "as for sa_fig3"},
+    {"measure": "sa_q9", "lower": "manual", "higher": "autonomous", "paper": "001 7.2, question 9 (3.38 vs 7.88)",
+     "origin": "emerged", "mechanism": "question 9 from the finishes noticed, and starts followed by a later start",
+     "turns_when": "as for sa_fig3"},
+)
+
+
+# Where the assembly-time directions come from depends on what the robot's allocation minimises (the planner's
+# ``objective``, in each session's summary).
+ASSEMBLY_ORIGIN: dict[str, dict[str, str]] = {
+    "makespan": {
+        "origin": "structural",
+        "mechanism": "the robot's allocation minimises the planned makespan over every allocation, those the "
+                     "participant can make among them: the participant's (by feel, its preferred kind first) can at "
+                     "best tie it in plan",
+        "turns_when": "no persona setting found (tried allocation_noise 0 with couple 0 and 1, pace 0, semi_share 0)"},
+    "max_workload": {
+        "origin": "emerged",
+        "mechanism": "the robot's allocation minimises the largest workload (003 eq. 12), not the assembly time; "
+                     "whether the participant's allocation makes the team slower or faster comes out of the sessions",
+        "turns_when": "it may not hold with the shipped personas: see the means (the robot's least-largest-workload "
+                      "allocation can take longer than a participant's)"},
+}
 
 
 class StudyFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -41,6 +105,8 @@ class StudyFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     clock: str | None = None  # lockstep | fast | realtime (default: the team file's)
     out: str = "runs/fetchbuild-study"
     participant: str = "subject"  # the team file's simulated participant (a sweep's persona values go to it)
+    planner: str = "planner"  # the team file's planner peer (it takes sagat_at)
+    sagat_at: float | None = 200.0  # the SAGAT probe, s into execution (001 6.2.1: about 200 s); None: no probe
     sweep: Sweep | None = None  # run the design at every point of a parameter sweep (deploy/sweep.py)
 
     def __post_init__(self) -> None:
@@ -50,6 +116,30 @@ class StudyFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
             raise ValueError(f"conditions must be {CONDITIONS} in any order")
         if self.participants < 1:
             raise ValueError("participants must be >= 1")
+
+
+# Every field of the study file: (what it means, where its value comes from, the section or reason); see
+# deploy/explain.py (tests/test_explain.py checks that every field has an entry).
+PARAMETERS: dict[str, tuple[str, str, str]] = {
+    "study": ("which study the file describes", "choice", "a label"),
+    "team": ("the team file every session runs", "choice", "deploy/fetchbuild-nominal.toml: the team without a world"),
+    "description": ("what the study is", "choice", "a label"),
+    "participants": ("simulated participants, each under the three conditions", "choice",
+                     "003 V.A had 24; the shipped file runs 12 (a multiple of the 6 orders)"),
+    "seed": ("seed of the sessions (participant i: seed * 1000 + i)", "choice", "any"),
+    "preference": ("the preference setting in every session", "paper", "001 5.2; 003 varies authority only: neutral"),
+    "personas": ("the participants' presets, in turn", "choice", "deploy/fetchbuild-personas.toml"),
+    "conditions": ("the authority conditions, whose 3! orders are balanced over the participants", "paper",
+                   "003 III.A and IV.H"),
+    "clock": ("the sessions' clock (default the team file's)", "choice", "lockstep: reproducible from the seed"),
+    "out": ("the study's folder", "choice", "a path"),
+    "participant": ("the team file's simulated participant (a sweep's persona values go to it)", "choice", "a label"),
+    "planner": ("the team file's planner peer (it takes sagat_at)", "choice", "a label"),
+    "sagat_at": ("the SAGAT probe, s into execution (None: no probe)", "paper",
+                 "001 6.2.1: at approximately 200 s into task execution; 001 ran it in its own between-participants "
+                 "experiment, here it is taken in 003's sessions and the session goes on after it"),
+    "sweep": ("a parameter sweep: the design at every point (deploy/sweep.py)", "choice", "none by default"),
+}
 
 
 def load_study(path: str | Path) -> StudyFile:
@@ -77,9 +167,17 @@ def sessions(study: StudyFile, participants: int, seed: int) -> list[dict]:
 def _row(s: dict, data: dict, folder: Path) -> dict:
     """One session's row of the study: its design and the measures of its summary.json."""
     keep = ("assembly_time", "rescheduling_time", "idle_time", "fiwa", "utilization", "sa_score",
-            "participant_decision_seconds", "planner_seconds", "planned_makespan", "allocation_fallback")
-    return {**s, "outcome": data.get("outcome"), "reason": data.get("reason", ""), "folder": str(folder),
-            **{k: data[k] for k in keep if k in data}, "reschedules": len(data.get("reschedules", []))}
+            "participant_decision_seconds", "planner_seconds", "planned_makespan", "allocation_fallback",
+            "replanning", "objective")
+    row = {**s, "outcome": data.get("outcome"), "reason": data.get("reason", ""), "folder": str(folder),
+           **{k: data[k] for k in keep if k in data}, "reschedules": len(data.get("reschedules", []))}
+    per = data.get("sagat", {}).get("per_question", {})
+    for q in ("1", "9"):
+        if q in per:
+            row[f"sa_q{q}"] = per[q]
+    if all(q in per for q in ("1", "5", "9", "13")):
+        row["sa_fig3"] = sum(per[q] for q in ("1", "5", "9", "13"))
+    return row
 
 
 def _describe(x: list[float]) -> dict:
@@ -123,7 +221,8 @@ def analyse(rows: list[dict], conditions=CONDITIONS) -> dict:
     for r in done:
         by_p.setdefault(r["participant"], {})[r["condition"]] = r
     complete = sorted(p for p, c in by_p.items() if set(c) >= set(conditions))
-    for measure in MEASURES:
+    probed = [m for m in SA_MEASURES if complete and all(m in by_p[p][c] for p in complete for c in conditions)]
+    for measure in (*MEASURES, *probed):
         table = [[by_p[p][c][measure] for c in conditions] for p in complete]
         res: dict[str, Any] = {"participants": len(complete),
                                "conditions": {c: _describe([t[j] for t in table]) for j, c in enumerate(conditions)}}
@@ -135,7 +234,9 @@ def analyse(rows: list[dict], conditions=CONDITIONS) -> dict:
             except ValueError as e:
                 res["friedman"] = {"chi2": None, "p": None, "note": str(e)}
             pairs = {}
-            for lo, hi in (("autonomous", "semi"), ("autonomous", "manual"), ("semi", "manual")):
+            # one-sided, the papers' directions: 003 V.B's times lower under autonomy, 001's SA score (0 =
+            # perfect) higher under it (Hypothesis 1)
+            for lo, hi in (SA_PAIRS if measure in SA_MEASURES else TIME_PAIRS):
                 a = [t[conditions.index(lo)] for t in table]
                 b = [t[conditions.index(hi)] for t in table]
                 tt = stats.ttest_rel(a, b, alternative="less")
@@ -150,7 +251,33 @@ def analyse(rows: list[dict], conditions=CONDITIONS) -> dict:
         means = {c: res["conditions"][c]["mean"] for c in conditions}
         res["lowest"] = min(means, key=lambda c: means[c]) if complete else None
         out[measure] = res
-    out["direction_matches_003"] = all(out[m]["lowest"] == "autonomous" for m in MEASURES)
+    objectives = sorted({str(r.get("objective", "makespan")) for r in done})
+    out["objective"] = objectives[0] if len(objectives) == 1 else objectives
+    out["findings"] = findings(out)
+    out["direction_matches_003"] = bool(out["findings"]) and all(
+        f["holds"] for f in out["findings"] if f["paper"].startswith("003"))
+    sa = [f for f in out["findings"] if f["paper"].startswith("001")]
+    out["direction_matches_001"] = all(f["holds"] for f in sa) if sa else None
+    return out
+
+
+def findings(analysis: dict) -> list[dict]:
+    """Each direction of ``DIRECTIONS`` whose measure was analysed: the two conditions' means, whether it
+    holds (the lower condition's mean strictly below the higher's), the paper, and its origin."""
+    out = []
+    objective = analysis.get("objective", "makespan")
+    for d in DIRECTIONS:
+        a = analysis.get(d["measure"])
+        if not a or not a.get("participants"):
+            continue
+        if d["origin"] == "by objective":
+            d = {**d, **ASSEMBLY_ORIGIN.get(objective if isinstance(objective, str) else "", {
+                "origin": "emerged", "mechanism": f"the sessions' objectives differ ({objective})",
+                "turns_when": "see the means"})}
+        lo, hi = a["conditions"][d["lower"]]["mean"], a["conditions"][d["higher"]]["mean"]
+        out.append({"finding": f"{d['measure']}: {d['lower']} < {d['higher']}", **d,
+                    "means": {d["lower"]: _clean(lo), d["higher"]: _clean(hi)},
+                    "holds": bool(math.isfinite(lo) and math.isfinite(hi) and lo < hi)})
     return out
 
 
@@ -170,8 +297,10 @@ def run_fetchbuild_study(study_file: str | Path, participants: int | None = None
     console = console or Console(stderr=True)
     plan = sessions(study, n, seed)
     team = data_path(study.team)
+    probe = {study.planner: {"sagat_at": study.sagat_at}} if study.sagat_at is not None else {}
     specs = [SessionSpec(name=s["name"], team_file=str(team), seed=s["seed"], clock_mode=study.clock,
-                         choices={"authority": s["condition"], "preference": study.preference, "persona": s["persona"]})
+                         choices={"authority": s["condition"], "preference": study.preference, "persona": s["persona"]},
+                         params=probe)
              for s in plan]
     jobs = jobs or default_jobs()
     if study.sweep is not None:
@@ -182,8 +311,12 @@ def run_fetchbuild_study(study_file: str | Path, participants: int | None = None
     rows = [_row(s, summaries[s["name"]], session_dir(root, spec)) for s, spec in zip(plan, specs)]
     summary = {"study": "fetchbuild", "study_file": str(study_file), "team": study.team, "seed": seed,
                "participants": n, "preference": study.preference, "personas": list(study.personas),
-               "sessions": rows, "failed": [r["name"] for r in rows if r.get("outcome") != "completed"],
-               "analysis": analyse(rows)}
+               "sagat_at": study.sagat_at, "sessions": rows,
+               "failed": [r["name"] for r in rows if r.get("outcome") != "completed"], "analysis": analyse(rows)}
+    summary["findings"] = [  # as the other studies list theirs (deploy/report_study.py shows them)
+        {"finding": f["finding"], "figure": f["paper"], "holds": f["holds"], "origin": f["origin"],
+         "value": ", ".join(f"{c} {v:.1f}" if v is not None else f"{c} -" for c, v in f["means"].items())}
+        for f in summary["analysis"]["findings"]]
     summary["figure_files"] = [str(draw_measures(summary, root / "figures" / "authority.png").relative_to(root))]
     (root / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     _print(console, summary)
@@ -223,17 +356,21 @@ def run_fetchbuild_sweep(study: StudyFile, study_file, plan: list[dict], specs: 
                         "rm_anova_p": a[m].get("rm_anova", {}).get("p"), "lowest": a[m]["lowest"]} for m in MEASURES}
         rows.append({"point": k, **pt, "sessions": len(ss),
                      "completed": sum(r.get("outcome") == "completed" for r in got), **measures,
-                     "direction_matches_003": a["direction_matches_003"]})
+                     "findings": [{k2: f[k2] for k2 in ("finding", "means", "holds", "origin")} for f in a["findings"]],
+                     "direction_matches_003": a["direction_matches_003"],
+                     "direction_matches_001": a["direction_matches_001"]})
     summary = {"study": "fetchbuild", "study_file": str(study_file), "team": study.team, "seed": seed,
                "participants": n, "sweep": msgspec.to_builtins(study.sweep), "cluster": cluster, "points": rows}
     (root / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     t = Table(title=f"fetch/build sweep: {len(rows)} points")
-    for col in ("point", "parameters", "assembly time by condition", "autonomous lowest (003)"):
+    for col in ("point", "parameters", "assembly time by condition", "rescheduling time by condition",
+                "directions of 003", "of 001 (SA)"):
         t.add_column(col)
     for r in rows:
-        t.add_row(str(r["point"]), sweep_mod.describe(r), ", ".join(
-            f"{c} {v:.0f}" if v is not None else f"{c} -" for c, v in r["assembly_time"]["means"].items()),
-            "yes" if r["direction_matches_003"] else "no")
+        t.add_row(str(r["point"]), sweep_mod.describe(r), *(", ".join(
+            f"{c} {v:.0f}" if v is not None else f"{c} -" for c, v in r[m]["means"].items()) for m in MEASURES),
+            "yes" if r["direction_matches_003"] else "no",
+            {True: "yes", False: "no", None: "-"}[r["direction_matches_001"]])
     console.print(t)
     return summary
 
@@ -270,11 +407,20 @@ def _print(console, summary: dict) -> None:
     for c in CONDITIONS:
         t.add_column(c, justify="right")
     t.add_column("RM-ANOVA / Friedman p", justify="right")
-    for m in MEASURES:
-        a = summary["analysis"][m]
+    for m in (*MEASURES, *SA_MEASURES):
+        a = summary["analysis"].get(m)
+        if a is None:
+            continue
         cells = [f"{a['conditions'][c]['mean']:.1f} ± {a['conditions'][c]['sd']:.1f}" for c in CONDITIONS]
         pa = a.get("rm_anova", {}).get("p")
         pf = a.get("friedman", {}).get("p")
         t.add_row(m, *cells, f"{pa:.3g} / {pf:.3g}" if pa is not None and pf is not None else "-")
     console.print(t)
-    console.print(f"direction as in 003 (autonomous lowest in both): {summary['analysis']['direction_matches_003']}")
+    f = Table(title="directions of the papers")
+    for col in ("finding", "paper", "holds", "origin"):
+        f.add_column(col)
+    for d in summary["analysis"]["findings"]:
+        f.add_row(d["finding"], d["paper"], "yes" if d["holds"] else "no", d["origin"])
+    console.print(f)
+    console.print(f"directions as in 003: {summary['analysis']['direction_matches_003']}; "
+                  f"as in 001 (SA): {summary['analysis']['direction_matches_001']}")

@@ -268,14 +268,14 @@ def test_a_fetchbuild_sweep_reports_each_point(tmp_path):
     path = tmp_path / "fb.toml"
     path.write_text(f'study = "fetchbuild"\nteam = "{REPO / "deploy" / "fetchbuild-nominal.toml"}"\n'
                     'participants = 1\npersonas = ["average"]\n'
-                    '[sweep]\n[sweep.persona]\nmanual_decision_s = [60.0, 600.0]\n')
+                    '[sweep]\n[sweep.persona]\nweigh_s = [0.5, 5.0]\n')
     out, summary = run_study(path, participants=None, seed=None, out=tmp_path / "out", jobs=2, console=quiet(),
                              cluster=None)
     rows = summary["points"]
-    assert [r["persona"]["manual_decision_s"] for r in rows] == [60.0, 600.0]
+    assert [r["persona"]["weigh_s"] for r in rows] == [0.5, 5.0]
     assert all(r["completed"] == 3 for r in rows)
     quick, slow = (r["rescheduling_time"]["means"] for r in rows)
-    assert slow["manual"] > quick["manual"]  # a slower manual decision shows where it should
+    assert slow["manual"] > quick["manual"]  # weighing each option slower shows where decisions are made
     assembly = [r["assembly_time"]["means"]["autonomous"] for r in rows]
     assert assembly[0] == assembly[1]  # and not where nobody decides by hand
     assert len(list(out.glob("sessions/x001-*"))) == 3

@@ -83,7 +83,11 @@ def test_every_mode_and_setting_fetches_and_builds_every_kit(matrix, mode, setti
     assert s["assembly_time"] == max(r["finish"] for r in rows) - min(r["start"] for r in rows)
     assert set(s["idle_time"]) == set(MEMBERS) and set(s["utilization"]) == set(MEMBERS)
     assert all(0 <= u <= 1 for u in s["utilization"].values())
-    assert isinstance(s["fiwa"], int) and s["rescheduling_time"] > 0
+    assert isinstance(s["fiwa"], int)
+    # 003 IV.I in simulated seconds: the participant's decisions (none when the robot allocates alone)
+    asked = mode != "autonomous" or setting != "neutral"
+    assert (s["rescheduling_time"] > 0) == asked and s["rescheduling_time"] >= s["participant_decision_seconds"]
+    assert s["replanning"]["count"] == len(s["reschedules"])
     # every member a separate process, all gone
     pids = [p["pid"] for p in s["peers"]]
     assert {p["name"] for p in s["peers"]} == {"recorder", "planner", *MEMBERS}
@@ -98,7 +102,8 @@ def test_authority_is_respected(matrix, setting):
     picked = set(semi["allocation"])
     assert picked and all(m == "subject" for m in semi["allocation"].values())
     assert {r["subtask"] for r in _rows(semi) if r["member"] == "subject"} == picked
-    # rescheduling time: the participant's decision time makes manual the slowest, autonomous the fastest
+    # rescheduling time: the decisions each mode asks of the participant (agents/fetchbuild/deciding.py) make
+    # manual the slowest, autonomous the fastest; tests/test_fetchbuild_directions.py turns it
     auto = matrix[("autonomous", setting)]
     assert manual["rescheduling_time"] > semi["rescheduling_time"] > auto["rescheduling_time"]
     assert manual["participant_decision_seconds"] > 0 and semi["participant_decision_seconds"] > 0

@@ -1,19 +1,23 @@
 """The human members of the fetch/build team: the participant and the confederate assistant (001, 003).
 
 Both fetch and build as dispatched (``agents.fetchbuild.member``). The participant also allocates work when
-the planner asks (``AllocationRequest``: manual, semi, or only its fetch-or-build preference), answering
-after the decision time it takes, and answers the SAGAT probe (``SagatFreeze``, 001 section 3.1.3) from
-what it saw of the team, with its persona's recall."""
+the planner asks (``AllocationRequest``: manual, semi, or only its fetch-or-build preference): it makes the
+decisions that mode asks of it and answers after the time they take (``agents.fetchbuild.deciding``). It
+answers the SAGAT probe (``SagatFreeze``, 001 section 3.1.3) from what it remembers
+(``agents.fetchbuild.memory``): the allocations it made and the work it did itself it knows; of the rest it
+knows what it noticed (another member starting or finishing a subtask, the schedule on the display, its own
+dispatches), fading with time."""
 from __future__ import annotations
 
-import math
+import random
 from typing import Any
 
-from protocols.messages import (AckFinish, AckStart, AllocationChoice, AllocationRequest, Envelope, SagatAnswer,
-                                SagatFreeze, SagatResponse, Schedule, Tick)
-from protocols.sagat import truth as sagat_truth
+from protocols.messages import (AckFinish, AckStart, AllocationChoice, AllocationRequest, Dispatch, Envelope,
+                                Rejection, SagatAnswer, SagatFreeze, SagatResponse, Schedule, Tick)
 
+from . import deciding
 from .member import FetchBuildMember, MemberSettings
+from .memory import Memory, answers
 from .persona import fetchbuild_persona
 
 
@@ -21,6 +25,7 @@ class HumanMemberSettings(MemberSettings, frozen=True, forbid_unknown_fields=Tru
     persona: str = "average"  # a preset of the ``personas`` file
     personas: str = ""  # the presets file (the launcher gives deploy/fetchbuild-personas.toml unless named)
     overrides: dict[str, Any] = {}
+    robot: str = "robot"  # the team's robot (SAGAT question 17: who would do the rest without it)
 
 
 class FetchBuildHuman(FetchBuildMember):
@@ -37,99 +42,96 @@ class FetchBuildHuman(FetchBuildMember):
         self.persona = fetchbuild_persona(p.persona, p.overrides, p.personas)
         self.pace, self.pace_sd, self.reaction_s = self.persona.pace, self.persona.pace_sd, self.persona.reaction_s
         self.overrun_p, self.overrun_factor = self.persona.overrun, self.persona.overrun_factor
-        self.mode = str(self.settings.scenario.get("authority", "autonomous"))
+        # the choices, the decision times and the memory each draw from their own stream: timing or
+        # remembering differently changes nobody's work
+        self.time_rng = random.Random(f"{self.settings.seed}:{self.name}:deciding")
+        self.memory_rng = random.Random(f"{self.settings.seed}:{self.name}:memory")
+        pers = self.persona
+        self.memory = Memory(pers.memory_decay, pers.recall_threshold, pers.recall_noise)
+        self.not_mine: set[str] = set()  # semi: the subtasks it left to the robot to allocate
         self.answer: tuple[float, Any] | None = None  # (when, body) waiting for its decision time
-        # what I saw of the team (for SAGAT): starts, finishes and the schedule in force
-        self.seen_start: dict[str, tuple[str, float]] = {}
-        self.seen_finish: dict[str, float] = {}
-        self.seen_plan: dict[str, str] = {}
-        if self.persona.role == "participant":
+        if pers.role == "participant":
             self.subscribe(self.keys.all_actions, self.on_team_action)
             self.subscribe(self.keys.schedule, self.on_schedule)
-        self.log.info("persona %s (%s)", self.persona.name, self.persona.role)
+        self.log.info("persona %s (%s)", pers.name, pers.role)
 
     # --- watching the team ------------------------------------------------------------------------
+    def _notices(self) -> bool:
+        p = self.persona
+        return self.memory_rng.random() < (p.notice_busy if self.current is not None else p.notice_idle)
+
     def on_team_action(self, env: Envelope) -> None:
         b = env.body
-        if isinstance(b, AckStart):
-            self.seen_start[str(b.subtask)] = (b.member, env.time)
-            self.seen_finish.pop(str(b.subtask), None)
-        elif isinstance(b, AckFinish):
-            if b.ok:
-                self.seen_finish[str(b.subtask)] = env.time
-            else:
-                self.seen_start.pop(str(b.subtask), None)
+        if not isinstance(b, (AckStart, AckFinish)) or b.member == self.name:
+            return  # my own work I know (``_start``, ``_finish``)
+        if isinstance(b, AckFinish) and not b.ok:
+            return
+        fact = ("start" if isinstance(b, AckStart) else "finish", str(b.subtask), b.member)
+        if self._notices():
+            self.memory.present(fact, self.now, env.time)
 
     def on_schedule(self, env: Envelope) -> None:
         if isinstance(env.body, Schedule):
-            self.seen_plan = {str(e.subtask): e.member for e in env.body.entries}
+            for e in env.body.entries:
+                self.memory.window[str(e.subtask)] = (e.start, e.finish)
+                if self._notices():
+                    self.memory.present(("plan", str(e.subtask), e.member), self.now)
+
+    def on_command(self, env: Envelope) -> None:
+        b = env.body
+        if isinstance(b, Dispatch) and b.member == self.name:  # my own display: my next subtask
+            self.memory.present(("plan", str(b.subtask), self.name), self.now)
+        elif isinstance(b, Rejection) and b.of_kind == "allocation_choice":
+            self._forget_my_plan()  # refused: what I decided is not the plan
+        super().on_command(env)
+
+    def _forget_my_plan(self) -> None:
+        self.memory.known = {f for f in self.memory.known if f[0] != "plan"}
+        self.not_mine = set()
+
+    def _start(self, d: Dispatch) -> None:
+        super()._start(d)
+        if self.current is not None:
+            self.memory.know(("start", str(d.subtask), self.name), self.now)
+
+    def _finish(self, ok: bool, detail: str) -> None:
+        sid = str(self.current.subtask) if self.current is not None else None
+        super()._finish(ok, detail)
+        if sid is not None and ok:  # ``ok``: the outcome as reported (an injected failure applied)
+            self.memory.know(("finish", sid, self.name), self.now)
 
     # --- allocating -----------------------------------------------------------------------------
     def on_other_command(self, env: Envelope) -> None:
         body = env.body
         if isinstance(body, AllocationRequest) and body.member == self.name:
-            if body.mode in ("manual", "semi"):
-                self.mode = body.mode
-            choice, took = self.allocate(body)
+            choice, took, ops = self.allocate(body)
             self.answer = (self.now + took, choice)
-            self.log.info("%s allocation (attempt %d%s): answering in %.0f s", body.mode, body.attempt,
-                          f", after: {body.note}" if body.note else "", took)
+            self.log.info("%s allocation (attempt %d%s): %s; answering in %.0f s", body.mode, body.attempt,
+                          f", after: {body.note}" if body.note else "", ops.counts(), took)
         elif isinstance(body, SagatFreeze) and body.member == self.name:
             self.publish(self.keys.action(self.name), self.sagat(body))
 
-    def _decision_time(self, mean: float, sd: float) -> float:
-        if mean <= 0:
-            return 0.0
-        if sd <= 0:
-            return mean
-        # lognormal with that mean and sd: always positive, skewed like people's times
-        s2 = math.log(1 + (sd / mean) ** 2)
-        return float(math.exp(self.rng.gauss(math.log(mean) - s2 / 2, math.sqrt(s2))))
-
-    def allocate(self, req: AllocationRequest) -> tuple[AllocationChoice, float]:
+    def allocate(self, req: AllocationRequest) -> tuple[AllocationChoice, float, deciding.Deciding]:
         pers, rng = self.persona, self.rng
         calm = 0.5 ** req.attempt  # after a rejection: more careful, less coupling
         if req.mode == "preference":
-            return (AllocationChoice(member=self.name, mode="preference", prefers=pers.prefers, attempt=req.attempt),
-                    self._decision_time(pers.preference_decision_s, pers.preference_decision_s / 3))
+            ops = deciding.preference(pers)
+            took = deciding.decision_seconds(ops, pers, self.time_rng)
+            return (AllocationChoice(member=self.name, mode="preference", prefers=pers.prefers, decision_seconds=took,
+                                     attempt=req.attempt), took, ops)
         items = [(str(it.subtask), it.kind, {d.member: d.expected for d in it.durations}) for it in req.items]
+        self._forget_my_plan()  # asked again: this answer replaces the last
         if req.mode == "semi":
-            total = sum(min(durs.values()) for _, _, durs in items)
-            target = pers.semi_share * total * (1 + 0.2 * rng.uniform(-1, 1))
-            mine = [it for it in items if self.name in it[2]]
-            rng.shuffle(mine)
-            mine.sort(key=lambda it: (it[1] != pers.prefers) + rng.random() * pers.allocation_noise * calm)
-            picks, load = {}, 0.0
-            for sid, _, durs in mine:
-                if load >= target:
-                    break
-                picks[sid] = self.name
-                load += durs[self.name]
-            took = self._decision_time(pers.semi_decision_s, pers.semi_decision_sd)
-            return AllocationChoice(member=self.name, mode="semi", assignments=picks, prefers=pers.prefers,
-                                    decision_seconds=took, attempt=req.attempt), took
-        # manual: kit by kit, to whoever seems least loaded, by feel
-        load = {m: 0.0 for m in req.members}
-        assign: dict[str, str] = {}
-        mean = sum(sum(d.values()) / len(d) for _, _, d in items) / max(1, len(items))
-        for sid, kind, durs in items:
-            fetch_of = "fetch" + sid[len("build"):] if kind == "build" else None
-            fetcher = assign.get(fetch_of) if fetch_of else None
-            if fetcher is not None and fetcher in durs and rng.random() < pers.couple * calm:
-                m = fetcher
-            else:
-                def score(m):
-                    bias = 0.0
-                    if m == self.name:
-                        bias = -0.3 * mean if kind == pers.prefers else 0.3 * mean
-                    return load[m] + durs[m] + bias * pers.allocation_noise + \
-                        rng.uniform(0, 2 * mean) * pers.allocation_noise * calm
-                m = min(durs, key=score)
-            assign[sid] = m
-            load[m] += durs[m]
-        took = self._decision_time(pers.manual_decision_s, pers.manual_decision_sd)
-        return AllocationChoice(member=self.name, mode="manual", assignments=assign, prefers=pers.prefers,
-                                decision_seconds=took, attempt=req.attempt), took
+            picks, ops = deciding.semi(items, self.name, pers, rng, calm)
+            self.not_mine = {sid for sid, _, _ in items if sid not in picks}
+        else:
+            picks, ops = deciding.manual(items, list(req.members), self.name, pers, rng, calm)
+            self.not_mine = set()
+        took = deciding.decision_seconds(ops, pers, self.time_rng)
+        for sid, m in picks.items():  # what I decided I know
+            self.memory.know(("plan", sid, m))
+        return AllocationChoice(member=self.name, mode=req.mode, assignments=picks, prefers=pers.prefers,
+                                decision_seconds=took, attempt=req.attempt), took, ops
 
     def on_work_tick(self, tick: Tick) -> None:
         if self.answer is not None and self.now >= self.answer[0] - 1e-9:
@@ -139,31 +141,17 @@ class FetchBuildHuman(FetchBuildMember):
 
     # --- SAGAT -----------------------------------------------------------------------------------
     def sagat(self, q: SagatFreeze) -> SagatAnswer:
-        """What I remember of the team at the freeze: the truth as I saw it, through my recall."""
-        at = q.at
-        members = list(q.members) or sorted({m for m, _ in self.seen_start.values()} | set(self.seen_plan.values()))
-        record = [{"subtask": s, "member": m, "start": t0,
-                   "finish": self.seen_finish.get(s) if self.seen_finish.get(s, math.inf) <= at else None}
-                  for s, (m, t0) in self.seen_start.items() if t0 <= at]
-        # who would do the rest without the robot: my guess keeps everyone's work and shares out the robot's
-        others = [m for m in members if m != "robot"] or members
-        guess, k = {}, 0
-        for s, m in sorted(self.seen_plan.items()):
-            if m == "robot" and others:
-                guess[s] = others[k % len(others)]
-                k += 1
-            else:
-                guess[s] = m
-        seen = sagat_truth(record, self.seen_plan, at, members, without_robot=guess)
-        r = self.persona.recall_under(self.mode)
-        every = sorted(self.seen_plan) or sorted(self.bounds)
+        """What I remember of the team at the freeze (``agents.fetchbuild.memory.answers``), with my false alarms."""
+        members = list(q.members) or sorted({f[2] for f in [*self.memory.seen, *self.memory.known]})
+        got = answers(self.memory, q.at, members, self.name, self.params.robot, self.memory_rng, self.not_mine)
+        every = sorted({f[1] for f in [*self.memory.seen, *self.memory.known]} | set(self.bounds))
         responses = []
         for question in q.questions:
-            if question not in seen:
+            if question not in got:
                 continue
             for agent in members:
-                tasks = {t for t in sorted(seen[question].get(agent, ())) if self.rng.random() < r}
-                if every and self.rng.random() < self.persona.false_alarm:
-                    tasks.add(self.rng.choice(every))
+                tasks = set(got[question].get(agent, ()))
+                if every and self.memory_rng.random() < self.persona.false_alarm:
+                    tasks.add(self.memory_rng.choice(every))
                 responses.append(SagatResponse(question=question, agent=agent, tasks=tuple(sorted(tasks))))
-        return SagatAnswer(member=self.name, at=at, responses=tuple(responses))
+        return SagatAnswer(member=self.name, at=q.at, responses=tuple(responses))

@@ -45,6 +45,7 @@ class FetchBuildLoop:
         self.world_events: dict[str, int] = {}  # type tag -> how many
         self.zone_violations = 0
         self.ended = False
+        self.began_at: float | None = None  # when the allocation phase started (003's rescheduling time)
 
     # --- what tests and the peer read -------------------------------------------------------------------
     @property
@@ -111,6 +112,7 @@ class FetchBuildLoop:
         s, exe = self.session, self.execution
         self.liveness.apply(has_world=bool(self.world_events))
         if s.phase == "start":
+            self.began_at = s.now
             self.allocation.start()
         elif s.phase == "asking":
             self.allocation.check_timeout()
@@ -129,7 +131,7 @@ class FetchBuildLoop:
         self.ended = True
         self.session.phase = "done"
         end = session_end(self.session, self.allocation, self.execution, self.probe, self.world_events,
-                          self.zone_violations)
+                          self.zone_violations, began_at=self.began_at or 0.0)
         end.details["members_down"] = self.liveness.events
         self.session.end(end)
         self.session.log.info("done: assembly %.0f s, rescheduling %.1f s", end.details["assembly_time"],

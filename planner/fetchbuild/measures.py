@@ -4,8 +4,13 @@ A record is a list of rows ``{"subtask", "member", "start", "finish"}`` (dicts, 
 attributes such as the engine's ``Assignment``), in simulated seconds.
 
 - assembly time: the last finish minus the first start (003 IV.I);
-- rescheduling time: the participant's allocation time (manual / semi-autonomous) plus the time the
-  planner took to allocate and schedule (003 IV.I; the experimenter's typing is not modelled);
+- rescheduling time (003 IV.I): the time to allocate before the work starts, in simulated seconds: from
+  when the allocation began (the participant is asked, or the robot plans alone) to when the first
+  schedule is in force. It holds the participant's decision time (manual / semi-autonomous, and a
+  preference question), refused attempts included. Departure from 003: the robot's own allocating and
+  scheduling takes no simulated time (the lockstep clock waits for the engine, so a record does not depend
+  on the machine); its wall-clock seconds are reported apart (``planner_seconds``), as is replanning during
+  execution (``replanning``), which 003's measure does not hold. The experimenter's typing is not modelled;
 - idle time of a member: the periods within the assembly during which it was not working (003 IV.I);
 - utilization of a member: its busy share of the assembly time (001 section 3.3.1);
 - FIWA (Definition 1 of 003): the number of instances in which an agent is allocated either a subtask
@@ -82,12 +87,18 @@ def utilization(record: Iterable[Any], members: Sequence[str]) -> dict[str, floa
     return {m: round(busy_time(rows, m, (lo, hi)) / (hi - lo), 9) for m in members}
 
 
-def rescheduling_time(participant_seconds: float | Iterable[float] = 0.0,
-                      planner_seconds: float | Iterable[float] = 0.0) -> float:
-    """The participant's allocation time plus the planner's allocating and scheduling time."""
-    def total(x: float | Iterable[float]) -> float:
-        return float(x) if isinstance(x, (int, float)) else float(sum(x))
-    return total(participant_seconds) + total(planner_seconds)
+def rescheduling_time(began: float, scheduled: float) -> float:
+    """003 IV.I in simulated seconds: from ``began`` (the allocation phase's start) to ``scheduled`` (the
+    first schedule in force); 0 if the schedule came first."""
+    return max(0.0, float(scheduled) - float(began))
+
+
+def replanning(reschedules: Sequence[Mapping[str, Any]], planner_seconds: Iterable[float] = ()) -> dict[str, Any]:
+    """Replanning during execution, apart from 003's rescheduling time: how many reschedules, how many
+    unstarted subtasks they gave another member, and the engine's wall-clock seconds for them
+    (``planner_seconds``: machine-dependent, never a figure of a lockstep record)."""
+    return {"count": len(reschedules), "subtasks_moved": sum(len(r.get("moved", ())) for r in reschedules),
+            "planner_seconds": float(sum(planner_seconds))}
 
 
 def _pairs(precedence: Iterable[Any]) -> list[tuple[str, str]]:
@@ -155,5 +166,5 @@ def window_violations(record: Iterable[Any], windows: Iterable[Any], tol: float 
     return out
 
 
-__all__ = ["assembly_time", "rescheduling_time", "idle_time", "utilization", "busy_time", "fiwa", "span",
+__all__ = ["assembly_time", "rescheduling_time", "replanning", "idle_time", "utilization", "busy_time", "fiwa", "span",
            "station_overlaps", "window_violations"]

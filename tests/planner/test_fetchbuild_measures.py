@@ -4,8 +4,8 @@ from __future__ import annotations
 import pytest
 
 from planner.engine import read_problem
-from planner.fetchbuild.measures import (assembly_time, fiwa, idle_time, rescheduling_time, station_overlaps,
-                                         utilization, window_violations)
+from planner.fetchbuild.measures import (assembly_time, fiwa, idle_time, replanning, rescheduling_time,
+                                         station_overlaps, utilization, window_violations)
 from tests.conftest import REPO
 
 RECORD = [
@@ -28,9 +28,16 @@ def test_assembly_idle_and_utilization():
     assert assembly_time([]) == 0.0
 
 
-def test_rescheduling_time_adds_the_participant_and_the_planner():
-    assert rescheduling_time(300.0, [0.5, 0.25]) == 300.75
-    assert rescheduling_time() == 0.0
+def test_rescheduling_time_is_the_simulated_time_to_the_first_schedule():
+    assert rescheduling_time(1.0, 301.0) == 300.0  # asked at 1 s, the schedule in force at 301 s
+    assert rescheduling_time(1.0, 1.0) == 0.0  # the robot alone: its computing takes no simulated time
+    assert rescheduling_time(5.0, 4.0) == 0.0
+
+
+def test_replanning_is_reported_apart():
+    got = replanning([{"moved": ["fetch2"]}, {"moved": []}, {}], [0.5, 0.25, 0.25])
+    assert got == {"count": 3, "subtasks_moved": 1, "planner_seconds": 1.0}
+    assert replanning([]) == {"count": 0, "subtasks_moved": 0, "planner_seconds": 0.0}
 
 
 def test_fiwa_definition_1_on_a_hand_made_allocation():
