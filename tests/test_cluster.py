@@ -26,7 +26,7 @@ from .test_study import _processes_mentioning
 # decision latency; sim_duration too (the launcher sees the session's end within a tick of it, which
 # differs between two runs on the local pool alike)
 WALL_KEYS = {"wall_duration", "run_wall_duration", "real_time_factor", "realtime_factor", "router", "peers",
-             "sim_duration"}
+             "sim_duration", "lag", "pace_warnings"}  # lags: from arrival order, which the wall decides
 
 
 def comparable(summary: dict) -> dict:
