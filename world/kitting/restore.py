@@ -20,28 +20,32 @@ class Recorded:
 
 
 def read_recording(path: str | Path, robot: str, human: str) -> Recorded:
+    """The lab as the recording last knew it: the world's events in order (a placement, a block taken off a spot)
+    on top of its pose snapshots (which colour lies on each spot, where the bodies stand)."""
     con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
     try:
         rec = Recorded()
-        row = con.execute("SELECT max(time) FROM messages WHERE kind = 'tick'").fetchone()
-        rec.t = float(row[0] or 0.0)
-        placed: dict[int, tuple[str, str]] = {}  # spot -> (block, colour), the last placement there
-        for (body,) in con.execute("SELECT body FROM messages WHERE kind = 'block_placed' ORDER BY id"):
-            b = json.loads(body)
-            placed[int(b["spot"])] = (b["block"], b["color"])
-        last = con.execute("SELECT body FROM messages WHERE kind = 'world_state' ORDER BY id DESC LIMIT 1").fetchone()
+        rec.t = float(con.execute("SELECT max(time) FROM messages WHERE kind = 'tick'").fetchone()[0] or 0.0)
+        rows = con.execute("SELECT kind, body FROM messages WHERE kind IN ('block_placed', 'block_picked', "
+                           "'block_on_conveyor', 'world_state') ORDER BY id").fetchall()
     finally:
         con.close()
-    if last is None:
-        return rec
-    state = json.loads(last[0])
-    spots = state.get("spots") or ()
-    for spot, (block, color) in placed.items():
-        if spot - 1 < len(spots) and spots[spot - 1] == color:
-            rec.on_spots[spot] = block
-    for name, x, y, _z, yaw in state.get("poses", ()):
-        if name == robot:
-            rec.robot_base = Pose2(x, y, yaw)
-        elif name == human:
-            rec.avatar = (x, y, yaw)
+    on: dict[int, tuple[str, str]] = {}  # spot -> (block, colour)
+    for kind, body in rows:
+        b = json.loads(body)
+        if kind == "block_placed":
+            on[int(b["spot"])] = (b["block"], b["color"])
+        elif kind == "block_picked" and str(b.get("source", "")).startswith("spot:"):
+            on.pop(int(b["source"].split(":", 1)[1]), None)
+        elif kind == "block_on_conveyor":
+            on.pop(int(b["spot"]), None)
+        else:  # a snapshot: a spot it shows empty (or another colour) holds nothing we know of
+            spots = b.get("spots") or ()
+            on = {sp: v for sp, v in on.items() if sp - 1 < len(spots) and spots[sp - 1] == v[1]}
+            for name, x, y, _z, yaw in b.get("poses", ()):
+                if name == robot:
+                    rec.robot_base = Pose2(x, y, yaw)
+                elif name == human:
+                    rec.avatar = (x, y, yaw)
+    rec.on_spots = {sp: block for sp, (block, _c) in on.items()}
     return rec
