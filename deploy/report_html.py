@@ -82,12 +82,14 @@ def figure(src: str, title: str, caption: str, alt: str | None = None) -> str:
             f"<figcaption><b>{esc(title)}.</b> {esc(caption)}</figcaption></figure>")
 
 
-def page(title: str, lede: str, body: str) -> str:
+RUN_FOOTER = "mixteam report. Figures are PNG files beside this page; report.pdf holds the same for a paper."
+
+
+def page(title: str, lede: str, body: str, footer: str = RUN_FOOTER) -> str:
     return (f"<!doctype html><html lang='en'><head><meta charset='utf-8'>"
             f"<meta name='viewport' content='width=device-width, initial-scale=1'><title>{esc(title)}</title>"
             f"<style>{CSS}</style></head><body><h1>{esc(title)}</h1><p class='lede'>{lede}</p>{body}"
-            f"<footer>mixteam report. Figures are PNG files beside this page; report.pdf holds the same "
-            f"for a paper.</footer></body></html>")
+            f"<footer>{esc(footer)}</footer></body></html>")
 
 
 def fmt(v, digits: int = 3) -> str:

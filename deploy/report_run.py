@@ -198,7 +198,8 @@ def make_run_report(rundir: str | Path, *, pdf: bool = True) -> list[Path]:
     body += ["</section><section id='incidents'><h2>Rejections, faults and drops</h2>", _incidents(rec), "</section>"]
     lede = esc(f"Recorded in {rundir}: {len(rec.members)} peers, {fmt(s.get('sim_duration'))} simulated seconds.")
     out = rundir / "report.html"
-    out.write_text(page(title, lede, "".join(body)))
+    out.write_text(page(title, lede, "".join(body)) if pdf else
+                   page(title, lede, "".join(body), footer="mixteam report. Figures are PNG files beside this page."))
     return [f.path for f in figs] + [out] + ([rundir / "report.pdf"] if pdf else [])
 
 

@@ -29,8 +29,9 @@ CAPTIONS: dict[str, tuple[str, str, str]] = {
                                 "Following preference and error-proneness as the robot estimated them over normalised "
                                 "time, for participants chosen across personas (one line per task)."),
     "authority.png": ("Assembly and rescheduling time by decision-making authority", "003 Fig. 3",
-                      "Mean and standard error per authority condition (manual, semi-autonomous, autonomous) of the "
-                      "assembly time (003 Fig. 3) and the rescheduling time (003 V.B)."),
+                      "Per authority condition (manual, semi-autonomous, autonomous), the sessions' assembly time "
+                      "(003 Fig. 3) and rescheduling time (003 V.B) as box plots (triangles: the means), with the "
+                      "repeated-measures ANOVA's p."),
 }
 
 
@@ -52,9 +53,13 @@ def _origin(f: dict) -> Raw | str:
         if f["emerged"]:
             return "emerged"
         return "set by an input" + (f": {f['set_by']}" if f.get("set_by") else "")
-    for key in ("origin", "source"):
-        if key in f:
-            return str(f[key])
+    origin = f.get("origin") or f.get("source")
+    if origin:
+        label = {"input": "set by an input", "emerged": "emerged",
+                 "structural": "structural (follows from the model)"}.get(origin, str(origin))
+        why = " ".join(x for x in (f.get("mechanism"), f"Does not hold when: {f['turns_when']}" if f.get("turns_when")
+                                   else "") if x)
+        return Raw(f"<span title='{esc(why)}'>{esc(label)}</span>") if why else label
     return Raw("—")
 
 
@@ -158,7 +163,29 @@ def _parameters(summary: dict, design: dict) -> str:
                                                     for k, v in ps.items()]))
 
 
+def _param_sections(params: list[dict]) -> str:
+    """``[{section, of, note, rows: [{parameter, value | values: {who: value}, meaning, source, where}]}]``."""
+    out = []
+    for sec in params:
+        rows = sec.get("rows") or []
+        whos = list(dict.fromkeys(w for r in rows if isinstance(r.get("values"), dict) for w in r["values"]))
+        head = ["parameter"] + (whos or ["value"]) + ["meaning", "source", "where"]
+        body = []
+        for r in rows:
+            vals = [_value((r.get("values") or {}).get(w)) for w in whos] if whos else [_value(r.get("value"))]
+            if whos and "value" in r:
+                vals = [_value(r["value"])] * len(whos)
+            body.append([r.get("parameter", "")] + vals + [r.get("meaning", ""), r.get("source", ""),
+                                                          r.get("where", "")])
+        note = " ".join(x for x in (sec.get("note"), f"({sec['of']})" if sec.get("of") else "") if x)
+        out.append(f"<h3>{esc(sec.get('section', ''))}</h3>" + (f"<p class='lede'>{esc(note)}</p>" if note else "")
+                   + table(head, body, cls="parameters"))
+    return "".join(out)
+
+
 def _param_table(params) -> str:
+    if isinstance(params, list) and params and all(isinstance(p, dict) and "rows" in p for p in params):
+        return _param_sections(params)
     if isinstance(params, dict):
         rows = []
         for who, ps in params.items():
@@ -236,5 +263,6 @@ def make_study_report(folder: str | Path, *, session_reports: bool = True) -> li
     title = {"kitting": "Kitting study (000, To Lead or to Follow?)",
              "fetchbuild": "Fetch/build study (003, decision-making authority)"}.get(kind, f"{kind} study")
     out = folder / "report.html"
-    out.write_text(page(title, lede, "".join(body)))
+    out.write_text(page(title, lede, "".join(body), footer="mixteam study report. Figures are the PNG files of "
+                                                             "figures/; each session's report is in its folder."))
     return [out]
