@@ -152,14 +152,25 @@ def test_the_study_report_says_whether_a_finding_emerged(study, tmp_path, page):
     s = json.loads((copy / "summary.json").read_text())
     s["findings"][0] |= {"emerged": False, "set_by": "persona follow"}
     s["findings"][1] |= {"emerged": True}
-    s["parameters"] = {"planner": {"lockstep_nodes": 300}, "follow": {"follow": 0.85}}
+    s["findings"][2] |= {"origin": "structural", "mechanism": "how the model is built"}
+    s["parameters"] = [{"section": "personas", "of": "agents.kitting.persona", "note": "",
+                        "rows": [{"parameter": "follow", "values": {"lead": 0.15, "follow": 0.85},
+                                  "meaning": "the share of the robot's lead it follows", "source": "paper",
+                                  "where": "000 V.A.3"}]},
+                       {"section": "planner", "rows": [{"parameter": "lockstep_nodes", "value": 300,
+                                                        "meaning": "search budget", "source": "choice", "where": ""}]}]
     (copy / "summary.json").write_text(json.dumps(s))
     make_report(copy)
     page.goto((copy / "report.html").as_uri())
     rows = page.locator("table.findings tbody tr")
     assert rows.nth(0).locator("td").nth(4).inner_text() == "set by an input: persona follow"
     assert rows.nth(1).locator("td").nth(4).inner_text() == "emerged"
-    assert "lockstep_nodes" in page.inner_text("table.parameters")
+    assert rows.nth(2).locator("td").nth(4).inner_text() == "structural (follows from the model)"
+    params = page.locator("table.parameters")
+    assert params.count() == 2
+    assert params.nth(0).locator("thead").inner_text().split() == ["parameter", "lead", "follow", "meaning", "source",
+                                                                   "where"]
+    assert "0.85" in params.nth(0).inner_text() and "lockstep_nodes" in params.nth(1).inner_text()
 
 
 def _overlaps(fig) -> list[tuple[str, str]]:
