@@ -13,6 +13,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test,bench]'
+	$(PY) -m planner.engine  # compile the engine's numba kernels once, into numba's cache
 	touch $(STAMP)
 
 demo: $(STAMP)  ## run the main job: a full kitting session in SAPIEN physics
@@ -27,6 +28,7 @@ $(CHROMIUM):
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium >/dev/null
 
 test: $(STAMP) $(CHROMIUM)  ## run the test suite (slow studies excluded)
+	$(PY) -m planner.engine  # the kernels' cache up to date (seconds when it is; compiles after an edit)
 	MIXTEAM_CHROMIUM=$(CHROMIUM) $(PY) -m pytest -q
 
 bench: $(STAMP)

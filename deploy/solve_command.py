@@ -20,8 +20,16 @@ import click
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed of the improvement phase.")
 @click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
               help="Processes for the improvement phase (a portfolio of tabu searches; makespan problems).")
+@click.option("--objective", type=click.Choice(["makespan", "max_workload"]), default=None,
+              help="Override the file's objective: makespan (001), or max_workload (003 eq. 12: the least "
+                   "largest amount of work given to any one member).")
+@click.option("--allocation", type=click.Choice(["relaxation", "eq14"]), default="relaxation", show_default=True,
+              help="Tercio's allocation MILP (makespan objective): our makespan relaxation, or 001 eq. 14 as "
+                   "printed (the min-max workload allocation).")
+@click.option("--search-iterations", type=click.IntRange(min=0), default=None,
+              help="Stop the improvement search after this many iterations (deterministic on any machine).")
 def solve(problem: Path, time_limit: float, out: Path | None, gantt: Path | None, iterations: int, seed: int,
-          workers: int) -> None:
+          workers: int, objective: str | None, allocation: str, search_iterations: int | None) -> None:
     """Schedule PROBLEM (a JSON problem file, or a Brandimarte .fjs flexible job-shop file).
 
     \b
@@ -36,13 +44,19 @@ def solve(problem: Path, time_limit: float, out: Path | None, gantt: Path | None
       deadlines    list of {"subtask", "finish_by"}
       authority    optional {"mode": "manual"|"semi"|"autonomous", "participant", "assignments"}
       preferences  optional {"participant", "preferred", "k_pref_ub", "k_nonpref_ub", "alpha", ...}
-    In a .fjs file machines become members m1..mM and each job a precedence chain j<J>o<O>.
+      objective    optional "makespan" (default) | "max_workload" (003 eq. 12: minimise the largest
+                   amount of work, expected durations, given to any one member)
+    In a .fjs file (Brandimarte) and a .jsp file (classical job shop: `jobs machines`, then per job
+    `machine time` pairs, machines from 0) machines become members m1..mM and each job a precedence
+    chain j<J>o<O>.
 
     \b
-    The schedule (JSON) has status (optimal | feasible | unknown), makespan, lower_bound,
-    solve_seconds, and assignments [{subtask, member, start, finish, earliest_start, latest_start,
-    min_duration, max_duration}] (start windows of the flexible schedule), plus the member and
-    resource orders. Example: mixteam solve deploy/problems/fetchbuild.json --gantt fb.png
+    The schedule (JSON) has status (optimal | feasible | unknown), makespan, lower_bound (on the
+    objective), objective_name, objective, max_workload and workloads, method (what produced the
+    schedule: the exact search, Tercio's loop, the tabu search), search_iterations, solve_seconds, and
+    assignments [{subtask, member, start, finish, earliest_start, latest_start, min_duration,
+    max_duration}] (start windows of the flexible schedule), plus the member and resource orders.
+    Example: mixteam solve deploy/problems/fetchbuild.json --gantt fb.png
     """
     import msgspec
 
@@ -51,7 +65,10 @@ def solve(problem: Path, time_limit: float, out: Path | None, gantt: Path | None
 
     try:
         prob = read_problem(problem)
-        sched = run_solve(prob, time_limit=time_limit, iterations=iterations, seed=seed, workers=workers)
+        if objective is not None:
+            prob = msgspec.structs.replace(prob, objective=objective)
+        sched = run_solve(prob, time_limit=time_limit, iterations=iterations, seed=seed, workers=workers,
+                          allocation=allocation, search_iterations=search_iterations)
     except ProblemError as exc:
         raise click.ClickException(f"{problem}: {exc}") from None
     doc = json.loads(msgspec.json.encode(sched))
@@ -67,6 +84,11 @@ def solve(problem: Path, time_limit: float, out: Path | None, gantt: Path | None
         plot_gantt(prob, sched, gantt)
     if out is None:
         click.echo(text)
-    click.echo(f"{prob.name}: {sched.status}, makespan {sched.makespan:g}, lower bound {sched.lower_bound:g}, "
-               f"{sched.solve_seconds:.3f} s, {len(sched.assignments)} subtasks on {len(prob.members)} members"
-               + (f" -> {out}" if out else ""), err=out is None)
+    what = (f"max workload {sched.max_workload:g} (lower bound {sched.lower_bound:g}), makespan {sched.makespan:g}"
+            if sched.objective_name == "max_workload" else
+            f"makespan {sched.makespan:g}, lower bound {sched.lower_bound:g}")
+    rate = (f", {sched.search_iterations / sched.search_seconds:.0f} search iterations/s"
+            if sched.search_seconds > 0 else "")
+    click.echo(f"{prob.name}: {sched.status}, {what}, {sched.solve_seconds:.3f} s, {len(sched.assignments)} "
+               f"subtasks on {len(prob.members)} members" + (f" -> {out}" if out else ""), err=out is None)
+    click.echo(f"method: {sched.method}{rate}", err=out is None)

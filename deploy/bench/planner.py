@@ -60,7 +60,9 @@ def cpsat_makespan(nodes, robot_must_start: bool, time_limit_s: float = 10.0) ->
     for mem in (HUMAN, ROBOT):
         m.AddNoOverlap(iv[mem])
     if robot_must_start and ROBOT not in busy:
-        v = [i for i, nd in enumerate(nodes) if nd.member == ROBOT and not nd.preds]
+        # eqs. 21-22 as the planner reads 000 Appendix B: V holds the robot's placements free to start now
+        # (never an assignment or a fix); with none, the constraint does not apply
+        v = [i for i, nd in enumerate(nodes) if nd.member == ROBOT and not nd.preds and nd.kind == PLACE]
         if v:
             lits = [m.NewBoolVar(f"b{i}") for i in v]
             for lit, i in zip(lits, v):

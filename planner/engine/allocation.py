@@ -1,7 +1,18 @@
-"""Tercio's allocation subroutine: the min-max allocation MILP of eq. (14) of 001 in HiGHS, made
-aware of what the sequencer needs.
+"""Tercio's allocation subroutine in HiGHS, in two models (``AllocationMILP(model=...)``):
 
-    min z                                                    (14)  z >= sum_i A_i^a C_i^a   for all a
+"workload": 001 eq. (14) as printed, which is also the objective of 003 eq. (12): the allocation that
+minimises the largest amount of work given to any one agent,
+
+    min z   s.t.  z >= sum_i A_i^a C_i^a  for all a,  sum_a A_i^a = 1  (4),  the preference rows (16)-(17),
+                  and with ``temporal=True`` the relaxation of (7)-(9) below (rows every schedulable
+                  allocation meets; the max-workload objective uses them, Tercio as printed does not);
+
+"relaxation" (the default for the makespan objective; ours, not the paper's): a makespan relaxation,
+made aware of what the sequencer needs. Its objective bounds every finish time and each member's
+first head + load + last tail, so its optimum is a lower bound on the makespan, not the min-max
+workload of eq. (14):
+
+    min z
     s.t. sum_a A_i^a = 1                                     (4)
          relaxation of (5)-(9) with the member/resource disjunctions (10)-(13) dropped:
          s_v >= s_u + sum_a C_u^a A_u^a + W_uv               (7)   precedence with min lag
@@ -15,8 +26,9 @@ aware of what the sequencer needs.
     objective: alpha z - (1 - alpha) sum_pref A (15), + w z_u, + a tiny tie-break on total work.
 
 Every feasible schedule satisfies these rows, so the MILP dual bound is a lower bound on the
-makespan. `next_best` adds a no-good cut on the previous allocation and re-solves (the iteration over
-next-best allocations of section 5).
+makespan (with the "workload" model: on the largest workload, which bounds the makespan too).
+`exclude` adds a no-good cut on the previous allocation and re-solves (the iteration over next-best
+allocations of section 5).
 """
 from __future__ import annotations
 
@@ -38,9 +50,18 @@ def static_heads_tails(cp: Compiled, mind: list[float] | None = None) -> tuple[l
     return heads_tails(precedence_order(cp), cp.psucc, cp.mind if mind is None else mind, cp.release)
 
 
+MODELS = ("relaxation", "workload")
+
+
 class AllocationMILP:
     def __init__(self, cp: Compiled, horizon: float | None = None, ht: bool | None = None,
-                 start_conflicts: bool = False):
+                 start_conflicts: bool = False, model: str = "relaxation", temporal: bool = True):
+        if model not in MODELS:
+            raise ValueError(f"allocation model must be one of {MODELS}, got {model!r}")
+        self.model = model
+        workload = model == "workload"
+        if workload:
+            ht, start_conflicts = False, False
         self.cp = cp
         n, m = cp.n, cp.m
         h = new_highs()
@@ -147,6 +168,9 @@ class AllocationMILP:
             t0 = min(post[i] for i in pairs)
             ind = [self.col[(i, a)] for i in pairs] + [zc]
             vals = [cp.dur[i][a] for i in pairs] + [-1.0]
+            if workload:  # (14) / 003 (12): z >= the member's work
+                row(-INFH, 0.0, ind, vals)
+                continue
             if self.ht:
                 fc, lc = self.flcols[a]
                 for k, i in enumerate(pairs):
@@ -179,19 +203,20 @@ class AllocationMILP:
             if xs:
                 row(-INFH, 1.0, xs, [1.0] * len(xs))
         # (7) precedence relaxation
-        for u, v, c in cp.prec:
+        for u, v, c in (cp.prec if temporal else ()):
             row(c, INFH, [s0 + v, s0 + u] + [x for x, _ in byi[u]], [1.0, -1.0] + [-d for _, d in byi[u]])
         # (8) windows
-        for i, j, D in cp.win:
+        for i, j, D in (cp.win if temporal else ()):
             row(-INFH, D, [s0 + j, s0 + i] + [x for x, _ in byi[j]], [1.0, -1.0] + [d for _, d in byi[j]])
         # (9) deadlines and makespan
         for i in range(n):
             dl = cp.deadline[i]
-            if dl < INF:
+            if dl < INF and temporal:
                 row(-INFH, dl, [s0 + i] + [x for x, _ in byi[i]], [1.0] + [d for _, d in byi[i]])
-            row(0.0, INFH, [zc, s0 + i] + [x for x, _ in byi[i]], [1.0, -1.0] + [-d for _, d in byi[i]])
+            if not workload:
+                row(0.0, INFH, [zc, s0 + i] + [x for x, _ in byi[i]], [1.0, -1.0] + [-d for _, d in byi[i]])
         # (12)-(13) unary resources: total load on each resource
-        for r in range(cp.m, cp.nmach):
+        for r in (range(cp.m, cp.nmach) if not workload else ()):
             mem = [i for i in range(n) if cp.res[i] == r]
             if len(mem) < 2:
                 continue
@@ -228,18 +253,24 @@ class AllocationMILP:
         self.na = na
         self.tie_max = tie * sum(max(d for d in row if d is not None) for row in cp.dur)
         self.first_bound: float | None = None
+        self.last_bound = -math.inf
         self.status = "unsolved"
         self.history: list[list[int]] = []
 
-    def solve(self, time_limit: float = 5.0, gap: float = 1e-4) -> list[int] | None:
-        """Solve; returns the allocation (list of member indices) or None if infeasible/none found."""
+    def solve(self, time_limit: float = 5.0, gap: float = 1e-4, abs_gap: float | None = None) -> list[int] | None:
+        """Solve; returns the allocation (list of member indices) or None if infeasible/none found.
+        ``last_bound``: the dual bound of this solve (the cuts so far included), less the tie-break."""
         h = self.h
         h.setOptionValue("time_limit", float(max(time_limit, 0.01)))
         h.setOptionValue("mip_rel_gap", float(gap))
+        if abs_gap is not None:
+            h.setOptionValue("mip_abs_gap", float(abs_gap))
         h.run()
         st = h.getModelStatus()
         info = h.getInfo()
         self.status = h.modelStatusToString(st)
+        self.last_bound = math.inf if st == highspy.HighsModelStatus.kInfeasible else \
+            float(info.mip_dual_bound) - self.tie_max
         if st == highspy.HighsModelStatus.kInfeasible:
             if self.first_bound is None:
                 self.first_bound = math.inf
@@ -257,9 +288,9 @@ class AllocationMILP:
         return assign
 
     def lower_bound(self) -> float:
-        """Lower bound on z from the first solve (before any no-good cuts)."""
+        """Lower bound on z from the first solve (before any no-good cuts); -inf before a solve gave one."""
         if self.first_bound is None:
-            return 0.0
+            return -math.inf
         return self.first_bound - self.tie_max
 
     def exclude(self, assign: list[int]) -> None:

@@ -1,27 +1,36 @@
-"""Tabu search on the makespan (no objective term; the preference bounds of eqs. 16-17 allowed),
-in the style of Mastrolilli & Gambardella (2000) for the flexible job-shop, extended to the second
-order a subtask sits in (its unary resource, eqs. 12-13), to windows and deadlines (eqs. 8-9).
+"""Tabu search on the makespan (no objective term; the preference bounds of eqs. 16-17 and the load cap
+of the max-workload objective allowed), in the style of Mastrolilli & Gambardella (2000) for the
+flexible job-shop, extended to the second order a subtask sits in (its unary resource, eqs. 12-13), to
+windows and deadlines (eqs. 8-9), with the critical-block moves of Nowicki & Smutnicki's job-shop tabu
+search (N5) and its successors (N6-style) on every member and resource order.
 
 Each iteration computes heads and tails once and, for every critical subtask v, ranks moves by the
 estimated longest path through the moved subtasks: v to the best position of M&G's range (after
 every subtask that must precede it, before every one that must follow it) on each member allowed
-to do it, v within its resource's order, both at once (joint), and v swapped with a subtask of
-another member (load balance). The best few are timed exactly (cycles, windows and deadlines
-checked) in that order: the first that shortens the schedule is taken at once, else the best
-non-tabu one even if worse, a move that would put a subtask back where it came from being tabu
-for a few iterations. After `stall` iterations without a new best, the
-search restarts from the best with a few random moves.
+to do it, v within its resource's order, both at once (joint), v swapped with a subtask of
+another member (load balance), and the block moves. The best few are timed exactly (cycles, windows
+and deadlines checked) in that order: the first that shortens the schedule is taken at once, else
+the best non-tabu one even if worse, a move that would put a subtask back where it came from being
+tabu for a few iterations. After `stall` iterations without a new best, the search restarts from the
+best with a few random moves.
+
+The loops are array code (kernels.py), compiled by numba; ``critical_tabu`` runs them in chunks of
+iterations between looks at the clock. With ``max_iters`` the search is deterministic: the same
+iterations, whatever the machine's speed.
 """
 from __future__ import annotations
 
+import math
 import random
 import time
-from bisect import bisect_left, bisect_right
-from typing import Iterator
 
-from .graph import EPS, longest_tails, machine_links, pref_ok
+import numpy as np
+
+from . import kernels as K
 from .improve import Solution, make_solution
 from .model import INF, Compiled
+
+INSERT, REORDER, JOINT, SWAP = K.INSERT, K.REORDER, K.JOINT, K.SWAP
 
 
 class Times:
@@ -34,341 +43,186 @@ class Times:
         self.mpred, self.msucc, self.rpred, self.rsucc = mpred, msucc, rpred, rsucc
 
 
+def problem_arrays(cp: Compiled) -> tuple:
+    """The kernels' form of the problem (see kernels.py), built once per compiled problem."""
+    got = getattr(cp, "_kernel_arrays", None)
+    if got is not None:
+        return got
+    n, m = cp.n, cp.m
+    dur = np.full((n, m), -1.0)
+    cap_ptr = np.zeros(n + 1, dtype=np.int64)
+    cap_idx = []
+    for i in range(n):
+        for a in cp.cap[i]:
+            dur[i, a] = cp.dur[i][a]
+            cap_idx.append(a)
+        cap_ptr[i + 1] = len(cap_idx)
+
+    def csr(lists):
+        ptr = np.zeros(n + 1, dtype=np.int64)
+        idx, w = [], []
+        for i, out in enumerate(lists):
+            for v, c in out:
+                idx.append(v)
+                w.append(c)
+            ptr[i + 1] = len(idx)
+        return ptr, np.array(idx, dtype=np.int64), np.array(w, dtype=float)
+
+    ps = csr(cp.psucc)
+    pp = csr(cp.ppred)
+    wo = csr(cp.wout)
+    pr = cp.problem.preferences
+    part, pmask = -1, np.zeros(n, dtype=np.bool_)
+    bounds = np.array([0.0, INF, 0.0, INF])
+    if pr is not None and cp.pref is not None:
+        part = cp.pref[0]
+        for i in cp.pref[1]:
+            pmask[i] = True
+        bounds = np.array([pr.k_pref_lb, INF if pr.k_pref_ub is None else pr.k_pref_ub, pr.k_nonpref_lb,
+                           INF if pr.k_nonpref_ub is None else pr.k_nonpref_ub], dtype=float)
+    win = cp.win
+    P = (n, m, cp.nmach, dur, cap_ptr, np.array(cap_idx, dtype=np.int64), np.array(cp.res, dtype=np.int64),
+         np.array(cp.release, dtype=float), np.array(cp.deadline, dtype=float), ps[0], ps[1], ps[2],
+         pp[0], pp[1], pp[2], wo[0], wo[1], wo[2], np.array([w[0] for w in win], dtype=np.int64),
+         np.array([w[1] for w in win], dtype=np.int64), np.array([w[2] for w in win], dtype=float),
+         float(cp.horizon), np.array([int(cp.has_windows), int(cp.has_deadlines), part], dtype=np.int64),
+         pmask, bounds)
+    cp._kernel_arrays = P
+    return P
+
+
+def _state(cp: Compiled, assign, seqs) -> tuple:
+    n, nmach = cp.n, cp.nmach
+    A = np.zeros((3, n), dtype=np.int64)
+    SEQ = np.zeros((3, nmach, n + 1), dtype=np.int64)
+    SL = np.zeros((3, nmach), dtype=np.int64)
+    A[0] = assign
+    for k, s in enumerate(seqs):
+        SEQ[0, k, :len(s)] = s
+        SL[0, k] = len(s)
+    return A, SEQ, SL, A[0].copy(), SEQ[0].copy(), SL[0].copy()
+
+
+def _lists(cp: Compiled, A, SEQ, SL) -> tuple[list[int], list[list[int]]]:
+    return [int(a) for a in A], [[int(x) for x in SEQ[k, :SL[k]]] for k in range(cp.nmach)]
+
+
+def _new_tabu():
+    if K.HAVE_NUMBA:
+        from numba import types
+        from numba.typed import Dict
+        return Dict.empty(key_type=types.int64, value_type=types.int64)
+    return {}
+
+
 def network_times(cp: Compiled, assign, seqs) -> Times | None:
-    """Times on the full temporal network (member and resource orders, windows, deadlines), or
-    None when the orders are infeasible: one pass over the DAG, then label correcting from the
-    subtasks that broken windows push later."""
+    """Times on the full temporal network (member and resource orders, windows, deadlines), or None when
+    the orders are infeasible (kernels.times)."""
+    P = problem_arrays(cp)
+    A, SEQ, SL, _, _, _ = _state(cp, assign, seqs)
     n = cp.n
-    dur = cp.dur
-    p = [dur[i][assign[i]] for i in range(n)]
-    mpred, msucc, rpred, rsucc = machine_links(cp, seqs)
-    ppred, psucc = cp.ppred, cp.psucc
-    indeg = [len(ppred[i]) + (mpred[i] >= 0) + (rpred[i] >= 0) for i in range(n)]
-    order = [i for i in range(n) if indeg[i] == 0]
-    r = list(cp.release)
-    k = 0
-    while k < len(order):
-        u = order[k]
-        k += 1
-        fu = r[u] + p[u]
-        for v, c in psucc[u]:
-            if fu + c > r[v]:
-                r[v] = fu + c
-            indeg[v] -= 1
-            if indeg[v] == 0:
-                order.append(v)
-        for v in (msucc[u], rsucc[u]):
-            if v >= 0:
-                if fu > r[v]:
-                    r[v] = fu
-                indeg[v] -= 1
-                if indeg[v] == 0:
-                    order.append(v)
-    if len(order) < n:
+    p, r, q = np.zeros(n), np.zeros(n), np.zeros(n)
+    ints = np.zeros((6, n), dtype=np.int64)
+    stack = np.zeros(17 * n + len(cp.win) + 8, dtype=np.int64)
+    c = K.times(P, A[0], SEQ[0], SL[0], p, r, q, ints[0], ints[5], ints[1], ints[2], ints[3], ints[4], stack)
+    if c < 0:
         return None
-    if cp.has_windows and not _push_windows(cp, r, p, msucc, rsucc):
-        return None
-    if cp.has_deadlines and any(r[i] + p[i] > cp.deadline[i] + EPS for i in range(n)):
-        return None
-    cmax = max((r[i] + p[i] for i in range(n)), default=0.0)
-    q = longest_tails(order, p, psucc, (msucc, rsucc))
-    return Times(cmax, r, q, p, mpred, msucc, rpred, rsucc)
+    return Times(float(c), r.tolist(), q.tolist(), p.tolist(), *(ints[k].tolist() for k in range(1, 5)))
 
 
-def _push_windows(cp: Compiled, r, p, msucc, rsucc) -> bool:
-    """Raise the heads r (the DAG's, in place) until every window holds: a window f_j - s_i <= D
-    is the edge s_i >= f_j - D; False when the edges close a positive cycle."""
-    stack = []
-    for i, j, D in cp.win:
-        if r[j] + p[j] - D > r[i] + EPS:
-            r[i] = r[j] + p[j] - D
-            stack.append(i)
-    limit = 2 * cp.horizon
-    # a positive cycle only shows as values that keep rising: give up after 16 n updates, which
-    # bounds the time spent on an infeasible move (was up to 40 ms on 10 x 100); pushes that hold
-    # took at most 9 n on fetch/build instances with tight windows, and a push given up on only
-    # makes the search skip that move
-    budget = 16 * cp.n
-    psucc, wout = cp.psucc, cp.wout
-    while stack:
-        x = stack.pop()
-        fx = r[x] + p[x]
-        for y, c in psucc[x] + wout[x] + [(msucc[x], 0.0), (rsucc[x], 0.0)]:
-            if y >= 0 and fx + c > r[y] + EPS:
-                r[y] = fx + c
-                budget -= 1
-                if r[y] > limit or budget < 0:
-                    return False
-                stack.append(y)
-    return True
-
-
-def _best_insertion(E, NQ, rv, qv, skip) -> tuple[float, int, float, float]:
-    """Best position for v in an order with ends E and negated tails NQ (both nondecreasing) given
-    v's own head rv and tail qv: positions in M&G's range [L_k, R_k], ranked by head + tail.
-    Returns (head + tail, position, head, tail), position -1 when the range is empty."""
-    nL = len(E)
-    # L_k (end > rv) is a suffix, R_k (tail > qv) a prefix of the order
-    a = bisect_right(E, rv + EPS)
-    b = bisect_left(NQ, -qv - EPS)
-    lo, hi = (a, b) if a <= b else (b, a)
-    best = (INF, -1, 0.0, 0.0)
-    for pos in range(lo, hi + 1):
-        if pos == skip:
-            continue
-        s = E[pos - 1] if pos > 0 else rv
-        if s < rv:
-            s = rv
-        t = -NQ[pos] if pos < nL else qv
-        if t < qv:
-            t = qv
-        if s + t < best[0] - EPS:
-            best = (s + t, pos, s, t)
-    return best
-
-
-# move kinds: INSERT v at position pos of member k's order (another member: reassignment); REORDER
-# v to position pos of its resource's order k; JOINT = INSERT to another member plus REORDER to
-# position x; SWAP v with subtask x of member k (each takes the other's member and place)
-INSERT, REORDER, JOINT, SWAP = range(4)
-
-
-def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random) -> list[tuple]:
-    """Candidate moves (estimate, tiebreak, kind, v, k, pos, x) for the critical subtasks v, sorted
-    by the estimated longest path through the moved subtasks (M&G: heads and tails of the current
-    schedule, the best insertion position of M&G's range for each subtask and order)."""
-    r, q, p = T.r, T.q, T.p
-    dur, cap, res = cp.dur, cp.cap, cp.res
-    mpred, msucc = T.mpred, T.msucc
-    ends = [[r[x] + p[x] for x in L] for L in seqs]
-    negq = [[-q[x] for x in L] for L in seqs]
-    cmax = T.cmax + EPS
-    rnd = rng.random
-    memo: dict[tuple[int, bool], tuple[float, float]] = {}
-
-    def head_tail(v, with_resource=True):
-        # v's head and tail from outside its member order: release, precedence with lags and,
-        # unless v moves on it too, its resource order
-        key = (v, with_resource)
-        if key not in memo:
-            h = cp.release[v]
-            for u, c in cp.ppred[v]:
-                h = max(h, r[u] + p[u] + c)
-            t = 0.0
-            for y, c in cp.psucc[v]:
-                t = max(t, q[y] + c)
-            u, w = T.rpred[v], T.rsucc[v]
-            if with_resource and u >= 0:
-                h = max(h, r[u] + p[u])
-            if with_resource and w >= 0:
-                t = max(t, q[w])
-            memo[key] = (h, t)
-        return memo[key]
-
-    def insertion(v, k, hv, tv):
-        # best insertion of v (head hv and tail tv from outside order k) in order k
-        if k == assign[v] or k == res[v]:
-            idx = seqs[k].index(v)
-            return _best_insertion(ends[k][:idx] + ends[k][idx + 1:], negq[k][:idx] + negq[k][idx + 1:], hv, tv, idx)
-        return _best_insertion(ends[k], negq[k], hv, tv, -1)
-
-    out = []
-    for v in range(cp.n):
-        if r[v] + q[v] < T.cmax - EPS:
-            continue
-        a = assign[v]
-        hv, tv = head_tail(v)
-        for b in cap[v]:
-            if hv + dur[v][b] + tv > cmax:
-                continue  # v alone on b would already pass the makespan
-            val, pos, _, _ = insertion(v, b, hv, tv)
-            if pos >= 0:
-                out.append((val + dur[v][b], rnd(), INSERT, v, b, pos, -1))
-            if b != a and hv + dur[v][b] + tv <= cmax:
-                for move in _swaps(v, a, b, hv, tv, seqs, dur, ends, negq, mpred, msucc, r, p, q, cmax,
-                                   head_tail):
-                    out.append((move[0], rnd()) + move[1:])
-        k = res[v]
-        if k < 0:
-            continue
-        # resource move: v keeps its member
-        h, t = head_tail(v, with_resource=False)
-        u, w = mpred[v], msucc[v]
-        hk = h if u < 0 else max(h, r[u] + p[u])
-        tk = t if w < 0 else max(t, q[w])
-        val, rpos, _, _ = insertion(v, k, hk, tk)
-        if rpos >= 0:
-            out.append((val + p[v], rnd(), REORDER, v, k, rpos, -1))
-        # joint moves: v to another member and to the resource position its own head suggests
-        _, rpos, sr, tr = insertion(v, k, h, t)
-        if rpos < 0:
-            continue
-        for b in cap[v]:
-            if b != a and max(h, sr) + dur[v][b] + max(t, tr) <= cmax:
-                _, pos, sm, tm = insertion(v, b, h, t)
-                if pos >= 0:
-                    out.append((max(sm, sr) + dur[v][b] + max(tm, tr), rnd(), JOINT, v, b, pos, rpos))
+def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random, blocks: bool = True) -> list[tuple]:
+    """The candidate moves (estimate, tiebreak, kind, v, k, pos, x) of the current schedule, best first
+    (kernels.gen_moves)."""
+    P = problem_arrays(cp)
+    A, SEQ, SL, _, _, _ = _state(cp, assign, seqs)
+    n, nmach = cp.n, cp.nmach
+    ctl = np.array([0, 0, rng.randrange(1, 2 ** 31 - 1), 0, 0, 0, 0, 4], dtype=np.int64)
+    arr = [np.array(x, dtype=float) for x in (T.r, T.p, T.q)]
+    links = [np.array(x, dtype=np.int64) for x in (T.mpred, T.msucc, T.rpred, T.rsucc)]
+    cand, cnt = K.gen_moves(P, A[0], SEQ[0], SL[0], T.cmax, *arr, *links, np.zeros(n, dtype=np.int64),
+                            np.zeros(n, dtype=np.int64), np.zeros((nmach, n + 1)), np.zeros((nmach, n + 1)),
+                            np.zeros((16, K.NC)), ctl, blocks, np.zeros(K.MAXBLOCK, dtype=np.int64),
+                            np.zeros(K.MAXBLOCK))
+    out = [(float(c[0]), float(c[1]), int(c[2]), int(c[3]), int(c[4]), int(c[5]), int(c[6])) for c in cand[:cnt]]
     out.sort()
     return out
 
 
-def _swaps(v, a, b, hv, tv, seqs, dur, ends, negq, mpred, msucc, r, p, q, cmax, head_tail) -> Iterator[tuple]:
-    """Swaps of v (member a) with a subtask w of member b whose estimate is within the makespan:
-    v takes w's place on b, w takes v's place on a. Yields (estimate, SWAP, v, b, place, w)."""
-    u0, x0 = mpred[v], msucc[v]
-    ea = r[u0] + p[u0] if u0 >= 0 else 0.0
-    qa = q[x0] if x0 >= 0 else 0.0
-    Lb, Eb, NQb = seqs[b], ends[b], negq[b]
-    pv = dur[v][b]
-    # w's place j is in range when v fits there: the end of Lb[j-1] and the tail of Lb[j+1]
-    # within the makespan (ends rise and tails fall along an order)
-    lo = max(0, bisect_left(NQb, hv + pv - cmax) - 1)
-    hi = min(len(Lb) - 1, bisect_right(Eb, cmax - pv - tv))
-    for j in range(lo, hi + 1):
-        w = Lb[j]
-        pw = dur[w][a]
-        if pw is None:
-            continue
-        h = Eb[j - 1] if j > 0 and Eb[j - 1] > hv else hv
-        t = -NQb[j + 1] if j + 1 < len(Lb) and -NQb[j + 1] > tv else tv
-        e1 = h + pv + t
-        if e1 > cmax:
-            continue
-        hw, tw = head_tail(w)
-        e2 = (hw if hw > ea else ea) + pw + (tw if tw > qa else qa)
-        if e2 <= cmax:
-            yield (e1 if e1 > e2 else e2, SWAP, v, b, j, w)
-
-
-def _reinsert(L: list[int], v: int, pos: int) -> list[int]:
-    L = [x for x in L if x != v]
-    L.insert(pos, v)
-    return L
-
-
 def apply_mg_move(cp: Compiled, seqs, assign, kind, v, k, pos, x) -> tuple[list[int], list[list[int]]]:
     """The (assign, seqs) after a move of _mg_moves; the inputs are not changed."""
-    seqs = list(seqs)
-    a = assign[v]
-    if kind == REORDER:
-        seqs[k] = _reinsert(seqs[k], v, pos)
-        return assign, seqs
-    if kind == SWAP:
-        seqs[a] = [x if y == v else y for y in seqs[a]]
-        seqs[k] = [v if y == x else y for y in seqs[k]]
-        assign = list(assign)
-        assign[v], assign[x] = k, a
-        return assign, seqs
-    if kind == JOINT:
-        seqs[cp.res[v]] = _reinsert(seqs[cp.res[v]], v, pos=x)
-    if k == a:
-        seqs[k] = _reinsert(seqs[k], v, pos)
-        return assign, seqs
-    seqs[a] = [y for y in seqs[a] if y != v]
-    L = list(seqs[k])
-    L.insert(pos, v)
-    seqs[k] = L
-    assign = list(assign)
-    assign[v] = k
-    return assign, seqs
+    P = problem_arrays(cp)
+    A, SEQ, SL, _, _, _ = _state(cp, assign, seqs)
+    K.apply_move(P, A[0], SEQ[0], SL[0], kind, v, k, pos, x)
+    return _lists(cp, A[0], SEQ[0], SL[0])
 
 
 def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: float = 0.0,
                   rng: random.Random | None = None, top: int = 2, stall: int | None = None,
-                  max_iters: int | None = None) -> Solution:
-    """Tabu search on the makespan (no objective term); returns a Solution checked by
-    graph.evaluate, never worse than `sol`."""
+                  max_iters: int | None = None, load_cap: float | None = None, info: dict | None = None,
+                  blocks: bool = True, attempts: int | None = None) -> Solution:
+    """Tabu search on the makespan (no objective term) until ``deadline`` (a perf_counter time) or
+    ``max_iters`` iterations; returns a Solution checked by graph.evaluate, never worse than `sol`.
+    ``load_cap``: no member's work (expected durations) may exceed it (the max-workload objective keeps
+    its optimum while the makespan improves). ``info``: "iterations" and "seconds" are added to it.
+    ``attempts``: moves timed per iteration, per move of the `top` (infeasible ones included; default 4,
+    16 with deadlines, which make many moves infeasible)."""
+    if attempts is None:
+        attempts = 16 if cp.has_deadlines else 4
     rng = rng or random.Random(0)
-    n, m = cp.n, cp.m
-    prefs = cp.problem.preferences is not None
-    assign, seqs = list(sol.assign), [list(s) for s in sol.seqs]
-    T = network_times(cp, assign, seqs)
-    if T is None:
+    if K.HAVE_NUMBA and not _WARM:
+        # the compiled kernels are loaded from numba's cache once per process (or compiled, the first time
+        # ever): the search gets its time after that
+        deadline += warm_up()
+    t0 = time.perf_counter()
+    P = problem_arrays(cp)
+    S = _state(cp, sol.assign, sol.seqs)
+    W = K.workspace(cp.n, cp.nmach, len(cp.win))
+    tabu = _new_tabu()
+    stall = stall or max(200, 4 * cp.n)
+    ctl = np.array([0, 0, rng.randrange(1, 2 ** 31 - 1), stall, top, int(blocks), 0, attempts], dtype=np.int64)
+    fctl = np.array([sol.ev.makespan, lower_bound, math.inf if load_cap is None else float(load_cap)])
+    if sol.ev.makespan <= lower_bound + 1e-6:
         return sol
-    best = (T.cmax, assign, seqs)
-    tabu: dict[tuple[int, int, int], int] = {}
-    stall = stall or max(200, 4 * n)
-    it = since = 0
-    while time.perf_counter() < deadline:
-        if best[0] <= lower_bound + 1e-6 or (max_iters is not None and it >= max_iters):
+    chunk = 4
+    while True:
+        todo = chunk if max_iters is None else min(chunk, max_iters - int(ctl[0]))
+        if todo <= 0:
             break
-        it += 1
-        since += 1
-        cand = _mg_moves(cp, assign, seqs, T, rng)
-        chosen = None
-        tried = attempts = 0
-        for est, _tb, kind, v, k, pos, x in cand:
-            if tried >= top or attempts >= 4 * top:
-                break
-            is_tabu = any(tabu.get(key, -1) >= it for key in _arrivals(seqs, assign, kind, v, k, pos, x))
-            if is_tabu and est >= best[0] - EPS:
-                continue
-            a2, s2 = apply_mg_move(cp, seqs, assign, kind, v, k, pos, x)
-            if prefs and a2 is not assign and not pref_ok(cp, a2):
-                continue
-            attempts += 1
-            T2 = network_times(cp, a2, s2)
-            if T2 is None:  # a cycle, or a window or deadline broken
-                continue
-            if is_tabu and T2.cmax >= best[0] - EPS:
-                continue
-            tried += 1
-            # lexicographic: makespan, then how many subtasks are critical (plateaus are common)
-            c2, r2, q2 = T2.cmax, T2.r, T2.q
-            key = (c2, sum(1 for i in range(n) if r2[i] + q2[i] >= c2 - EPS))
-            if chosen is None or key < chosen[3]:
-                chosen = (T2, a2, s2, key, kind, v, k, x)
-            if c2 < T.cmax - EPS:
-                break  # an improving move: no need to time the next one
-        if chosen is None or since > stall:
-            assign, seqs, T = _perturb(cp, best, rng, prefs)
-            tabu.clear()
-            since = 0
-            continue
-        T2, a2, s2, _key, kind, v, k, x = chosen
-        # forbid putting the moved subtasks back where they came from
-        tenure = it + rng.randint(8, 16) + len(cand) // 20
-        for y in (v, x) if kind == SWAP else (v,):
-            oldk = k if kind == REORDER else assign[y]
-            L = seqs[oldk]
-            i0 = L.index(y)
-            tabu[(y, oldk, L[i0 - 1] if i0 > 0 else -1)] = tenure
-        assign, seqs, T = a2, s2, T2
-        if T.cmax < best[0] - EPS:
-            best = (T.cmax, assign, seqs)
-            since = 0
-        if len(tabu) > 5000:
-            tabu = {key: t for key, t in tabu.items() if t >= it}
-    out = make_solution(cp, best[1], best[2])
-    return out if out is not None and out.obj <= sol.obj + EPS else sol
+        c0 = time.perf_counter()
+        status = K.run(P, S, tabu, ctl, fctl, todo, W)
+        now = time.perf_counter()
+        if status != 0 or now >= deadline:
+            break
+        # chunks of about 5 ms between looks at the clock, never past the deadline by more than one
+        per = (now - c0) / todo
+        chunk = max(1, min(100000, int(min(0.005, deadline - now) / max(per, 1e-7))))
+    if info is not None:
+        info["iterations"] = info.get("iterations", 0) + int(ctl[0])
+        info["seconds"] = info.get("seconds", 0.0) + time.perf_counter() - t0
+    assign, seqs = _lists(cp, S[3], S[4], S[5])
+    out = make_solution(cp, assign, seqs)
+    return out if out is not None and out.obj <= sol.obj + 1e-9 else sol
 
 
-def _arrivals(seqs, assign, kind, v, k, pos, x) -> tuple[tuple[int, int, int], ...]:
-    """Tabu keys (subtask, order, predecessor) of the places a move puts subtasks in."""
-    if kind == SWAP:
-        a = assign[v]
-        j = seqs[a].index(v)
-        return ((v, k, seqs[k][pos - 1] if pos > 0 else -1), (x, a, seqs[a][j - 1] if j > 0 else -1))
-    L = seqs[k]
-    if k == assign[v] or kind == REORDER:
-        L = [y for y in L if y != v]
-    return ((v, k, L[pos - 1] if pos > 0 else -1),)
+_WARM = False
 
 
-def _perturb(cp: Compiled, best, rng: random.Random, prefs: bool) -> tuple[list[int], list[list[int]], Times]:
-    """Restart from the best with a few random feasible moves of critical subtasks."""
-    assign, seqs = list(best[1]), [list(s) for s in best[2]]
-    T = network_times(cp, assign, seqs)
-    for _ in range(rng.randint(2, 5)):
-        crit = [i for i in range(cp.n) if T.r[i] + T.q[i] >= T.cmax - EPS]
-        v = rng.choice(crit)
-        k = rng.choice(cp.cap[v] + ([cp.res[v]] if cp.res[v] >= 0 else []))
-        L = [x for x in seqs[k] if x != v]
-        kind = REORDER if k >= cp.m else INSERT
-        a2, s2 = apply_mg_move(cp, seqs, assign, kind, v, k, rng.randint(0, len(L)), -1)
-        if prefs and not pref_ok(cp, a2):
-            continue
-        T2 = network_times(cp, a2, s2)
-        if T2 is not None:
-            assign, seqs, T = a2, s2, T2
-    return assign, seqs, T
+def warm_up() -> float:
+    """Compile the kernels (numba caches them on disk: later processes load them); returns seconds.
+    Once per process: later calls return 0 at once."""
+    global _WARM
+    t0 = time.perf_counter()
+    if K.HAVE_NUMBA and not _WARM:
+        _WARM = True
+        from .construct import serial_schedule
+        from .generate import fetchbuild_instance
+        from .model import compile_problem
+        cp = compile_problem(fetchbuild_instance(3, 12, 0))
+        got = serial_schedule(cp)
+        if got is not None:
+            critical_tabu(cp, make_solution(cp, got[0], got[1]), time.perf_counter() + 600.0, max_iters=3)
+    return time.perf_counter() - t0
+
+
+__all__ = ["critical_tabu", "network_times", "apply_mg_move", "warm_up", "INSERT", "REORDER", "JOINT", "SWAP",
+           "INF"]

@@ -142,7 +142,16 @@ def neighbours(cp: Compiled, sol: Solution, rng: random.Random, max_pos: int = 1
 
 def tabu_search(cp: Compiled, sol: Solution, deadline: float, lower_bound: float = 0.0,
                 rng: random.Random | None = None, top: int = 4, stall: int | None = None,
-                max_iters: int | None = None) -> Solution:
+                max_iters: int | None = None, info: dict | None = None) -> Solution:
+    """``info``: "iterations" and "seconds" are added to it."""
+    t0 = time.perf_counter()
+    best = _tabu_search(cp, sol, deadline, lower_bound, rng, top, stall, max_iters, info)
+    if info is not None:
+        info["seconds"] = info.get("seconds", 0.0) + time.perf_counter() - t0
+    return best
+
+
+def _tabu_search(cp, sol, deadline, lower_bound, rng, top, stall, max_iters, info) -> Solution:
     rng = rng or random.Random(0)
     best = cur = sol
     tabu: dict[tuple[int, int, int], int] = {}
@@ -199,6 +208,8 @@ def tabu_search(cp: Compiled, sol: Solution, deadline: float, lower_bound: float
             since = 0
         if len(tabu) > 5000:
             tabu = {key: t for key, t in tabu.items() if t >= it}
+    if info is not None:
+        info["iterations"] = info.get("iterations", 0) + it
     return best
 
 

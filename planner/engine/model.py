@@ -101,7 +101,9 @@ class Problem(msgspec.Struct, frozen=True):
     precedence: list[Precedence] = []
     windows: list[Window] = []
     deadlines: list[Deadline] = []
-    objective: Literal["makespan"] = "makespan"
+    # "makespan" (001), or "max_workload": the largest amount of work (expected durations) given to any one
+    # member, subject to the constraints (003 eq. 12; with the terms of eqs. 15, 18-19 where given)
+    objective: Literal["makespan", "max_workload"] = "makespan"
     authority: Authority = Authority()
     preferences: Preferences | None = None
     name: str = "problem"

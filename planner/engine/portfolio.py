@@ -10,28 +10,32 @@ import random
 import time
 
 from .graph import EPS
-from .critical_tabu import critical_tabu
+from .critical_tabu import critical_tabu, warm_up
 from .improve import Solution, make_solution
 from .model import Compiled
 
 
 def portfolio_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: float, rng: random.Random,
-                   workers: int = 1) -> Solution:
-    """critical_tabu in `workers` processes (this one included) until `deadline`; the best result.
-    One worker, or no fork on this platform: critical_tabu here alone."""
+                   workers: int = 1, max_iters: int | None = None, info: dict | None = None) -> Solution:
+    """critical_tabu in `workers` processes (this one included) until `deadline` (or ``max_iters``
+    iterations each); the best result. One worker, or no fork on this platform: critical_tabu here
+    alone. ``info`` gets this process's iterations and seconds."""
     if workers <= 1 or "fork" not in mp.get_all_start_methods():
-        return critical_tabu(cp, sol, deadline, lower_bound=lower_bound, rng=rng)
+        return critical_tabu(cp, sol, deadline, lower_bound=lower_bound, rng=rng, max_iters=max_iters, info=info)
+    # the compiled kernels loaded here first: the forked workers inherit them instead of each loading them
+    # (which would eat into their time)
+    deadline += warm_up()
     ctx = mp.get_context("fork")
     others = []
     for _ in range(workers - 1):
         recv, send = ctx.Pipe(duplex=False)
         # the others stop a little earlier, so that their result waits in the pipe at the deadline
         proc = ctx.Process(target=_worker, args=(cp, sol, deadline - 0.02, lower_bound, rng.getrandbits(32),
-                                                 send), daemon=True)
+                                                 send, max_iters), daemon=True)
         proc.start()
         send.close()
         others.append((proc, recv))
-    best = critical_tabu(cp, sol, deadline, lower_bound=lower_bound, rng=rng)
+    best = critical_tabu(cp, sol, deadline, lower_bound=lower_bound, rng=rng, max_iters=max_iters, info=info)
     for proc, recv in others:
         try:
             # a result not there by the deadline is dropped: the time limit holds
@@ -52,7 +56,7 @@ def portfolio_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: fl
     return best
 
 
-def _worker(cp, sol, deadline, lower_bound, seed, send) -> None:
-    found = critical_tabu(cp, sol, deadline, lower_bound=lower_bound, rng=random.Random(seed))
+def _worker(cp, sol, deadline, lower_bound, seed, send, max_iters=None) -> None:
+    found = critical_tabu(cp, sol, deadline, lower_bound=lower_bound, rng=random.Random(seed), max_iters=max_iters)
     send.send((found.obj, found.assign, found.seqs))
     send.close()

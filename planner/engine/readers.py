@@ -15,13 +15,17 @@ JSON problem file (all times in one unit, e.g. seconds)::
       "windows":    [{"from_start": "fetch1", "to_finish": "build1", "max": 600}],
       "deadlines":  [{"subtask": "build8", "finish_by": 3600}],
       "authority":  {"mode": "semi", "participant": "subject", "assignments": {"build1": "subject"}},
-      "preferences": {"participant": "subject", "preferred": ["build1", ...], "k_nonpref_ub": 1}
+      "preferences": {"participant": "subject", "preferred": ["build1", ...], "k_nonpref_ub": 1},
+      "objective":  "makespan"                   # optional: "makespan" (default) | "max_workload"
     }
 
 `duration` maps every capable member to a number (fixed duration), `[lb, ub]` (expected = ub),
 `[lb, ub, expected]` or `{"lb":..,"ub":..,"expected":..}`; members absent cannot do the subtask.
 `resource` (optional) is a unary resource: at most one subtask on it at a time (eqs. 12-13).
 A window bounds the finish of `to_finish` to at most `max` after the start of `from_start` (eq. 8).
+`objective`: "makespan" (001; the default), or "max_workload": minimise the largest amount of work
+(expected durations) given to any one member, subject to all the constraints (003 eq. 12); the
+schedule then has the least makespan the engine finds at that workload.
 """
 from __future__ import annotations
 
@@ -32,6 +36,8 @@ from typing import Any
 
 from .model import (Authority, Deadline, Duration, Precedence, Preferences, Problem, ProblemError,
                     Subtask, Window)
+
+OBJECTIVES = ("makespan", "max_workload")
 
 
 def _num(x: Any, where: str) -> float:
@@ -133,10 +139,11 @@ def problem_from_dict(d: dict) -> Problem:
         except msgspec.ValidationError as exc:
             raise ProblemError(str(exc), "preferences") from None
     obj = d.get("objective", "makespan")
-    if obj != "makespan":
-        raise ProblemError(f"unsupported objective {obj!r} (supported: 'makespan')", "objective")
+    if obj not in OBJECTIVES:
+        raise ProblemError(f"unsupported objective {obj!r} (supported: {', '.join(map(repr, OBJECTIVES))})",
+                           "objective")
     p = Problem(members=list(members), subtasks=subtasks, precedence=prec, windows=wins, deadlines=dls,
-                authority=auth, preferences=prefs, name=str(d.get("name", "problem")),
+                objective=obj, authority=auth, preferences=prefs, name=str(d.get("name", "problem")),
                 note=str(d.get("note", "")))
     validate(p)
     return p
@@ -249,10 +256,12 @@ def validate(p: Problem) -> None:
 
 
 def read_problem(path: str | Path) -> Problem:
-    """Read a JSON problem file or a Brandimarte .fjs file (by extension)."""
+    """Read a JSON problem file, a Brandimarte .fjs file or a classical job-shop .jsp file (by extension)."""
     path = Path(path)
     if path.suffix.lower() == ".fjs":
         return read_fjs(path)
+    if path.suffix.lower() == ".jsp":
+        return read_jsp(path)
     try:
         d = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
@@ -297,6 +306,44 @@ def parse_fjs(text: str, name: str = "fjs") -> Problem:
                 prec.append(Precedence(prev, sid, 0.0))
             prev = sid
     return Problem(members=members, subtasks=subtasks, precedence=prec, name=name)
+
+
+def parse_jsp(text: str, name: str = "jsp") -> Problem:
+    """A classical job shop in the OR-Library / JSPLIB format: lines starting with '#' are comments; the
+    first line `jobs machines`; then one line per job of `machine(0-based) time` pairs in the job's
+    order. Machines become members m1..mM (each operation can be done by its machine only), job j's
+    operations a precedence chain j{j}o{o}."""
+    lines = [ln.split() for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    try:
+        rows = [[int(x) for x in ln] for ln in lines]
+    except ValueError:
+        raise ProblemError("non-integer token", name) from None
+    if not rows or len(rows[0]) < 2:
+        raise ProblemError("header `jobs machines` missing", name)
+    nj, nm = rows[0][0], rows[0][1]
+    if len(rows) - 1 < nj:
+        raise ProblemError(f"header says {nj} jobs, found {len(rows) - 1} job lines", name)
+    members = [f"m{k}" for k in range(1, nm + 1)]
+    subtasks, prec = [], []
+    for j, row in enumerate(rows[1:nj + 1]):
+        if len(row) % 2:
+            raise ProblemError("a job line must hold machine-time pairs", f"{name} job {j + 1}")
+        prev = None
+        for o in range(len(row) // 2):
+            mach, t = row[2 * o], row[2 * o + 1]
+            if not 0 <= mach < nm:
+                raise ProblemError(f"machine {mach} out of range 0..{nm - 1}", f"{name} job {j + 1} op {o + 1}")
+            sid = f"j{j + 1}o{o + 1}"
+            subtasks.append(Subtask(sid, {members[mach]: Duration(float(t), float(t), float(t))}))
+            if prev is not None:
+                prec.append(Precedence(prev, sid, 0.0))
+            prev = sid
+    return Problem(members=members, subtasks=subtasks, precedence=prec, name=name)
+
+
+def read_jsp(path: str | Path) -> Problem:
+    path = Path(path)
+    return parse_jsp(path.read_text(), name=path.stem)
 
 
 def read_fjs(path: str | Path) -> Problem:

@@ -54,7 +54,7 @@ def remaining_problem(p: Problem, started: dict[str, tuple[str, float]], finishe
                       {k: v for k, v in a.assignments.items() if k not in started or started[k][0] == a.participant}
                       | {k: v[0] for k, v in started.items() if v[0] == a.participant})
     return Problem(members=p.members, subtasks=subs, precedence=p.precedence, windows=p.windows, deadlines=dls,
-                   authority=a, preferences=prefs, name=p.name, note=p.note)
+                   objective=p.objective, authority=a, preferences=prefs, name=p.name, note=p.note)
 
 
 def reschedule(problem: Problem, started: dict[str, tuple[str, float]], finished: dict[str, float],

@@ -33,11 +33,26 @@ def assigned_tails(cp: Compiled, assign: list[int]) -> list[float]:
     return q
 
 
+def latest_starts(cp: Compiled, assign: list[int]) -> list[float]:
+    """The latest start of every subtask that the deadlines (eq. 9) allow along precedence (eq. 7), with
+    this allocation's durations (INF: no deadline after it)."""
+    p = [cp.dur[i][assign[i]] for i in range(cp.n)]
+    lst = [cp.deadline[i] - p[i] for i in range(cp.n)]
+    for u in reversed(precedence_order(cp)):
+        for v, c in cp.psucc[u]:
+            x = lst[v] - c - p[u]
+            if x < lst[u]:
+                lst[u] = x
+    return lst
+
+
 def sequence(cp: Compiled, assign: list[int], rng: random.Random | None = None,
              greed: float = 0.0, tail_weight: float = 0.0,
-             deadline: float | None = None) -> tuple[Eval | None, list[list[int]] | None]:
+             deadline: float | None = None, urgency: list[float] | None = None
+             ) -> tuple[Eval | None, list[list[int]] | None]:
     """Returns (evaluation, machine orders) or (None, None) when no schedulable order was found (or the
-    `deadline`, a perf_counter time, passed)."""
+    `deadline`, a perf_counter time, passed). ``urgency`` (e.g. ``latest_starts``): the available
+    subtasks are taken least first (earliest-deadline first), ties by their earliest start."""
     n, m = cp.n, cp.m
     p = [cp.dur[i][assign[i]] for i in range(n)]
     if any(x is None for x in p):
@@ -140,7 +155,9 @@ def sequence(cp: Compiled, assign: list[int], rng: random.Random | None = None,
             return None, None
         if deadline is not None and time.perf_counter() > deadline:
             return None, None
-        if rng is None:
+        if urgency is not None:
+            cand = sorted(eligible, key=lambda i: (urgency[i], est(i), i))
+        elif rng is None:
             cand = sorted(eligible, key=lambda i: (est(i) - tail_weight * q[i], -q[i], i))
         else:
             noise = greed

@@ -1,10 +1,17 @@
-"""The Tercio loop (001 section 5): allocation MILP (eq. 14) -> fast sequencer with schedulability
-test -> next-best allocation, `iterations` times (25 by default) within a share of the time,
-keeping the best schedule; then improvement for the remaining time: on the makespan, the
-critical-path tabu search (critical_tabu.py; with workers > 1 a portfolio of processes,
-portfolio.py), with an objective term the tabu search with ruin-and-recreate kicks (improve.py).
-Small instances go to the exact searches (exact_sequence.py, exact_allocation.py) first. Returns
-the best schedule with its lower bound (an ``EngineResult``); status OPTIMAL when the two meet."""
+"""The Tercio loop (001 section 5): allocation MILP -> fast sequencer with schedulability test ->
+next-best allocation, `iterations` times (25 by default) within a share of the time, keeping the best
+schedule; then improvement for the remaining time: on the makespan, the critical-path tabu search
+(critical_tabu.py; with workers > 1 a portfolio of processes, portfolio.py), with an objective term the
+tabu search with ruin-and-recreate kicks (improve.py). Small instances go to the exact searches
+(exact_sequence.py, exact_allocation.py) first. Returns the best schedule with its lower bound (an
+``EngineResult``); status OPTIMAL when the two meet, and ``method`` says what produced the schedule.
+
+The allocation MILP (allocation.py), ``allocation=``: "relaxation" (default), our makespan relaxation
+(every finish time and each member's head + load + tail bounded by z: its optimum bounds the makespan);
+"eq14", 001 eq. 14 as printed (the min-max workload allocation). The problem's ``objective``:
+"makespan" (001), or "max_workload" (003 eq. 12: the largest amount of work given to any one agent,
+subject to eqs. 1-11; workload.py), whose schedule then has the least makespan the search finds
+without raising the workload."""
 from __future__ import annotations
 
 import gc
@@ -23,8 +30,14 @@ from .graph import objective, pref_ok
 from .improve import Solution, make_solution, tabu_search
 from .model import Compiled, Problem, ProblemError, compile_problem
 from .portfolio import portfolio_tabu
-from .sequencer import sequence
+from .construct import repaired_schedule, serial_schedule
+from .sequencer import latest_starts, sequence
 from .stn import flexible_windows
+from .workload import solve_workload, workloads
+
+WORKLOAD_ALTERNATIVES = 3  # max_workload: allocations at the optimal workload sequenced before the tabu search
+ALLOCATION_MODELS = {"relaxation": "the makespan-relaxation allocation MILP (ours)",
+                     "eq14": "the allocation MILP of 001 eq. 14 as printed (min-max workload)"}
 
 
 class Assignment(msgspec.Struct):
@@ -48,9 +61,15 @@ class EngineResult(msgspec.Struct):
     assignments: list[Assignment] = []
     objective: float | None = None
     problem: str = ""
-    iterations: int = 0
+    iterations: int = 0  # Tercio iterations (allocations sequenced)
     message: str = ""
     orders: dict[str, list[str]] = {}  # member / resource -> subtask ids in order
+    objective_name: str = "makespan"  # the problem's objective: "makespan" or "max_workload" (003 eq. 12)
+    max_workload: float | None = None  # the largest member's work (expected durations) in the schedule
+    workloads: dict[str, float] = {}  # every member's work
+    method: str = ""  # what produced the schedule (the exact search, Tercio's loop, the tabu search ...)
+    search_iterations: int = 0  # iterations of the improvement search
+    search_seconds: float = 0.0
 
 
 def _integral(cp: Compiled) -> bool:
@@ -66,6 +85,10 @@ def static_lower_bound(cp: Compiled) -> float:
 
 def _sequence_variants(cp, assign, rng, k_random: int, deadline: float | None = None) -> list:
     out = []
+    if cp.has_deadlines:  # earliest deadline first: the deadlines' latest starts as priorities
+        ev, seqs = sequence(cp, assign, deadline=deadline, urgency=latest_starts(cp, assign))
+        if ev is not None:
+            out.append((ev, seqs))
     for tw in (0.0, 0.5):
         ev, seqs = sequence(cp, assign, tail_weight=tw, deadline=deadline)
         if ev is not None:
@@ -91,16 +114,28 @@ def greedy_allocations(cp: Compiled, rng: random.Random, count: int) -> Iterator
 
 
 def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int = 25, seed: int = 0,
-          improve: bool = True, alloc_share: float | None = None, workers: int = 1) -> EngineResult:
+          improve: bool = True, alloc_share: float | None = None, workers: int = 1,
+          allocation: str = "relaxation", search_iterations: int | None = None) -> EngineResult:
     """Schedule `problem` within `time_limit` seconds. `workers` > 1 runs the makespan case's tabu
-    search as a portfolio of that many processes (portfolio.py)."""
+    search as a portfolio of that many processes (portfolio.py). ``allocation``: the allocation MILP's
+    model ("relaxation" or "eq14", see the module docstring). ``search_iterations``: a budget of work:
+    the improvement search stops after this many iterations, and Tercio's `iterations` run to the end
+    (each allocation MILP with the time left), so the schedule does not depend on the machine's speed
+    as long as the work fits in the time limit (which still bounds it)."""
+    if allocation not in ALLOCATION_MODELS:
+        raise ValueError(f"allocation must be one of {sorted(ALLOCATION_MODELS)}, got {allocation!r}")
     # the search makes many short-lived lists and no reference cycles: a collector pause would only
     # overrun the time limit
     collecting = gc.isenabled()
     gc.disable()
     t0 = time.perf_counter()
     try:
-        schedule = _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers)
+        cp = problem if isinstance(problem, Compiled) else compile_problem(problem)
+        if cp.problem.objective == "max_workload":
+            schedule = _solve_workload(cp, t0, time_limit, iterations, seed, improve, search_iterations)
+        else:
+            schedule = _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allocation,
+                              search_iterations)
         schedule.solve_seconds = time.perf_counter() - t0  # all of it, the schedule's build included
         return schedule
     finally:
@@ -108,17 +143,41 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
             gc.enable()
 
 
-def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers) -> EngineResult:
-    t0 = time.perf_counter()
+def _deadline(t0: float, time_limit: float) -> float:
     # the last move and the schedule's build finish within the limit, with room for a pause of the
     # machine (20-40 ms seen with two workers on two cores)
-    deadline = t0 + time_limit - min(max(0.03 * time_limit, 0.06), 0.1 * time_limit)
-    cp = problem if isinstance(problem, Compiled) else compile_problem(problem)
+    return t0 + time_limit - min(max(0.03 * time_limit, 0.06), 0.1 * time_limit)
+
+
+def _solve_workload(cp, t0, time_limit, iterations, seed, improve, search_iterations) -> EngineResult:
+    rng = random.Random(seed)
+    # the allocations at the optimal workload sequenced: a few (each is a MILP solve with a no-good cut); the
+    # tabu search with the workload cap explores the allocations at that workload after them
+    r = solve_workload(cp, t0, _deadline(t0, time_limit), rng, iterations=min(iterations, WORKLOAD_ALTERNATIVES),
+                       improve=improve,
+                       integral=_integral(cp), max_iters=search_iterations)
+    if r.sol is None:
+        return EngineResult(status=SolveStatus.UNKNOWN, makespan=None, lower_bound=float(r.lower_bound),
+                            solve_seconds=time.perf_counter() - t0, problem=cp.problem.name, iterations=r.iterations,
+                            message="no schedule found: " + r.method, objective_name="max_workload", method=r.method)
+    out = build_schedule(cp, r.sol, r.lower_bound, time.perf_counter() - t0, r.iterations, plain=False,
+                         value=r.value, method=r.method)
+    out.search_iterations, out.search_seconds = r.search_iterations, round(r.search_seconds, 6)
+    if not r.proven:
+        out.status = SolveStatus.FEASIBLE
+    return out
+
+
+def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allocation="relaxation",
+           search_iterations=None) -> EngineResult:
+    t0 = time.perf_counter()
+    deadline = _deadline(t0, time_limit)
     rng = random.Random(seed)
     plain = cp.problem.preferences is None or (cp.problem.preferences.alpha is None and
                                                   cp.problem.preferences.utilization_target is None)
     lb = static_lower_bound(cp) if plain else -math.inf
     best: Solution | None = None
+    how: list[str] = []
     if improve and cp.problem.preferences is None and small_enough(cp) and time_limit >= 1.0:
         # small instance: the exact allocation-first search (exact_allocation.py) runs first; when it finishes,
         # its schedule is optimal and the MILP / sequencer loop is not needed
@@ -127,19 +186,31 @@ def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers)
             sol = make_solution(cp, found.assign, found.seqs)
             if sol is not None:
                 if found.proven:
-                    return build_schedule(cp, sol, max(lb, sol.obj), time.perf_counter() - t0, 0, plain)
+                    return build_schedule(cp, sol, max(lb, sol.obj), time.perf_counter() - t0, 0, plain,
+                                          method="exact allocation-first branch and bound (exact_allocation.py), "
+                                                 "proven optimal before any Tercio iteration")
                 best = sol
+                how.append("exact allocation-first branch and bound (stopped at its share of the time)")
     if alloc_share is None:
         # the makespan case gains more from the tabu search than from further next-best allocations
         alloc_share = 0.1 if plain else 0.35
-    milp = AllocationMILP(cp)
+    milp = AllocationMILP(cp) if allocation == "relaxation" else AllocationMILP(cp, model="workload",
+                                                                                temporal=False)
     it = 0
+    seeded = best
     t1 = time.perf_counter()
-    alloc_deadline = t1 + alloc_share * (deadline - t1)
+    # with a budget of search iterations the whole solve is a budget of work: Tercio's `iterations` run to
+    # the end, each MILP with the time that is left (their answers then do not depend on the machine's speed)
+    budgeted = search_iterations is not None
+    alloc_deadline = deadline if budgeted else t1 + alloc_share * (deadline - t1)
     first_limit = max(0.05, min(0.15 * time_limit, 30.0))
     gap = 1e-4 if cp.n * cp.m <= 100 else 1e-2
     while it < iterations and time.perf_counter() < alloc_deadline:
-        limit = first_limit if it == 0 else max(0.02, min(alloc_deadline - time.perf_counter(), 0.05 * time_limit))
+        if budgeted:
+            limit = max(0.02, deadline - time.perf_counter())
+        else:
+            limit = first_limit if it == 0 else max(0.02, min(alloc_deadline - time.perf_counter(),
+                                                              0.05 * time_limit))
         assign = milp.solve(time_limit=limit, gap=gap if it == 0 else max(gap, 2e-2))
         if it == 0:
             b = milp.lower_bound()
@@ -160,7 +231,26 @@ def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers)
                 best = Solution(assign, seqs, ev, obj)
         if best is not None and best.obj <= lb + 1e-6:
             break
+        if all(len(c) == 1 for c in cp.cap):
+            break  # one allocation only (a job shop, a manual allocation): no next-best one to try
         milp.exclude(assign)
+    if best is not seeded:
+        how.append(f"Tercio: {ALLOCATION_MODELS[allocation]} + the sequencer, {it} iteration(s)")
+    if (best is None or cp.has_deadlines) and time.perf_counter() < deadline:
+        # allocation decided on the way (construct.py): what tight deadlines leave to the sequencer
+        for k in range(8 if best is None else 2):
+            if time.perf_counter() > deadline:
+                break
+            rule = ("finish", "deadline")[k % 2]
+            got = (repaired_schedule(cp, rule, rng=rng, deadline=deadline) if k < 2 else
+                   serial_schedule(cp, rule, rng, noise=0.5))
+            if got is None or not pref_ok(cp, got[0]):
+                continue
+            obj = objective(cp, got[0], got[2].makespan)
+            if best is None or obj < best.obj - 1e-9:
+                if best is None or best is seeded:
+                    how.append("a serial schedule (construct.py: allocation decided on the way)")
+                best = Solution(got[0], got[1], got[2], obj)
     if best is None:
         # fall back on greedy allocations before declaring failure
         for assign in greedy_allocations(cp, rng, 50):
@@ -173,6 +263,7 @@ def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers)
                 if best is None or obj < best.obj:
                     best = Solution(assign, seqs, ev, obj)
             if best is not None:
+                how.append("greedy allocations + the sequencer (no MILP allocation sequenced)")
                 break
     if best is None:
         return EngineResult(status=SolveStatus.UNKNOWN, makespan=None, lower_bound=float(lb),
@@ -188,19 +279,31 @@ def _solve(problem, time_limit, iterations, seed, improve, alloc_share, workers)
             sol = make_solution(cp, found.assign, found.seqs)
             if sol is not None and sol.obj < best.obj - 1e-9:
                 best = sol
+                how.append("exact sequence search (exact_sequence.py) improved it")
         if found.proven and pref_ok(cp, best.assign) and cp.problem.preferences is None:
             lb = max(lb, best.obj)
+            how.append("exact sequence search proved it optimal")
+    info: dict = {}
     if improve and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
+        before = best.obj
         if plain:
-            best = portfolio_tabu(cp, best, deadline, lb, rng, workers)
+            best = portfolio_tabu(cp, best, deadline, lb, rng, workers, max_iters=search_iterations, info=info)
+            what = "critical-path tabu search"
         else:  # an objective term (eqs. 15, 18-19): moves off the critical path count too
-            best = tabu_search(cp, best, deadline, lower_bound=-math.inf, rng=rng)
-    return build_schedule(cp, best, lb, time.perf_counter() - t0, it, plain)
+            best = tabu_search(cp, best, deadline, lower_bound=-math.inf, rng=rng, max_iters=search_iterations,
+                               info=info)
+            what = "tabu search with ruin-and-recreate (objective terms)"
+        n = info.get("iterations", 0)
+        how.append(f"{what}, {n} iterations" + (" (improved it)" if best.obj < before - 1e-9 else ""))
+    out = build_schedule(cp, best, lb, time.perf_counter() - t0, it, plain, method="; ".join(how))
+    out.search_iterations, out.search_seconds = info.get("iterations", 0), round(info.get("seconds", 0.0), 6)
+    return out
 
 
 def build_schedule(cp: Compiled, sol: Solution, lb: float, secs: float, it: int,
-                   plain: bool = True) -> EngineResult:
-    """lower_bound bounds the makespan; with an objective term (eqs. 15, 18-19) it bounds the objective."""
+                   plain: bool = True, value: float | None = None, method: str = "") -> EngineResult:
+    """lower_bound bounds the makespan; with an objective term (eqs. 15, 18-19) or the max-workload
+    objective it bounds the objective (``value``, by default the solution's)."""
     ev = sol.ev
     win = flexible_windows(cp, sol.assign, sol.seqs, ev.makespan)
     asg = []
@@ -211,7 +314,10 @@ def build_schedule(cp: Compiled, sol: Solution, lb: float, secs: float, it: int,
                               round(ev.start[i] + ev.dur[i], 9), es, ls, cp.lb[i][a], cp.ub[i][a]))
     names = cp.members + cp.resources
     orders = {names[k]: [cp.ids[i] for i in seq] for k, seq in enumerate(sol.seqs) if seq}
-    status = SolveStatus.OPTIMAL if (ev.makespan if plain else sol.obj) <= lb + 1e-6 else SolveStatus.FEASIBLE
+    obj = sol.obj if value is None else value
+    status = SolveStatus.OPTIMAL if (ev.makespan if plain else obj) <= lb + 1e-6 else SolveStatus.FEASIBLE
+    loads = workloads(cp, sol.assign)
     return EngineResult(status=status, makespan=round(ev.makespan, 9), lower_bound=float(lb), solve_seconds=secs,
-                    assignments=asg, objective=sol.obj, problem=cp.problem.name, iterations=it,
-                    orders=orders)
+                        assignments=asg, objective=obj, problem=cp.problem.name, iterations=it,
+                        orders=orders, objective_name=cp.problem.objective, max_workload=round(max(loads), 9),
+                        workloads={a: round(w, 9) for a, w in zip(cp.members, loads)}, method=method)

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import time
 
+import msgspec
+
 from planner.engine import Problem, ProblemError, with_authority, with_preference_setting
 from protocols.messages import (AllocationChoice, AllocationItem, AllocationRequest, Envelope, MemberDurations,
                                 Rejection)
@@ -136,7 +138,8 @@ class Allocation:
         """The base problem with every subtask released when dispatch can first reach a member."""
         s, p = self.s, self.s.settings
         h = p.handoff_seconds if p.handoff_seconds is not None else 2 * s.dt
-        return starting_problem(s.base, s.now + s.dt, h, p.duration_slack)
+        start = starting_problem(s.base, s.now + s.dt, h, p.duration_slack)
+        return msgspec.structs.replace(start, objective=p.objective)  # 003 eq. 12 by default
 
     def _with_preference(self, p: Problem) -> Problem:
         if self.setting_applied == "neutral" or p.authority.mode != "autonomous":
@@ -183,7 +186,8 @@ class Allocation:
         if not self.allocation:
             self.allocation = dict(self.exe.first_plan)
         s.phase = "executing"
-        s.log.info("schedule: makespan %.0f s (%s, %.2f s)", sched.makespan, sched.status, s.planner_seconds[-1])
+        s.log.info("schedule: makespan %.0f s, max workload %.0f s (%s %s, %.2f s): %s", sched.makespan,
+                   sched.max_workload, sched.objective_name, sched.status, s.planner_seconds[-1], sched.method)
 
 
 __all__ = ["Allocation"]

@@ -133,6 +133,8 @@ class Execution:
             self.s.log.warning("the adopted schedule does not hold what has happened")
         errs = check(p, sched.assignments)
         self.schedules.append({"at": self.s.now, "makespan": sched.makespan, "status": sched.status,
+                               "objective": sched.objective_name, "max_workload": sched.max_workload,
+                               "lower_bound": sched.lower_bound, "method": sched.method,
                                "check_errors": errs,
                                "assignments": [msgspec.structs.asdict(a) for a in sched.assignments]})
         self.s.schedule(Schedule(
@@ -140,7 +142,7 @@ class Execution:
                                            finish=max(0.0, a.finish), label=SA.paper_label(a.subtask))
                           for a in sched.assignments),
             makespan=max(0.0, sched.makespan), proven_optimal=sched.status == "optimal",
-            solve_ms=sched.solve_seconds * 1000.0))
+            solve_ms=sched.solve_seconds * 1000.0, method=f"{sched.objective_name}: {sched.method}"))
 
     def reschedule(self, why: str, subtask: str) -> None:
         """A new schedule of the rest (started work keeps member and start, dispatched work its member),

@@ -11,6 +11,8 @@ import msgspec
 from planner.engine import EngineResult, Problem, ProblemError, solve
 from protocols.messages import AUTHORITY_MODES, Body, Envelope, Rejection, SessionEnd
 
+# The engine's objectives (planner.engine's problem format): 003 eq. 12's, the default, and 001's makespan.
+OBJECTIVES = ("max_workload", "makespan")
 # The three preference settings of the study (001 5.2); the engine knows more (its PREFERENCE_SETTINGS).
 STUDY_PREFERENCES = ("positive", "neutral", "negative")
 
@@ -27,6 +29,9 @@ class FetchBuildPlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fiel
     sagat_at: float | None = None  # s into execution (default: scenario_params.sagat_at); None = no probe
     robot_seconds: dict[str, float] | None = None  # "fetchN" -> the PR2's fetch seconds (the launcher, from the lab)
     robot_seconds_from: str = ""  # where robot_seconds came from (the lab file), for the summary
+    # the engine's objective: "max_workload", 003 eq. 12 (the least largest amount of work given to any one
+    # agent, subject to eqs. 1-11), or "makespan" (001)
+    objective: str = "max_workload"
     solve_seconds: float = 2.0  # the engine's time limit for the first schedule (it stops once proven)
     reschedule_seconds: float = 0.3  # and for a reschedule
     dispatch_slack: float = 60.0  # seconds beyond the promised makespan the flexible schedule may use
@@ -45,6 +50,8 @@ class FetchBuildPlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fiel
             raise ValueError(f"authority must be one of {AUTHORITY_MODES}, got {mode!r}")
         if setting not in STUDY_PREFERENCES:
             raise ValueError(f"preference must be one of {STUDY_PREFERENCES}, got {setting!r}")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
         fetched = self.prefetched if self.prefetched is not None else scenario.get("prefetched")
         sagat_at = self.sagat_at if self.sagat_at is not None else scenario.get("sagat_at")
         return msgspec.structs.replace(

@@ -398,7 +398,7 @@ def _tabu_moves_are_checked(p, seed):
     sol = make_solution(cp, assign, seqs)
     T = network_times(cp, assign, seqs)
     assert T.cmax == pytest.approx(sol.obj)
-    moves = _mg_moves(cp, assign, seqs, T, rng)[:80]
+    moves = _mg_moves(cp, assign, seqs, T, rng)[:400]
     assert moves
     kinds = set()
     names = {INSERT: "member", REORDER: "resource", JOINT: "joint", SWAP: "swap"}
@@ -466,8 +466,8 @@ def test_the_portfolio_takes_a_better_schedule_from_another_process(monkeypatch)
     start = make_solution(cp, assign, sequence(cp, assign)[1])
     here = os.getpid()
     monkeypatch.setattr(portfolio, "critical_tabu",
-                        lambda cp, sol, deadline, lower_bound, rng: sol if os.getpid() == here
-                        else critical_tabu(cp, sol, deadline, lower_bound=lower_bound, rng=rng))
+                        lambda cp, sol, deadline, lower_bound, rng, **kw: sol if os.getpid() == here
+                        else critical_tabu(cp, sol, deadline, lower_bound=lower_bound, rng=rng, **kw))
     best = portfolio.portfolio_tabu(cp, start, _t.perf_counter() + 0.4, 0.0, random.Random(0), workers=2)
     assert best.obj < start.obj
     sch = build_schedule(cp, best, 0.0, 0.0, 0)
@@ -482,3 +482,232 @@ def test_solve_with_two_workers_returns_a_checked_schedule_and_leaves_no_process
     assert s.status in ("feasible", "optimal") and not check(p, s.assignments, s.makespan)
     assert s.makespan >= s.lower_bound
     assert mp.active_children() == []
+
+
+# --- the max-workload objective (003 eq. 12), the allocation models, the method -----------------------------
+def _max_workload(p):
+    import msgspec
+    return msgspec.structs.replace(p, objective="max_workload")
+
+
+def test_fetchbuild_max_workload_proven_and_matches_cpsat():
+    """003 eq. 12 on the papers' problem: the engine proves the least largest workload (775 s) and the
+    schedule passes the checker; CP-SAT, minimising the largest workload under the same constraints,
+    finds the same optimum."""
+    p = _max_workload(read_problem(FB))
+    s = solve(p, time_limit=5.0)
+    assert s.makespan is not None and not check(p, s.assignments, s.makespan)
+    assert s.objective_name == "max_workload" and s.status == "optimal"
+    assert s.max_workload == pytest.approx(775.0) == pytest.approx(s.lower_bound) == pytest.approx(s.objective)
+    assert max(s.workloads.values()) == pytest.approx(s.max_workload)
+    assert "003 eq. 12" in s.method
+    cp_model = pytest.importorskip("ortools.sat.python.cp_model")
+    m = cp_model.CpModel()
+    H = 4000
+    S, E, X = {}, {}, {}
+    per_member = {a: [] for a in p.members}
+    per_res = {}
+    for t in p.subtasks:
+        S[t.id], E[t.id] = m.NewIntVar(0, H, ""), m.NewIntVar(0, H, "")
+        lits = []
+        for a, d in t.durations.items():
+            X[t.id, a] = x = m.NewBoolVar("")
+            per_member[a].append(m.NewOptionalIntervalVar(S[t.id], round(d.expected), E[t.id], x, ""))
+            lits.append(x)
+        m.AddExactlyOne(lits)
+        if t.resource:
+            per_res.setdefault(t.resource, []).append(m.NewIntervalVar(S[t.id], m.NewIntVar(0, H, ""), E[t.id], ""))
+    for ivs in list(per_member.values()) + list(per_res.values()):
+        m.AddNoOverlap(ivs)
+    for e in p.precedence:
+        m.Add(S[e.after] >= E[e.before] + round(e.min_lag))
+    for w in p.windows:
+        m.Add(E[w.to_finish] - S[w.from_start] <= int(w.max))
+    W = m.NewIntVar(0, H, "W")
+    for a in p.members:
+        m.Add(W >= sum(round(t.durations[a].expected) * X[t.id, a] for t in p.subtasks if a in t.durations))
+    m.Minimize(W)
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = 60.0
+    solver.parameters.num_workers = 2
+    assert solver.Solve(m) == cp_model.OPTIMAL
+    assert solver.ObjectiveValue() == pytest.approx(s.max_workload)
+
+
+@pytest.mark.parametrize("seed", [1, 5, 9, 13])
+def test_max_workload_matches_brute_force(seed):
+    """On small instances (deadlines included) the engine's max-workload optimum equals the least
+    largest workload over every allocation that has a schedule (found by enumeration, each allocation
+    tested by the exact sequence search), and the engine says it is proven."""
+    import itertools
+    import time as _t
+    from planner.engine.exact_sequence import branch_and_bound
+    from planner.engine.model import compile_problem
+    from planner.engine.workload import fixed_allocation, workload_value
+    p = _max_workload(problem_from_dict(noisy_problem(seed)))
+    cp = compile_problem(p)
+    allocs = sorted(itertools.product(*cp.cap), key=lambda a: workload_value(cp, list(a)))
+    best = None
+    for a in allocs:
+        if best is not None and workload_value(cp, list(a)) > best + 1e-9:
+            break
+        r = branch_and_bound(fixed_allocation(cp, list(a)), _t.perf_counter() + 10.0, integral=False)
+        assert r.proven
+        if r.assign is not None:
+            best = workload_value(cp, list(a))
+    s = solve(p, time_limit=5.0)
+    if best is None:
+        assert s.makespan is None
+        return
+    assert s.makespan is not None and not check(p, s.assignments, s.makespan)
+    assert s.status == "optimal"
+    assert s.max_workload == pytest.approx(best, abs=1e-3)  # the MILP's tie-break on total work: 1e-4 at most
+
+
+def test_objective_field_read_and_checked():
+    d = json.loads(FB.read_text())
+    assert problem_from_dict(d).objective == "makespan"
+    d["objective"] = "max_workload"
+    assert problem_from_dict(d).objective == "max_workload"
+    d["objective"] = "tardiness"
+    with pytest.raises(ProblemError) as e:
+        problem_from_dict(d)
+    assert e.value.where == "objective" and "max_workload" in str(e.value)
+
+
+def test_allocation_models_and_method_named():
+    """001 eq. 14 as printed (min-max workload) is an allocation model of its own; the default is the
+    makespan relaxation, named for what it is; the result says which method produced the schedule."""
+    from planner.engine.allocation import AllocationMILP
+    from planner.engine.model import compile_problem
+    p = read_problem(FB)
+    cp = compile_problem(p)
+    eq14 = AllocationMILP(cp, model="workload", temporal=False)
+    a = eq14.solve(time_limit=10.0, gap=0.0)
+    loads = [sum(cp.dur[i][x] for i, x in enumerate(a) if x == k) for k in range(cp.m)]
+    assert max(loads) == pytest.approx(775.0)  # the printed eq. 14's optimum: 775 (the temporal rows do not bind)
+    relax = AllocationMILP(cp)
+    relax.solve(time_limit=10.0)
+    assert relax.lower_bound() > eq14.lower_bound()  # the relaxation bounds the makespan more tightly
+    s = solve(p, time_limit=2.0, allocation="eq14")
+    assert_valid(p, s)
+    assert "eq. 14 as printed" in s.method or "exact allocation" in s.method
+    s = solve(p, time_limit=2.0)
+    assert s.method.startswith("exact allocation-first branch and bound")
+    with pytest.raises(ValueError):
+        solve(p, allocation="milp")
+
+
+def test_cli_solve_max_workload(tmp_path):
+    from click.testing import CliRunner
+    from deploy.solve_command import solve as solve_cmd
+    d = json.loads(FB.read_text())
+    d["objective"] = "max_workload"
+    path = tmp_path / "fb.json"
+    path.write_text(json.dumps(d))
+    out = tmp_path / "s.json"
+    r = CliRunner().invoke(solve_cmd, [str(path), "--time-limit", "3", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(out.read_text())
+    assert doc["objective_name"] == "max_workload" and doc["max_workload"] == pytest.approx(775.0)
+    assert doc["method"]
+    assert "max workload 775" in r.output
+
+
+# --- the compiled kernels, the job shop, deterministic budgets ------------------------------------------------
+def _tabu_result(name: str, iters: int):
+    import time as _t
+    from planner.engine.critical_tabu import critical_tabu
+    from planner.engine.improve import make_solution
+    from planner.engine.model import compile_problem
+    from planner.engine.sequencer import sequence
+    from planner.engine.tercio import greedy_allocations
+    p = fetchbuild_instance(5, 50, 1) if name == "fb" else read_problem(ROOT / "deploy" / "problems" / "jsp" / "ft06.jsp")
+    cp = compile_problem(p)
+    for assign in greedy_allocations(cp, random.Random(0), 20):
+        ev, seqs = sequence(cp, assign)
+        if ev is not None:
+            break
+    best = critical_tabu(cp, make_solution(cp, assign, seqs), _t.perf_counter() + 600.0, rng=random.Random(3),
+                         max_iters=iters)
+    return best.obj, best.assign, best.seqs
+
+
+def test_numba_and_plain_python_take_the_same_decisions():
+    """The tabu search's kernels compiled by numba and run as plain Python (NUMBA_DISABLE_JIT=1, in a
+    subprocess) give the same schedule after the same iterations."""
+    import os
+    import subprocess
+    import sys
+    from planner.engine import kernels
+    if not kernels.HAVE_NUMBA:
+        pytest.skip("numba not in use here: only the plain path runs")
+    for name, iters in (("fb", 60), ("ft06", 200)):
+        here = _tabu_result(name, iters)
+        code = ("import json; from tests.engine.test_engine import _tabu_result; "
+                f"print(json.dumps(_tabu_result({name!r}, {iters})))")
+        env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+        out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True,
+                             timeout=280, check=True)
+        there = json.loads(out.stdout.strip().splitlines()[-1])
+        assert there[0] == pytest.approx(here[0]) and there[1] == here[1] and there[2] == here[2]
+
+
+def test_job_shop_reaches_the_known_optimum():
+    """ft06 (Fisher & Thompson 6x6, optimum 55) read from the classical format: the tabu search with
+    the critical-block moves reaches 55 within a budget of iterations; the schedule passes the checker."""
+    p = read_problem(ROOT / "deploy" / "problems" / "jsp" / "ft06.jsp")
+    assert len(p.subtasks) == 36 and all(len(t.durations) == 1 for t in p.subtasks)
+    s = solve(p, time_limit=60.0, search_iterations=20000)
+    assert_valid(p, s)
+    assert s.makespan == pytest.approx(55.0)
+
+
+def test_block_moves_are_generated_and_adjacent_swaps_keep_the_orders_acyclic():
+    """The critical-block moves (N5 adjacent swaps at the ends of blocks) add candidates to the
+    insertion neighbourhood on a job shop; every adjacent swap of two critical subtasks keeps the
+    network acyclic (Nowicki & Smutnicki's property of N5)."""
+    from planner.engine.critical_tabu import _mg_moves, apply_mg_move, network_times
+    from planner.engine.model import compile_problem
+    from planner.engine.sequencer import sequence
+    p = read_problem(ROOT / "deploy" / "problems" / "jsp" / "ft10.jsp")
+    cp = compile_problem(p)
+    assign = [c[0] for c in cp.cap]
+    _ev, seqs = sequence(cp, assign)
+    T = network_times(cp, assign, seqs)
+    key = lambda mv: mv[2:]  # noqa: E731
+    plain = {key(mv) for mv in _mg_moves(cp, assign, seqs, T, random.Random(0), blocks=False)}
+    extra = [mv for mv in _mg_moves(cp, assign, seqs, T, random.Random(0), blocks=True) if key(mv) not in plain]
+    assert extra
+    swaps = 0
+    for _est, _tb, kind, v, k, pos, x in extra:
+        idx = seqs[k].index(v)
+        if abs(idx - pos) == 1:
+            swaps += 1
+            a2, s2 = apply_mg_move(cp, seqs, assign, kind, v, k, pos, x)
+            assert network_times(cp, a2, s2) is not None
+    assert swaps
+
+
+def test_search_iterations_budget_is_deterministic():
+    """With a budget of iterations the improvement search does the same work on any machine: two
+    solves give the same schedule."""
+    p = fetchbuild_instance(5, 50, 2)
+    a = solve(p, time_limit=60.0, iterations=2, search_iterations=300)
+    b = solve(p, time_limit=60.0, iterations=2, search_iterations=300)
+    assert a.search_iterations == b.search_iterations == 300
+    assert [(x.subtask, x.member, x.start) for x in a.assignments] == [(x.subtask, x.member, x.start)
+                                                                         for x in b.assignments]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_contrast_generator_instances_are_solved_and_checked(seed):
+    """The second generator (long chains, shared stations, members of very different speeds, tight and
+    loose deadlines): valid problems, and the engine's schedule meets every constraint."""
+    from planner.engine import validate
+    from planner.engine.generate import contrast_instance
+    p = contrast_instance(5, 50, seed)
+    validate(p)
+    assert p.deadlines and p.windows and any(t.resource for t in p.subtasks)
+    s = solve(p, time_limit=2.0)
+    assert_valid(p, s)
