@@ -33,6 +33,9 @@ PARAMETERS: dict[str, dict[str, tuple[str, str, str]]] = {
         "solve_seconds": ("the engine's time limit for the first schedule (it stops once proven)", "choice",
                           "003 IV.E ran Tercio for 25 iterations; our engine's limit is ours"),
         "reschedule_seconds": ("the engine's time limit for a reschedule", "choice", "003 does not reschedule"),
+        "search_iterations": ("the engine's search budget in iterations (set to LOCKSTEP_ITERATIONS = 2000 in lockstep, "
+                              "so that a record does not depend on the machine); None: the time limits decide",
+                              "choice", "about 0.1-0.2 s of search on this machine; measured, not tuned"),
         "dispatch_slack": ("seconds beyond the promised makespan the flexible schedule may use", "choice",
                            "003 IV.E: a flexible, dispatchable schedule [24]; the slack is ours"),
         "overrun_margin": ("share of its upper bound a member past it is expected to need more", "choice",

@@ -10,12 +10,14 @@ SagatFreeze, Rejection) on ``command/<member>``, the schedule on ``schedule`` an
 """
 from __future__ import annotations
 
+import msgspec
+
 from protocols.messages import EmergencyStop, Envelope, Tick
 from protocols.peer import Peer
 
 from .loop import FetchBuildLoop
 from .problem import fetch_ids, load_problem
-from .settings import FetchBuildPlannerSettings, Send
+from .settings import LOCKSTEP_ITERATIONS, FetchBuildPlannerSettings, Send
 
 
 class FetchBuildPlanner(Peer):
@@ -24,6 +26,8 @@ class FetchBuildPlanner(Peer):
 
     def setup(self) -> None:
         p = self.params.resolved(self.settings.scenario)
+        if self.settings.lockstep and p.search_iterations is None:  # lockstep: the same record on any machine
+            p = msgspec.structs.replace(p, search_iterations=LOCKSTEP_ITERATIONS)
         fetched = fetch_ids(p.prefetched)
         base = load_problem(p.problem, p.robot, fetched, p.robot_seconds)
         self.loop = FetchBuildLoop(base, p, seed=self.settings.seed, log=self.log)

@@ -11,6 +11,8 @@ import msgspec
 from planner.engine import EngineResult, Problem, ProblemError, solve
 from protocols.messages import AUTHORITY_MODES, Body, Envelope, Rejection, SessionEnd
 
+LOCKSTEP_ITERATIONS = 2000  # the engine's search budget in lockstep (about 0.1-0.2 s of search on this machine)
+GUARD_SECONDS = 60.0  # with a budget of iterations, the time limit that only stops a hang
 # The engine's objectives (planner.engine's problem format): 003 eq. 12's, the default, and 001's makespan.
 OBJECTIVES = ("max_workload", "makespan")
 # The three preference settings of the study (001 5.2); the engine knows more (its PREFERENCE_SETTINGS).
@@ -34,6 +36,10 @@ class FetchBuildPlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fiel
     objective: str = "max_workload"
     solve_seconds: float = 2.0  # the engine's time limit for the first schedule (it stops once proven)
     reschedule_seconds: float = 0.3  # and for a reschedule
+    # A budget of work instead of seconds: the engine's search stops after this many iterations (its time limits
+    # then only guard against a hang). The planner peer sets LOCKSTEP_ITERATIONS in lockstep, so that a lockstep
+    # record does not depend on the machine's speed; None: the time limits decide (the wall clock's modes).
+    search_iterations: int | None = None
     dispatch_slack: float = 60.0  # seconds beyond the promised makespan the flexible schedule may use
     overrun_margin: float = 0.15  # a member past its upper bound is expected to need this share of it more
     duration_slack: float = 0.0  # s added to every upper bound (a world body's start and end lag a tick each)
@@ -118,7 +124,10 @@ class Session:
     def solve(self, p: Problem, limit: float) -> EngineResult:
         """The engine's schedule; an engine failure other than an infeasible problem is logged and
         reported as ProblemError, so the session goes on (the allocation is refused, or relaxed)."""
+        budget = self.settings.search_iterations
         try:
+            if budget is not None:  # work decides, not the clock (the limit only guards against a hang)
+                return solve(p, time_limit=max(limit, GUARD_SECONDS), seed=self.seed, search_iterations=budget)
             return solve(p, time_limit=limit, seed=self.seed)
         except ProblemError:
             raise
