@@ -7,6 +7,7 @@ from pathlib import Path
 
 import msgspec
 
+from deploy.orphans import die_with_parent
 from deploy.registry import peer_class
 from protocols.peer import PeerSettings
 
@@ -16,6 +17,7 @@ def main(argv: list[str] | None = None) -> int:
     if len(argv) != 1:
         print("usage: python -m deploy.peer_main SPEC.json", file=sys.stderr)
         return 2
+    die_with_parent()  # a launcher that dies (SIGKILL) takes its peers with it: no orphans on the machine
     settings = msgspec.json.decode(Path(argv[0]).read_bytes(), type=PeerSettings)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr,
                         format=f"%(asctime)s %(levelname)s {settings.name}: %(message)s")

@@ -10,8 +10,6 @@ process of this module's (``python -m deploy.sessions``) that runs its sessions 
 (deploy/cluster.py)."""
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import json
 import os
 import shutil
@@ -26,6 +24,8 @@ from typing import Any
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from .orphans import die_with_parent
 
 DONE = ("completed",)
 
@@ -190,16 +190,6 @@ def _log_progress(console: Console, done: int, total: int, ran: int, t0: float) 
     elapsed = time.monotonic() - t0
     eta = elapsed / ran * (total - done) if ran else 0.0
     console.print(f"{done}/{total} sessions, {elapsed:.0f} s, eta {eta:.0f} s")
-
-
-_PR_SET_PDEATHSIG = 1
-
-
-def die_with_parent(parent: int) -> bool:
-    """Ask Linux for SIGTERM when the process that started this one dies; False if it has died already."""
-    with contextlib.suppress(OSError, AttributeError):  # Linux only: elsewhere a lost worker's session runs on
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-    return os.getppid() == parent
 
 
 def _serve_sessions(parent: int, reply_fd: int) -> int:
