@@ -35,13 +35,15 @@ def read_recording(path: str | Path, robot: str, human: str) -> Recorded:
         b = json.loads(body)
         if kind == "block_placed":
             on[int(b["spot"])] = (b["block"], b["color"])
-        elif kind == "block_picked" and str(b.get("source", "")).startswith("spot:"):
-            on.pop(int(b["source"].split(":", 1)[1]), None)
+        elif kind == "block_picked":
+            if str(b.get("source", "")).startswith("spot:"):
+                on.pop(int(b["source"].split(":", 1)[1]), None)
         elif kind == "block_on_conveyor":
             on.pop(int(b["spot"]), None)
         else:  # a snapshot: a spot it shows empty (or another colour) holds nothing we know of
             spots = b.get("spots") or ()
-            on = {sp: v for sp, v in on.items() if sp - 1 < len(spots) and spots[sp - 1] == v[1]}
+            if spots:  # (a snapshot without spot contents says nothing about them)
+                on = {sp: v for sp, v in on.items() if sp - 1 < len(spots) and spots[sp - 1] == v[1]}
             for name, x, y, _z, yaw in b.get("poses", ()):
                 if name == robot:
                     rec.robot_base = Pose2(x, y, yaw)
