@@ -36,6 +36,7 @@ class ParticipantSettings(BodySettings, frozen=True, forbid_unknown_fields=True)
 class SimulatedHuman(Peer):
     kind = "human"
     settings_type = ParticipantSettings
+    robot_up = True  # the robot's liveliness token is up (on_member)
 
     def setup(self) -> None:
         p = self.params
@@ -54,7 +55,6 @@ class SimulatedHuman(Peer):
         self.next_decision = 0.0
         self.left: dict[int, bool] = {}  # partially known spot -> left for the robot (leaves_to_robot)
         self.body = SkillClient(self, self._report_done)
-        self.robot_up = True
         self.watch_members()  # the robot gone: do it all myself; a world gone: the skill in progress goes with it
         self.subscribe(self.keys.board, self.on_board)
         self.subscribe(self.keys.command(self.name), self.on_command)
