@@ -22,9 +22,11 @@ def test_the_spots_come_from_the_events_and_the_snapshots(tmp_path):
     db = tmp_path / "session.sqlite"
     spots = [None] * 20
     spots[15] = "green"
+    spots[13] = "blue"  # blue-r01 lies on spot 14, its placement not announced yet
     _write(db, [(1.0, "tick", {}),
                 (4.0, "block_placed", {"member": "participant", "spot": 16, "color": "green", "block": "green-h05"}),
                 (8.0, "block_picked", {"member": "fetch", "block": "pink-r05", "color": "pink", "source": "robot_near"}),
+                (8.5, "block_picked", {"member": "fetch", "block": "blue-r01", "color": "blue", "source": "robot_far"}),
                 (9.0, "world_state", {"poses": [["fetch", 1.0, 2.0, 0.0, 0.5], ["participant", 3.0, 4.0, 0.0, 0.1]],
                                       "spots": spots}),
                 (12.0, "block_placed", {"member": "fetch", "spot": 6, "color": "pink", "block": "pink-r05"}),
@@ -33,5 +35,6 @@ def test_the_spots_come_from_the_events_and_the_snapshots(tmp_path):
                                         "source": "spot:1"}),
                 (14.5, "tick", {})])
     rec = read_recording(db, "fetch", "participant")
-    assert rec.on_spots == {16: "green-h05", 6: "pink-r05"}  # spot 6 after the last snapshot; spot 1 taken away
+    # spot 6 after the last snapshot; spot 1 taken away; spot 14 only in the snapshot: the blue block last picked up
+    assert rec.on_spots == {16: "green-h05", 6: "pink-r05", 14: "blue-r01"}
     assert rec.t == 14.5 and (rec.robot_base.x, rec.robot_base.y) == (1.0, 2.0) and rec.avatar == (3.0, 4.0, 0.1)

@@ -211,12 +211,18 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
     def restore(self, t: float, on_spots: dict[int, str], robot_base: Pose2 | None = None,
                 avatar: tuple[float, float, float] | None = None) -> None:
         """Rebuild the state a recording gives (``world.kitting.restore``): the clock at ``t``, each block of
-        ``on_spots`` (spot -> block id) lying on its spot, the robot's base and the avatar where they were.
+        ``on_spots`` (spot -> block id, or ``any:<colour>``) lying on its spot, the robot's base and the avatar where they were.
         What was in hand or on the belt is not kept: it is back on its table (a departure, README "Faults")."""
         import sapien
 
         size = self.lab.block_size
+        placed = set(on_spots.values())
         for spot, bid in on_spots.items():
+            if bid.startswith("any:"):  # a block of that colour (which one was not recorded): one on a table
+                color = bid.split(":", 1)[1]
+                bid = next((b.id for b in self.blocks.values() if b.color == color and b.state == "table"
+                            and b.id not in placed), "")
+                placed.add(bid)
             b = self.blocks.get(bid)
             if b is None:
                 continue
