@@ -421,8 +421,8 @@ class Launcher:
                 for name in self.lockstep_members:  # a member that left is not waited for; one back is
                     if name not in alive and name in clock.waiting_for:
                         clock.forget(name)
-                    elif name in alive and name not in clock.waiting_for:
-                        clock.rejoin(name)
+                    elif name in alive and name not in clock.waiting_for and self._process_up(name):
+                        clock.rejoin(name)  # (a killed member's token may outlive its process for a moment)
                 while faults and faults[0].at <= clock.time:
                     self._inject(faults.pop(0), clock)
                 if self._restarting(alive):
@@ -439,6 +439,10 @@ class Launcher:
         finally:
             if progress:
                 progress.stop()
+
+    def _process_up(self, name: str) -> bool:
+        pp = self.procs.get(name)
+        return pp is None or pp.proc is None or pp.proc.poll() is None
 
     def _owner_back(self, alive: set[str]) -> bool:
         pp = self.procs.get(self.time_owner or "")
