@@ -231,7 +231,7 @@ def _done_by(rows: list[Row], subtask: str) -> str:
 
 
 # ---- kitting -------------------------------------------------------------------------------------------------------
-def _audit_kitting(rows: list[Row], rep: AuditReport) -> None:
+def _audit_kitting(rows: list[Row], rep: AuditReport, last_spots: list | None = None) -> None:
     boards = [r for r in rows if r.kind == "task_board"]
     if not boards:
         rep.checks.append(Check(CHECKS[0], False, "no task_board in the recording"))
@@ -259,6 +259,8 @@ def _audit_kitting(rows: list[Row], rep: AuditReport) -> None:
                     i = int(src.split(":", 1)[1]) - 1
                     spot[i] = None
                     unfixed.discard(i)
+        if last_spots:  # the world's own last reading of the spots (it counts blocks a restarted world rebuilt too)
+            spot = dict(enumerate(last_spots))
         wrong = [i for i in range(len(pattern)) if spot.get(i) != pattern[i]]
         rep.lost = [f"spot{i + 1}" for i in wrong]
         rep.duplicated = stacked
@@ -286,6 +288,17 @@ def _audit_kitting(rows: list[Row], rep: AuditReport) -> None:
     rep.failure_to_schedule_s = lat
 
 
+def _last_world_spots(db: Path) -> list | None:
+    """The spots' contents in the world's last pose snapshot (None without one)."""
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    try:
+        row = con.execute("SELECT body FROM messages WHERE kind = 'world_state' ORDER BY id DESC LIMIT 1").fetchone()
+    finally:
+        con.close()
+    spots = json.loads(row[0]).get("spots") if row else None
+    return list(spots) if spots else None
+
+
 def audit(run: str | Path) -> AuditReport:
     run = Path(run)
     db = run if run.suffix == ".sqlite" else run / "session.sqlite"
@@ -297,7 +310,7 @@ def audit(run: str | Path) -> AuditReport:
         rep.checks.append(Check(CHECKS[0], False, "the recording is empty"))
         return rep
     if scenario == "kitting":
-        _audit_kitting(rows, rep)
+        _audit_kitting(rows, rep, _last_world_spots(db))
     else:
         _audit_dispatch(rows, rep)
     return rep
