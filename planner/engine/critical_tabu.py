@@ -14,6 +14,12 @@ the best non-tabu one even if worse, a move that would put a subtask back where 
 tabu for a few iterations. After `stall` iterations without a new best, the search restarts from the
 best with a few random moves.
 
+With deadlines (eq. 9) the search is soft by default: every subtask gets a sink arc of weight
+max(0, T - d_i) for the best makespan T found (kernels.retarget), so the longest path is
+F = max(makespan, T + the largest lateness) and a move that makes a subtask late is worse by how late it
+makes it, instead of being ruled out; only schedules on time become the best. A search may also start
+from a schedule that misses deadlines (``repair_deadlines``): it then minimises the lateness first.
+
 The loops are array code (kernels.py), compiled by numba; ``critical_tabu`` runs them in chunks of
 iterations between looks at the clock. With ``max_iters`` the search is deterministic: the same
 iterations, whatever the machine's speed.
@@ -24,11 +30,13 @@ import math
 import random
 import time
 
+import msgspec
 import numpy as np
 
 from . import kernels as K
 from .improve import Solution, make_solution
-from .model import INF, Compiled
+from .graph import evaluate
+from .model import INF, Compiled, compile_problem, is_integral
 
 INSERT, REORDER, JOINT, SWAP = K.INSERT, K.REORDER, K.JOINT, K.SWAP
 
@@ -85,10 +93,17 @@ def problem_arrays(cp: Compiled) -> tuple:
          np.array(cp.release, dtype=float), np.array(cp.deadline, dtype=float), ps[0], ps[1], ps[2],
          pp[0], pp[1], pp[2], wo[0], wo[1], wo[2], np.array([w[0] for w in win], dtype=np.int64),
          np.array([w[1] for w in win], dtype=np.int64), np.array([w[2] for w in win], dtype=float),
-         float(cp.horizon), np.array([int(cp.has_windows), int(cp.has_deadlines), part], dtype=np.int64),
-         pmask, bounds)
+         float(cp.horizon), np.array([int(cp.has_windows), int(cp.has_deadlines), part, 0], dtype=np.int64),
+         pmask, bounds, np.zeros(n))
     cp._kernel_arrays = P
     return P
+
+
+def soft_arrays(P: tuple) -> tuple:
+    """P with soft deadlines (flags[3]) and sink arcs of its own (``retarget`` writes them)."""
+    flags = P[22].copy()
+    flags[3] = 1
+    return P[:22] + (flags,) + P[23:25] + (np.zeros(P[0]),)
 
 
 def _state(cp: Compiled, assign, seqs) -> tuple:
@@ -159,15 +174,45 @@ def apply_mg_move(cp: Compiled, seqs, assign, kind, v, k, pos, x) -> tuple[list[
 def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: float = 0.0,
                   rng: random.Random | None = None, top: int = 2, stall: int | None = None,
                   max_iters: int | None = None, load_cap: float | None = None, info: dict | None = None,
-                  blocks: bool = True, attempts: int | None = None) -> Solution:
+                  blocks: bool = True, attempts: int | None = None, soft: bool | None = None) -> Solution:
     """Tabu search on the makespan (no objective term) until ``deadline`` (a perf_counter time) or
     ``max_iters`` iterations; returns a Solution checked by graph.evaluate, never worse than `sol`.
     ``load_cap``: no member's work (expected durations) may exceed it (the max-workload objective keeps
     its optimum while the makespan improves). ``info``: "iterations" and "seconds" are added to it.
     ``attempts``: moves timed per iteration, per move of the `top` (infeasible ones included; default 4,
-    16 with deadlines, which make many moves infeasible)."""
+    16 with hard deadlines, which make many moves infeasible). ``soft`` (default: when the problem has
+    deadlines): deadlines weigh in the objective instead of ruling moves out (kernels.retarget), so the
+    search may pass through late schedules; only schedules on time are kept."""
+    if sol.ev.makespan <= lower_bound + 1e-6:
+        return sol
+    found = _search(cp, sol.assign, sol.seqs, sol.ev.makespan, deadline, lower_bound, rng, top, stall,
+                    max_iters, load_cap, info, blocks, attempts, soft)
+    out = make_solution(cp, *found) if found is not None else None
+    return out if out is not None and out.obj <= sol.obj + 1e-9 else sol
+
+
+def repair_deadlines(cp: Compiled, assign, seqs, deadline: float, lower_bound: float = 0.0,
+                     rng: random.Random | None = None, max_iters: int | None = None,
+                     info: dict | None = None, target: float | None = None) -> Solution | None:
+    """From orders that keep the windows but miss deadlines: the soft-deadline tabu search, which first
+    minimises F = max(makespan, target + the largest lateness) (``target``: by default the start's makespan)
+    and, once a schedule is on time, its makespan; until ``deadline`` or ``max_iters``. The best schedule
+    on time, or None."""
+    if target is None:
+        ev = evaluate(compile_problem(msgspec.structs.replace(cp.problem, deadlines=[])), assign, seqs)
+        target = ev.makespan if ev.ok else float(cp.horizon)
+    found = _search(cp, assign, seqs, None, deadline, lower_bound, rng, max_iters=max_iters, info=info,
+                    soft=True, target=target)
+    return make_solution(cp, *found) if found is not None else None
+
+
+def _search(cp, assign, seqs, value, deadline, lower_bound=0.0, rng=None, top=2, stall=None, max_iters=None,
+            load_cap=None, info=None, blocks=True, attempts=None, soft=None, target=None):
+    """The kernels' search from (assign, seqs), whose makespan is ``value`` (None: it misses deadlines);
+    the best (assign, seqs) found, or None when a late start found nothing on time."""
+    soft = cp.has_deadlines if soft is None else soft and cp.has_deadlines
     if attempts is None:
-        attempts = 16 if cp.has_deadlines else 4
+        attempts = 16 if cp.has_deadlines and not soft else 4
     rng = rng or random.Random(0)
     if K.HAVE_NUMBA and not _WARM:
         # the compiled kernels are loaded from numba's cache once per process (or compiled, the first time
@@ -175,14 +220,18 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
         deadline += warm_up()
     t0 = time.perf_counter()
     P = problem_arrays(cp)
-    S = _state(cp, sol.assign, sol.seqs)
+    if soft:
+        P = soft_arrays(P)
+    theta = 0.5 if is_integral(cp) else 1e-6
+    if soft:
+        K.retarget(P, float(value if value is not None else target if target is not None else cp.horizon), theta)
+    S = _state(cp, assign, seqs)
     W = K.workspace(cp.n, cp.nmach, len(cp.win))
     tabu = _new_tabu()
     stall = stall or max(200, 4 * cp.n)
     ctl = np.array([0, 0, rng.randrange(1, 2 ** 31 - 1), stall, top, int(blocks), 0, attempts], dtype=np.int64)
-    fctl = np.array([sol.ev.makespan, lower_bound, math.inf if load_cap is None else float(load_cap)])
-    if sol.ev.makespan <= lower_bound + 1e-6:
-        return sol
+    fctl = np.array([math.inf if value is None else float(value), lower_bound,
+                     math.inf if load_cap is None else float(load_cap), 0.0 if value is None else 1.0, theta])
     chunk = 4
     while True:
         todo = chunk if max_iters is None else min(chunk, max_iters - int(ctl[0]))
@@ -199,9 +248,9 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
     if info is not None:
         info["iterations"] = info.get("iterations", 0) + int(ctl[0])
         info["seconds"] = info.get("seconds", 0.0) + time.perf_counter() - t0
-    assign, seqs = _lists(cp, S[3], S[4], S[5])
-    out = make_solution(cp, assign, seqs)
-    return out if out is not None and out.obj <= sol.obj + 1e-9 else sol
+    if fctl[3] == 0.0:
+        return None
+    return _lists(cp, S[3], S[4], S[5])
 
 
 _WARM = False
@@ -224,5 +273,5 @@ def warm_up() -> float:
     return time.perf_counter() - t0
 
 
-__all__ = ["critical_tabu", "network_times", "apply_mg_move", "warm_up", "INSERT", "REORDER", "JOINT", "SWAP",
+__all__ = ["critical_tabu", "repair_deadlines", "network_times", "apply_mg_move", "warm_up", "INSERT", "REORDER", "JOINT", "SWAP",
            "INF"]

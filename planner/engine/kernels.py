@@ -7,13 +7,15 @@ A problem is a tuple P of arrays (``problem_arrays``): durations dur[i, a] (-1 w
 do i, after the decision authority), the capable members as CSR lists, each subtask's unary resource
 (-1: none), releases, deadlines, precedence successors / predecessors with lags (eq. 7), the windows
 (eq. 8) as backward edges, and the preference bounds (eqs. 16-17) and the load cap (003 eq. 12, the
-max-workload objective's bound) that a move must keep. A solution is an allocation assign[i] and,
+max-workload objective's bound) that a move must keep, and every subtask's sink arc weight (0 for
+the makespan; soft deadlines set it, ``retarget``) and the soft-deadline flag (flags[3]). A solution is an allocation assign[i] and,
 for every unary machine k (members 0..m-1, then resources), its order seq[k, :slen[k]].
 
 ``times``: heads r (earliest starts on the full temporal network: the DAG of precedence and
 machine orders, then the windows' backward edges by label correcting), tails q (own duration
-included, the windows' backward edges too), the makespan, or -1 when the orders are infeasible (a
-cycle, a positive cycle through a window, a missed deadline).
+included, the windows' backward edges too), the makespan (the longest path to the end through the
+sink arcs), or -1 when the orders are infeasible (a cycle, a positive cycle through a window, a missed
+deadline unless deadlines are soft).
 
 ``gen_moves``: the candidate moves of the critical subtasks, each with an estimate of the longest
 path through the moved subtasks (Mastrolilli & Gambardella's insertion range on each allowed
@@ -96,7 +98,7 @@ def push_windows(P, r, p, msucc, rsucc, stack):
     """Raise the heads r until every window holds (s_i >= f_j - D); False on a positive cycle (values that
     keep rising: given up after 16 n raises, so an infeasible move costs little)."""
     (n, m, nmach, dur, cap_ptr, cap_idx, res, release, deadline, ps_ptr, ps_idx, ps_lag, pp_ptr, pp_idx, pp_lag,
-     wo_ptr, wo_idx, wo_w, win_i, win_j, win_d, horizon, flags, pref_mask, bounds) = P
+     wo_ptr, wo_idx, wo_w, win_i, win_j, win_d, horizon, flags, pref_mask, bounds, sink) = P
     top = 0
     for w in range(win_i.shape[0]):
         i = win_i[w]
@@ -147,7 +149,7 @@ def push_windows(P, r, p, msucc, rsucc, stack):
 def times(P, assign, seq, slen, p, r, q, order, indeg, mpred, msucc, rpred, rsucc, stack):
     """Heads, tails and makespan of (assign, seq); -1.0 when infeasible."""
     (n, m, nmach, dur, cap_ptr, cap_idx, res, release, deadline, ps_ptr, ps_idx, ps_lag, pp_ptr, pp_idx, pp_lag,
-     wo_ptr, wo_idx, wo_w, win_i, win_j, win_d, horizon, flags, pref_mask, bounds) = P
+     wo_ptr, wo_idx, wo_w, win_i, win_j, win_d, horizon, flags, pref_mask, bounds, sink) = P
     for i in range(n):
         p[i] = dur[i, assign[i]]
     links(seq, slen, m, nmach, mpred, msucc, rpred, rsucc)
@@ -189,14 +191,16 @@ def times(P, assign, seq, slen, p, r, q, order, indeg, mpred, msucc, rpred, rsuc
         return -1.0
     if flags[0] and not push_windows(P, r, p, msucc, rsucc, stack):
         return -1.0
-    if flags[1]:
+    if flags[1] and not flags[3]:
         for i in range(n):
             if r[i] + p[i] > deadline[i] + EPS:
                 return -1.0
+    # the objective: the longest path to the end, every subtask's sink arc weighing sink[i] (0: the makespan;
+    # with soft deadlines the lateness against the target, see critical_tabu.py)
     cmax = 0.0
     for i in range(n):
-        if r[i] + p[i] > cmax:
-            cmax = r[i] + p[i]
+        if r[i] + p[i] + sink[i] > cmax:
+            cmax = r[i] + p[i] + sink[i]
     for u in range(n):
         q[u] = 0.0
     # tails: longest paths to the end over the DAG and, with windows, over their backward edges too (a
@@ -206,7 +210,7 @@ def times(P, assign, seq, slen, p, r, q, order, indeg, mpred, msucc, rpred, rsuc
         changed = False
         for idx in range(n - 1, -1, -1):
             u = order[idx]
-            t = 0.0
+            t = sink[u]
             for e in range(ps_ptr[u], ps_ptr[u + 1]):
                 x = q[ps_idx[e]] + ps_lag[e]
                 if x > t:
@@ -235,14 +239,14 @@ def head_tail(P, v, r, p, q, opred, osucc):
     """v's head and tail from outside one of its orders: release, precedence with lags and the other order
     (opred/osucc: its neighbours there, -1 none; pass -1 for neither)."""
     (n, m, nmach, dur, cap_ptr, cap_idx, res, release, deadline, ps_ptr, ps_idx, ps_lag, pp_ptr, pp_idx, pp_lag,
-     wo_ptr, wo_idx, wo_w, win_i, win_j, win_d, horizon, flags, pref_mask, bounds) = P
+     wo_ptr, wo_idx, wo_w, win_i, win_j, win_d, horizon, flags, pref_mask, bounds, sink) = P
     h = release[v]
     for e in range(pp_ptr[v], pp_ptr[v + 1]):
         u = pp_idx[e]
         x = r[u] + p[u] + pp_lag[e]
         if x > h:
             h = x
-    t = 0.0
+    t = sink[v]
     for e in range(ps_ptr[v], ps_ptr[v + 1]):
         x = q[ps_idx[e]] + ps_lag[e]
         if x > t:
@@ -428,7 +432,7 @@ def gen_moves(P, assign, seq, slen, cmax, r, p, q, mpred, msucc, rpred, rsucc, p
     """The candidate moves (estimate, tie-break, kind, v, k, pos, x) of the critical subtasks (see the module
     docstring); returns (candidate array, count)."""
     (n, m, nmach, dur, cap_ptr, cap_idx, res, release, deadline, ps_ptr, ps_idx, ps_lag, pp_ptr, pp_idx, pp_lag,
-     wo_ptr, wo_idx, wo_w, win_i, win_j, win_d, horizon, flags, pref_mask, bounds) = P
+     wo_ptr, wo_idx, wo_w, win_i, win_j, win_d, horizon, flags, pref_mask, bounds, sink) = P
     for k in range(nmach):
         for t in range(slen[k]):
             x = seq[k, t]
@@ -586,7 +590,7 @@ def apply_move(P, assign, seq, slen, kind, v, k, pos, x):
 def allowed(P, assign, load_cap):
     """The preference bounds (eqs. 16-17) and the load cap (max-workload objective) on an allocation."""
     (n, m, nmach, dur, cap_ptr, cap_idx, res, release, deadline, ps_ptr, ps_idx, ps_lag, pp_ptr, pp_idx, pp_lag,
-     wo_ptr, wo_idx, wo_w, win_i, win_j, win_d, horizon, flags, pref_mask, bounds) = P
+     wo_ptr, wo_idx, wo_w, win_i, win_j, win_d, horizon, flags, pref_mask, bounds, sink) = P
     part = flags[2]
     if part >= 0:
         npref = 0
@@ -699,6 +703,38 @@ def adjacencies(P, assign, seq, slen, kind, v, k, pos, x, keys, created):
 
 # --- the search -------------------------------------------------------------------------------------------
 @jit
+def makespan(n, r, p):
+    c = 0.0
+    for i in range(n):
+        if r[i] + p[i] > c:
+            c = r[i] + p[i]
+    return c
+
+
+@jit
+def on_time(P, r, p):
+    """Every deadline (eq. 9) met by the heads r and durations p."""
+    deadline = P[8]
+    for i in range(P[0]):
+        if r[i] + p[i] > deadline[i] + EPS:
+            return False
+    return True
+
+
+@jit
+def retarget(P, target, theta):
+    """Soft deadlines: subtask i's sink arc weighs max(0, target - theta - d_i), so that the longest path is
+    F = max(makespan, target - theta + the largest lateness): F < target when the makespan is below the
+    target and no deadline is missed by theta or more (theta: 0.5 with integral times, so exactly when
+    every deadline is met; the search checks it, on_time), and a late schedule costs its lateness in
+    makespan units."""
+    deadline, sink = P[8], P[25]
+    for i in range(P[0]):
+        x = target - theta - deadline[i]
+        sink[i] = x if x > 0.0 else 0.0
+
+
+@jit
 def count_critical(n, r, q, c):
     k = 0
     for i in range(n):
@@ -770,7 +806,8 @@ def run(P, S, tabu, ctl, fctl, iters, W):
     best assign, best seq, best slen), three slots of which ctl[6] holds the current solution; W the
     work arrays (``workspace``). ctl = [iteration, iterations since the last new best, random state,
     stall, top, use block moves, current slot, moves timed per move taken (of the `top` best: a timing
-    that finds the move infeasible counts too)]; fctl = [best makespan, lower bound, load cap]. Returns
+    that finds the move infeasible counts too)]; fctl = [best makespan (with soft deadlines: the best
+    objective F, see retarget), lower bound, load cap, 1.0 once the best meets every deadline, theta of retarget]. Returns
     0 (go on), 1 (the lower bound is reached) or 2 (the current solution is infeasible)."""
     n = P[0]
     A, SEQ, SL, BA, BSEQ, BSL = S
@@ -859,12 +896,24 @@ def run(P, S, tabu, ctl, fctl, iters, W):
             tabu[keys[s]] = tenure
         cur = chosen  # the chosen solution's slot becomes the current one: nothing is copied
         c = ch_c
-        if c < fctl[0] - EPS:
-            fctl[0] = c
-            BA[:] = A[cur]
-            BSEQ[:] = SEQ[cur]
-            BSL[:] = SL[cur]
-            ctl[1] = 0
+        first = P[22][3] and fctl[3] == 0.0 and on_time(P, F[cur, 1], F[cur, 0])
+        if c < fctl[0] - EPS or first:
+            keep = True
+            if P[22][3]:
+                # soft deadlines: below the target means on time (see retarget); the first schedule on time
+                # of a search that started late is taken whatever its makespan
+                if first or on_time(P, F[cur, 1], F[cur, 0]):
+                    retarget(P, makespan(n, F[cur, 1], F[cur, 0]), fctl[4])
+                    c = evaluate_slot(P, S, cur, W)
+                    fctl[3] = 1.0
+                else:
+                    keep = fctl[3] == 0.0  # late: a new best only while nothing on time was found
+            if keep:
+                fctl[0] = c
+                BA[:] = A[cur]
+                BSEQ[:] = SEQ[cur]
+                BSL[:] = SL[cur]
+                ctl[1] = 0
         if len(tabu) > 5000:
             old_keys = np.empty(len(tabu), dtype=np.int64)
             no = 0

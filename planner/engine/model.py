@@ -194,3 +194,10 @@ def compile_problem(problem: Problem) -> Compiled:
 def precedence_order(cp: "Compiled") -> list[int]:
     """The subtasks in a topological order of the precedence graph (Kahn's algorithm)."""
     return topological_order([[v for v, _ in out] for out in cp.psucc])
+
+
+def is_integral(cp: Compiled) -> bool:
+    """Every duration, lag and release a whole number (then so is every start and the makespan)."""
+    vals = [d for row in cp.dur for d in row if d is not None]
+    vals += [c for _, _, c in cp.prec] + list(cp.release)
+    return all(abs(x - round(x)) < 1e-9 for x in vals)

@@ -3,7 +3,8 @@ next-best allocation, `iterations` times (25 by default) within a share of the t
 schedule; then improvement for the remaining time: on the makespan, the critical-path tabu search
 (critical_tabu.py; with workers > 1 a portfolio of processes, portfolio.py), with an objective term the
 tabu search with ruin-and-recreate kicks (improve.py). Small instances go to the exact searches
-(exact_sequence.py, exact_allocation.py) first. Returns the best schedule with its lower bound (an
+(exact_sequence.py, exact_allocation.py) first; with deadlines the problem without them is searched
+and its schedule repaired (relax_repair.py) before the incumbent's own search. Returns the best schedule with its lower bound (an
 ``EngineResult``); status OPTIMAL when the two meet, and ``method`` says what produced the schedule.
 
 The allocation MILP (allocation.py), ``allocation=``: "relaxation" (default), our makespan relaxation
@@ -28,13 +29,15 @@ from .exact_allocation import allocation_branch_and_bound
 from .exact_sequence import branch_and_bound, small_enough
 from .graph import objective, pref_ok
 from .improve import Solution, make_solution, tabu_search
-from .model import Compiled, Problem, ProblemError, compile_problem
+from .model import Compiled, Problem, ProblemError, compile_problem, is_integral
 from .portfolio import portfolio_tabu
+from .relax_repair import relax_and_repair
 from .construct import repaired_schedule, serial_schedule
 from .sequencer import latest_starts, sequence
 from .stn import flexible_windows
 from .workload import solve_workload, workloads
 
+REPAIR_SHARE = 0.6  # with deadlines: of the improvement's time (or iterations) for relax_repair.py
 WORKLOAD_ALTERNATIVES = 3  # max_workload: allocations at the optimal workload sequenced before the tabu search
 ALLOCATION_MODELS = {"relaxation": "the makespan-relaxation allocation MILP (ours)",
                      "eq14": "the allocation MILP of 001 eq. 14 as printed (min-max workload)"}
@@ -70,12 +73,6 @@ class EngineResult(msgspec.Struct):
     method: str = ""  # what produced the schedule (the exact search, Tercio's loop, the tabu search ...)
     search_iterations: int = 0  # iterations of the improvement search
     search_seconds: float = 0.0
-
-
-def _integral(cp: Compiled) -> bool:
-    vals = [d for row in cp.dur for d in row if d is not None]
-    vals += [c for _, _, c in cp.prec] + list(cp.release)
-    return all(abs(x - round(x)) < 1e-9 for x in vals)
 
 
 def static_lower_bound(cp: Compiled) -> float:
@@ -155,7 +152,7 @@ def _solve_workload(cp, t0, time_limit, iterations, seed, improve, search_iterat
     # tabu search with the workload cap explores the allocations at that workload after them
     r = solve_workload(cp, t0, _deadline(t0, time_limit), rng, iterations=min(iterations, WORKLOAD_ALTERNATIVES),
                        improve=improve,
-                       integral=_integral(cp), max_iters=search_iterations)
+                       integral=is_integral(cp), max_iters=search_iterations)
     if r.sol is None:
         return EngineResult(status=SolveStatus.UNKNOWN, makespan=None, lower_bound=float(r.lower_bound),
                             solve_seconds=time.perf_counter() - t0, problem=cp.problem.name, iterations=r.iterations,
@@ -181,7 +178,7 @@ def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allo
     if improve and cp.problem.preferences is None and small_enough(cp) and time_limit >= 1.0:
         # small instance: the exact allocation-first search (exact_allocation.py) runs first; when it finishes,
         # its schedule is optimal and the MILP / sequencer loop is not needed
-        found = allocation_branch_and_bound(cp, t0 + 0.8 * time_limit, integral=_integral(cp), lower_bound=lb)
+        found = allocation_branch_and_bound(cp, t0 + 0.8 * time_limit, integral=is_integral(cp), lower_bound=lb)
         if found.assign is not None:
             sol = make_solution(cp, found.assign, found.seqs)
             if sol is not None:
@@ -197,6 +194,7 @@ def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allo
     milp = AllocationMILP(cp) if allocation == "relaxation" else AllocationMILP(cp, model="workload",
                                                                                 temporal=False)
     it = 0
+    first_alloc = None
     seeded = best
     t1 = time.perf_counter()
     # with a budget of search iterations the whole solve is a budget of work: Tercio's `iterations` run to
@@ -213,13 +211,14 @@ def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allo
                                                               0.05 * time_limit))
         assign = milp.solve(time_limit=limit, gap=gap if it == 0 else max(gap, 2e-2))
         if it == 0:
+            first_alloc = assign
             b = milp.lower_bound()
             if b == math.inf:
                 raise ProblemError("the allocation relaxation (eqs. 4-9, 14, 16-17) is infeasible: no "
                                    "assignment of members meets the deadlines, windows and preference bounds",
                                    "allocation")
             lb = max(lb, b)
-            if _integral(cp) and plain:
+            if is_integral(cp) and plain:
                 lb = math.ceil(lb - 1e-6)
         if assign is None:
             break
@@ -251,6 +250,19 @@ def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allo
                 if best is None or best is seeded:
                     how.append("a serial schedule (construct.py: allocation decided on the way)")
                 best = Solution(got[0], got[1], got[2], obj)
+    info: dict = {}
+    if improve and plain and cp.has_deadlines and time.perf_counter() < deadline:
+        # tight deadlines: the problem without them searched first, then its schedule repaired
+        # (relax_repair.py); the incumbent's own search below gets the rest
+        now = time.perf_counter()
+        share = None if search_iterations is None else int(REPAIR_SHARE * search_iterations)
+        found = relax_and_repair(cp, best, now + REPAIR_SHARE * (deadline - now), lb, rng, max_iters=share,
+                                 info=info, allocation=first_alloc)
+        if found is not None and (best is None or found.obj < best.obj - 1e-9):
+            best = found
+            how.append("relaxation and repair of the deadlines (relax_repair.py)")
+        if search_iterations is not None:
+            search_iterations = max(1, search_iterations - info.get("iterations", 0))
     if best is None:
         # fall back on greedy allocations before declaring failure
         for assign in greedy_allocations(cp, rng, 50):
@@ -272,7 +284,7 @@ def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allo
                                 "allocation tried (windows/stations too tight?)")
     if improve and plain and small_enough(cp) and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
         # small instance: exact branch and bound (exact_sequence.py), seeded with the incumbent
-        integral = _integral(cp)
+        integral = is_integral(cp)
         bb_deadline = time.perf_counter() + 0.6 * max(0.0, deadline - time.perf_counter())
         found = branch_and_bound(cp, bb_deadline, incumbent=best.obj, integral=integral, lower_bound=lb)
         if found.assign is not None and pref_ok(cp, found.assign):
@@ -283,7 +295,6 @@ def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allo
         if found.proven and pref_ok(cp, best.assign) and cp.problem.preferences is None:
             lb = max(lb, best.obj)
             how.append("exact sequence search proved it optimal")
-    info: dict = {}
     if improve and best.obj > lb + 1e-6 and time.perf_counter() < deadline:
         before = best.obj
         if plain:

@@ -622,6 +622,11 @@ def _tabu_result(name: str, iters: int):
     from planner.engine.model import compile_problem
     from planner.engine.sequencer import sequence
     from planner.engine.tercio import greedy_allocations
+    if name == "late":  # soft deadlines: the repair of a schedule that misses them
+        from planner.engine.critical_tabu import repair_deadlines
+        cp, assign, seqs = _late_start()
+        got = repair_deadlines(cp, assign, seqs, _t.perf_counter() + 600.0, rng=random.Random(3), max_iters=iters)
+        return (None, None, None) if got is None else (got.obj, got.assign, got.seqs)
     p = fetchbuild_instance(5, 50, 1) if name == "fb" else read_problem(ROOT / "deploy" / "problems" / "jsp" / "ft06.jsp")
     cp = compile_problem(p)
     for assign in greedy_allocations(cp, random.Random(0), 20):
@@ -633,6 +638,56 @@ def _tabu_result(name: str, iters: int):
     return best.obj, best.assign, best.seqs
 
 
+def _late_start(members: int = 5, subtasks: int = 50, seed: int = 0):
+    """A contrast instance and the best schedule of it without its deadlines, which misses some."""
+    from planner.engine.generate import contrast_instance
+    from planner.engine.model import compile_problem
+    from planner.engine.relax_repair import relaxed
+    cp = compile_problem(contrast_instance(members, subtasks, seed))
+    free = relaxed(cp)
+    s = solve(free.problem, time_limit=60.0, iterations=2, search_iterations=2000)
+    assign = [free.members.index(a.member) for a in sorted(s.assignments, key=lambda a: free.ids.index(a.subtask))]
+    seqs = [[free.ids.index(x) for x in s.orders.get(nm, [])] for nm in free.members + free.resources]
+    return cp, assign, seqs
+
+
+def test_soft_deadlines_repair_a_schedule_that_misses_them():
+    """The soft-deadline search (kernels.retarget: lateness weighed in makespan units) from the best
+    schedule without deadlines, which misses some, returns a schedule that meets every deadline
+    (checked), no longer than the start's makespan plus the lateness it repaired; the search with hard
+    deadlines cannot even start from it."""
+    import time as _t
+    from planner.engine.critical_tabu import network_times, repair_deadlines
+    from planner.engine.graph import evaluate
+    cp, assign, seqs = _late_start()
+    before = evaluate(cp, assign, seqs)
+    assert not before.ok and before.why.startswith("deadline")
+    assert network_times(cp, assign, seqs) is None  # infeasible for the hard-deadline search
+    free = evaluate(cp._without_deadlines, assign, seqs)
+    late = max(free.start[i] + free.dur[i] - cp.deadline[i] for i in range(cp.n))
+    got = repair_deadlines(cp, assign, seqs, _t.perf_counter() + 600.0, rng=random.Random(1), max_iters=20000)
+    assert got is not None
+    asg = [type("A", (), {"subtask": cp.ids[i], "member": cp.members[got.assign[i]], "start": got.ev.start[i],
+                          "finish": got.ev.start[i] + got.ev.dur[i]})() for i in range(cp.n)]
+    assert check(cp.problem, asg, got.ev.makespan) == []
+    assert all(got.ev.start[i] + got.ev.dur[i] <= cp.deadline[i] + 1e-9 for i in range(cp.n))
+    assert got.ev.makespan <= free.makespan + late
+
+
+def test_tight_deadlines_get_a_schedule_where_construction_fails():
+    """contrast 10 x 500, seed 1: no construction of Tercio's loop meets its deadlines and windows (it
+    returned no schedule at all before relax_repair.py); with a budget of iterations the engine returns
+    a checked schedule, the same one twice."""
+    from planner.engine.generate import contrast_instance
+    p = contrast_instance(10, 500, 1)
+    a = solve(p, time_limit=120.0, iterations=1, search_iterations=6000)
+    assert_valid(p, a)
+    assert "relaxation and repair" in a.method
+    b = solve(p, time_limit=120.0, iterations=1, search_iterations=6000)
+    assert [(x.subtask, x.member, x.start) for x in a.assignments] == [(x.subtask, x.member, x.start)
+                                                                         for x in b.assignments]
+
+
 def test_numba_and_plain_python_take_the_same_decisions():
     """The tabu search's kernels compiled by numba and run as plain Python (NUMBA_DISABLE_JIT=1, in a
     subprocess) give the same schedule after the same iterations."""
@@ -642,8 +697,9 @@ def test_numba_and_plain_python_take_the_same_decisions():
     from planner.engine import kernels
     if not kernels.HAVE_NUMBA:
         pytest.skip("numba not in use here: only the plain path runs")
-    for name, iters in (("fb", 60), ("ft06", 200)):
+    for name, iters in (("fb", 60), ("ft06", 200), ("late", 2000)):
         here = _tabu_result(name, iters)
+        assert here[0] is not None
         code = ("import json; from tests.engine.test_engine import _tabu_result; "
                 f"print(json.dumps(_tabu_result({name!r}, {iters})))")
         env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}

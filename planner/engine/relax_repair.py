@@ -1,0 +1,88 @@
+"""Tight deadlines (eq. 9) by relaxation and repair. Deadlines split the schedules that meet them into
+islands the tabu search has trouble crossing, and the schedule it is started from (a serial schedule
+that had to meet them on the way) is seldom a good one. The best schedule of the same problem without
+its deadlines is often a short repair away from one that meets them: so the critical-path tabu search
+runs on the problem without deadlines first, then the soft-deadline search (critical_tabu.repair_deadlines:
+the largest lateness weighed in makespan units) from its schedule, aiming at a makespan 5% above it.
+On the bench's contrast instances (planner.engine.generate.contrast_instance) this found schedules
+that the search from the deadline-feasible start did not reach in ten times the time.
+"""
+from __future__ import annotations
+
+import random
+import time
+
+import msgspec
+
+from .construct import serial_schedule
+from .critical_tabu import critical_tabu, repair_deadlines
+from .improve import Solution, make_solution
+from .model import Compiled, compile_problem
+from .sequencer import latest_starts, sequence
+
+TARGET_SLACK = 1.05  # the repair aims at the relaxed schedule's makespan plus 5%
+RELAXED_SHARE = 0.35  # of the time (or iterations) for the tabu search without deadlines; the rest repairs
+
+
+def relaxed(cp: Compiled) -> Compiled:
+    """cp without its deadlines (compiled once per problem)."""
+    got = getattr(cp, "_without_deadlines", None)
+    if got is None:
+        got = compile_problem(msgspec.structs.replace(cp.problem, deadlines=[]))
+        cp._without_deadlines = got
+    return got
+
+
+def relax_and_repair(cp: Compiled, start: Solution | None, deadline: float, lower_bound: float,
+                     rng: random.Random, max_iters: int | None = None, info: dict | None = None,
+                     allocation: list[int] | None = None) -> Solution | None:
+    """A schedule meeting every deadline found from the problem without them (see the module docstring),
+    or None. The relaxed search begins from the shortest of: ``start`` (a schedule that keeps the
+    windows), Tercio's sequencer on ``allocation`` without the deadlines, a serial schedule of the
+    relaxed problem (its allocation sequenced when it breaks a window). Without ``start`` (nothing on time yet) the least late of them is repaired first,
+    with half the time. ``max_iters``: the iterations of all the searches together (deterministic)."""
+    free = relaxed(cp)
+    starts = [make_solution(free, start.assign, start.seqs) if start is not None else None]
+    if allocation is not None:
+        ev, seqs = sequence(free, allocation, urgency=None)
+        starts.append(make_solution(free, allocation, seqs) if ev is not None else None)
+    alloc: list[int] = []
+    got = serial_schedule(free, alloc=alloc)
+    if got is None and alloc:
+        # the serial scheme broke a window: its allocation ordered by the sequencer, earliest deadline first
+        ev, seqs = sequence(free, alloc, urgency=latest_starts(cp, alloc))
+        got = (alloc, seqs) if ev is not None else None
+    starts.append(make_solution(free, got[0], got[1]) if got is not None else None)
+    starts = [x for x in starts if x is not None]
+    if not starts:
+        return None
+    found = None
+    if start is None:
+        # nothing on time yet: first the repair of the start that misses its deadlines by the least
+        # (a serial schedule often misses one or two), with half the time
+        near = min(starts, key=lambda x: (_lateness(cp, x), x.obj))
+        now = time.perf_counter()
+        half = None if max_iters is None else max(1, max_iters // 2)
+        found = repair_deadlines(cp, near.assign, near.seqs, now + 0.5 * max(0.0, deadline - now),
+                                 lower_bound=lower_bound, rng=rng, max_iters=half, info=info, target=near.obj)
+        if max_iters is not None:
+            max_iters = max(1, max_iters - half)
+    sol = min(starts, key=lambda x: x.obj)
+    now = time.perf_counter()
+    split = now + RELAXED_SHARE * max(0.0, deadline - now)
+    first = None if max_iters is None else max(1, int(RELAXED_SHARE * max_iters))
+    sol = critical_tabu(free, sol, split, lower_bound=lower_bound, rng=rng, max_iters=first, info=info)
+    rest = None if max_iters is None else max(1, max_iters - first)
+    got = repair_deadlines(cp, sol.assign, sol.seqs, deadline, lower_bound=lower_bound, rng=rng, max_iters=rest,
+                           info=info, target=TARGET_SLACK * sol.ev.makespan)
+    if got is not None and (found is None or got.obj < found.obj):
+        found = got
+    return found
+
+
+def _lateness(cp: Compiled, sol: Solution) -> float:
+    ev = sol.ev
+    return max((ev.start[i] + ev.dur[i] - cp.deadline[i] for i in range(cp.n)), default=0.0)
+
+
+__all__ = ["relax_and_repair", "relaxed", "TARGET_SLACK"]
