@@ -25,7 +25,7 @@ from protocols.kitting import FIX, HUMAN, PLACE, ROBOT, SUBTASK_IDS, chain_prede
 DRAW_ORDER = ("green", "pink", "orange", "blue")  # the order the bench's patterns were drawn in (same instances)
 
 TARGET_P95_MS = 100.0
-TARGET_PROVEN_SHARE = 0.95
+TARGET_PROVEN_SHARE = 0.99  # #20 (was 0.95)
 
 S_INIT, S_ARC, S_ARI, S_MIS, S_AH, S_OK = (
     "initial", "assigned_robot_correct", "assigned_robot_incorrect", "misplaced", "assigned_human", "placed_correct",
