@@ -163,8 +163,20 @@ class Execution:
             late = [w for w in p2.windows if w.from_start in self.started]
             p2 = msgspec.structs.replace(p2, windows=[w for w in p2.windows if w not in late])
             relaxed = relaxed or "no schedule keeps every window"
-            sched = s.solve(p2, s.settings.reschedule_seconds)
+            try:
+                sched = s.solve(p2, s.settings.reschedule_seconds)
+            except ProblemError as e:
+                sched, relaxed = None, f"{relaxed}; without the windows of started work: {e}"
         s.planner_seconds.append(time.perf_counter() - t0)
+        if sched is None or sched.makespan is None:
+            # nothing schedules the rest: the schedule in force stays (its dispatches stand), and it is said
+            why_not = relaxed if sched is None else f"{relaxed}; {sched.message or sched.status}"
+            s.log.error("rescheduling at %.0f (%s) found no schedule; the current one stays: %s", s.now, why,
+                        why_not)
+            self.reschedules.append({"at": s.now, "reason": why, "subtask": subtask, "makespan": None,
+                                     "status": "no schedule", "solve_seconds": time.perf_counter() - t0,
+                                     "check_errors": [], "relaxed": why_not, "moved": [], "kept_current": True})
+            return
         before = dict(self.first_plan)
         self.adopt(p2, sched)
         for sid, m in pinned.items():  # dispatched, not started: the member gets the new window

@@ -35,3 +35,30 @@ def test_the_participants_decisions_and_refused_attempts_are_the_rescheduling_ti
     assert loop.phase == "executing"
     end = sc.run()
     assert end.details["rescheduling_time"] == 100.0 and end.details["participant_decision_seconds"] == 100.0
+
+
+def test_a_reschedule_that_finds_no_schedule_keeps_the_one_in_force():
+    """When the engine finds no schedule of the rest even without the started work's windows (the
+    reschedule used to crash on its makespan None), the schedule in force stays, the failed reschedule
+    is recorded with the reason, and the team still finishes every subtask."""
+    from planner.engine import EngineResult, SolveStatus
+    loop = make_loop(authority="autonomous")
+    real = loop.session.solve
+    calls: list[str] = []
+
+    def solve(p, limit):
+        calls.append(p.name)
+        if len(calls) == 1:  # the first schedule
+            return real(p, limit)
+        return EngineResult(status=SolveStatus.UNKNOWN, makespan=None, lower_bound=0.0, solve_seconds=0.0,
+                            message="no schedule found: made up by the test")
+
+    loop.session.solve = solve
+    end = Script(loop, factor={"build2": 1.6}).run()
+    failed = end.details["reschedules"]
+    assert len(calls) >= 3 and failed  # build2 ran past its upper bound: a reschedule, then its relaxed retry
+    assert all(r["kept_current"] and r["makespan"] is None and "made up by the test" in r["relaxed"] for r in failed)
+    assert len(end.details["schedules"]) == 1  # the first schedule stayed in force
+    assert end.figures["reschedules"] == len(failed)
+    assert {e["subtask"] for e in end.details["executed"]} == set(loop.session.subs)
+    assert end.details["kits_built"] == sum(sid.startswith("build") for sid in loop.session.subs)
