@@ -29,6 +29,8 @@ schedule then has the least makespan the engine finds at that workload.
 """
 from __future__ import annotations
 
+from collections import deque
+
 import json
 import math
 from pathlib import Path
@@ -229,21 +231,26 @@ def validate(p: Problem) -> None:
     for k, (i, j, D) in enumerate(cp.win):
         if i == j and d[i] > D:
             raise ProblemError(f"subtask {cp.ids[i]!r} takes at least {d[i]} > {D}", f"windows[{k}]")
-    queue = list(range(cp.n))
-    count = [0] * cp.n
+    # first in, first out (Bellman-Ford by queue): without a positive cycle no subtask is queued more than
+    # n times, whatever the order of the subtasks (a last-in-first-out pass may relabel far more often)
+    queue = deque(range(cp.n))
+    count = [1] * cp.n
     inq = [True] * cp.n
     while queue:
-        u = queue.pop()
+        u = queue.popleft()
         inq[u] = False
         for v, w, nm in out[u]:
             if s[u] + w > s[v] + 1e-9:
                 s[v] = s[u] + w
                 why[v] = nm
-                count[v] += 1
-                if count[v] > cp.n + 1 or s[v] > cp.horizon * 4:
+                if s[v] > cp.horizon * 4:
                     raise ProblemError("the windows and precedence constraints contradict each other "
                                        f"(a positive cycle through subtask {cp.ids[v]!r})", why[v] or nm)
                 if not inq[v]:
+                    count[v] += 1
+                    if count[v] > cp.n + 1:
+                        raise ProblemError("the windows and precedence constraints contradict each other "
+                                           f"(a positive cycle through subtask {cp.ids[v]!r})", why[v] or nm)
                     inq[v] = True
                     queue.append(v)
     for i in range(cp.n):

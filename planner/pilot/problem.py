@@ -58,8 +58,8 @@ def pilot_problem(members: tuple[str, str, str], robot_seconds: dict[str, dict[s
                 prec.append(Precedence(sid("build", k, s - 1), b))
             if s > 2:
                 prec.append(Precedence(sid("build", k, s - 2), f))
-    # listed last-step-first: the engine's check for contradictory constraints (readers.validate, a LIFO label-
-    # correcting pass with a relaxation cap) then relaxes each chain once instead of once per predecessor
+    # listed last step first: the order the pilot's recorded sessions were planned with (the engine's
+    # tie-breaks follow the order of the subtasks)
     return Problem(members=list(members), subtasks=subs[::-1], precedence=prec, name="pilot",
                    note="004 IV.A: two Lego kits of seven steps; the fetches share the shelf (eqs. 6-7)")
 

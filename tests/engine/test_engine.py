@@ -767,3 +767,23 @@ def test_contrast_generator_instances_are_solved_and_checked(seed):
     assert p.deadlines and p.windows and any(t.resource for t in p.subtasks)
     s = solve(p, time_limit=2.0)
     assert_valid(p, s)
+
+
+def test_validate_finds_no_cycle_whatever_the_order_of_the_subtasks():
+    """readers.validate's check for contradictory windows and precedence (a label-correcting pass) on the
+    pilot's 28-subtask problem listed first step first, then in 20 random orders: no cycle reported (a
+    last-in-first-out pass with a cap on relabels reported a "positive cycle" for some orders); a real
+    contradiction is still found (test_contradictory_window_is_infeasible_and_named)."""
+    import msgspec
+    from deploy.resolve import member_params
+    from planner.engine import validate
+    from planner.pilot.problem import pilot_problem
+    from planner.pilot.loop import PilotPlannerSettings
+    d = member_params("pilot-planner", "planner", {"lab": "deploy/scenarios/pilot-lab.toml"}, {})
+    s = msgspec.convert({**d, "authority": "autonomous"}, PilotPlannerSettings)
+    p = pilot_problem(("human", "burra", "kooka"), s.robot_seconds, s.human_fetch_seconds, s.human_build)
+    assert len(p.subtasks) == 28
+    rng = random.Random(0)
+    orders = [list(reversed(p.subtasks))] + [rng.sample(p.subtasks, len(p.subtasks)) for _ in range(20)]
+    for subs in orders:
+        validate(msgspec.structs.replace(p, subtasks=subs))
