@@ -193,21 +193,23 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
 
 def repair_deadlines(cp: Compiled, assign, seqs, deadline: float, lower_bound: float = 0.0,
                      rng: random.Random | None = None, max_iters: int | None = None,
-                     info: dict | None = None, target: float | None = None) -> Solution | None:
+                     info: dict | None = None, target: float | None = None,
+                     late: list | None = None) -> Solution | None:
     """From orders that keep the windows but miss deadlines: the soft-deadline tabu search, which first
-    minimises F = max(makespan, target + the largest lateness) (``target``: by default the start's makespan)
-    and, once a schedule is on time, its makespan; until ``deadline`` or ``max_iters``. The best schedule
-    on time, or None."""
+    minimises F = max(makespan, target + the largest lateness) (``target``: by default the start's makespan;
+    -inf: the makespan alone, the total lateness breaking ties) and, once a schedule is on time, its
+    makespan; until ``deadline`` or ``max_iters``. The best schedule on time, or None; then ``late`` (if
+    given) gets the best late (assign, seqs)."""
     if target is None:
         ev = evaluate(compile_problem(msgspec.structs.replace(cp.problem, deadlines=[])), assign, seqs)
         target = ev.makespan if ev.ok else float(cp.horizon)
     found = _search(cp, assign, seqs, None, deadline, lower_bound, rng, max_iters=max_iters, info=info,
-                    soft=True, target=target)
+                    soft=True, target=target, late=late)
     return make_solution(cp, *found) if found is not None else None
 
 
 def _search(cp, assign, seqs, value, deadline, lower_bound=0.0, rng=None, top=2, stall=None, max_iters=None,
-            load_cap=None, info=None, blocks=True, attempts=None, soft=None, target=None):
+            load_cap=None, info=None, blocks=True, attempts=None, soft=None, target=None, late=None):
     """The kernels' search from (assign, seqs), whose makespan is ``value`` (None: it misses deadlines);
     the best (assign, seqs) found, or None when a late start found nothing on time."""
     soft = cp.has_deadlines if soft is None else soft and cp.has_deadlines
@@ -249,6 +251,8 @@ def _search(cp, assign, seqs, value, deadline, lower_bound=0.0, rng=None, top=2,
         info["iterations"] = info.get("iterations", 0) + int(ctl[0])
         info["seconds"] = info.get("seconds", 0.0) + time.perf_counter() - t0
     if fctl[3] == 0.0:
+        if late is not None:
+            late[:] = _lists(cp, S[3], S[4], S[5])
         return None
     return _lists(cp, S[3], S[4], S[5])
 

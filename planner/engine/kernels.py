@@ -722,6 +722,17 @@ def on_time(P, r, p):
 
 
 @jit
+def total_lateness(P, r, p):
+    deadline = P[8]
+    t = 0.0
+    for i in range(P[0]):
+        x = r[i] + p[i] - deadline[i]
+        if x > 0.0:
+            t += x
+    return t
+
+
+@jit
 def retarget(P, target, theta):
     """Soft deadlines: subtask i's sink arc weighs max(0, target - theta - d_i), so that the longest path is
     F = max(makespan, target - theta + the largest lateness): F < target when the makespan is below the
@@ -813,6 +824,7 @@ def run(P, S, tabu, ctl, fctl, iters, W):
     A, SEQ, SL, BA, BSEQ, BSL = S
     F, I, posm, posr, E, NQ, cand, keys, stack, seg, heads = W
     cur = ctl[6]
+    soft = P[22][3] != 0
     stall = ctl[3]
     top = ctl[4]
     use_blocks = ctl[5] != 0
@@ -834,7 +846,7 @@ def run(P, S, tabu, ctl, fctl, iters, W):
         idx = idx[np.argsort(cand[idx, 0], kind="mergesort")]
         chosen = -1
         ch_c = np.inf
-        ch_crit = 0
+        ch_crit = 0.0
         ch_row = -1
         tried = 0
         attempts = 0
@@ -868,8 +880,11 @@ def run(P, S, tabu, ctl, fctl, iters, W):
             if is_tabu and c2 >= fctl[0] - EPS:
                 continue
             tried += 1
-            # lexicographic: makespan, then how many subtasks are critical (plateaus are common)
-            ncrit = count_critical(n, F[trial, 1], F[trial, 2], c2)
+            # lexicographic: makespan, then (soft deadlines) the total lateness, then how many subtasks are
+            # critical (plateaus are common)
+            ncrit = float(count_critical(n, F[trial, 1], F[trial, 2], c2))
+            if soft:
+                ncrit += (n + 1) * total_lateness(P, F[trial, 1], F[trial, 0])
             if chosen < 0 or c2 < ch_c - EPS or (c2 <= ch_c + EPS and ncrit < ch_crit):
                 old = chosen
                 chosen = trial

@@ -1,27 +1,32 @@
 """Tight deadlines (eq. 9) by relaxation and repair. Deadlines split the schedules that meet them into
 islands the tabu search has trouble crossing, and the schedule it is started from (a serial schedule
 that had to meet them on the way) is seldom a good one. The best schedule of the same problem without
-its deadlines is often a short repair away from one that meets them: so the critical-path tabu search
-runs on the problem without deadlines first, then the soft-deadline search (critical_tabu.repair_deadlines:
-the largest lateness weighed in makespan units) from its schedule, aiming at a makespan 5% above it.
-On the bench's contrast instances (planner.engine.generate.contrast_instance) this found schedules
-that the search from the deadline-feasible start did not reach in ten times the time.
+its deadlines is often a short repair away from one that meets them. So: first the critical-path tabu
+search on the makespan alone, the deadlines' total lateness breaking its ties (a schedule on time that
+turns up is taken, and the search goes on from it with the deadlines soft); if none turned up, the
+soft-deadline search (critical_tabu.repair_deadlines: the largest lateness weighed in makespan units)
+from its best schedule, aiming at a makespan 5% above it. On the bench's contrast instances
+(planner.engine.generate.contrast_instance) this found schedules that the search from the
+deadline-feasible start did not reach in ten times the time, and schedules where every construction
+of Tercio's loop missed a deadline.
 """
 from __future__ import annotations
 
+import math
 import random
 import time
 
 import msgspec
 
 from .construct import serial_schedule
-from .critical_tabu import critical_tabu, repair_deadlines
+from .critical_tabu import repair_deadlines
+from .graph import evaluate
 from .improve import Solution, make_solution
 from .model import Compiled, compile_problem
 from .sequencer import latest_starts, sequence
 
 TARGET_SLACK = 1.05  # the repair aims at the relaxed schedule's makespan plus 5%
-RELAXED_SHARE = 0.35  # of the time (or iterations) for the tabu search without deadlines; the rest repairs
+RELAXED_SHARE = 0.6  # of the time (or iterations) for the search on the makespan alone; the rest repairs
 
 
 def relaxed(cp: Compiled) -> Compiled:
@@ -71,10 +76,16 @@ def relax_and_repair(cp: Compiled, start: Solution | None, deadline: float, lowe
     now = time.perf_counter()
     split = now + RELAXED_SHARE * max(0.0, deadline - now)
     first = None if max_iters is None else max(1, int(RELAXED_SHARE * max_iters))
-    sol = critical_tabu(free, sol, split, lower_bound=lower_bound, rng=rng, max_iters=first, info=info)
+    # the makespan without the deadlines, their total lateness breaking its ties (a schedule on time that
+    # turns up on the way is taken, and the search goes on from it with the deadlines soft)
+    late: list = []
+    got = repair_deadlines(cp, sol.assign, sol.seqs, split, lower_bound=lower_bound, rng=rng, max_iters=first,
+                           info=info, target=-math.inf, late=late)
     rest = None if max_iters is None else max(1, max_iters - first)
-    got = repair_deadlines(cp, sol.assign, sol.seqs, deadline, lower_bound=lower_bound, rng=rng, max_iters=rest,
-                           info=info, target=TARGET_SLACK * sol.ev.makespan)
+    if got is None and late:
+        mk = evaluate(free, late[0], late[1]).makespan
+        got = repair_deadlines(cp, late[0], late[1], deadline, lower_bound=lower_bound, rng=rng, max_iters=rest,
+                               info=info, target=TARGET_SLACK * mk)
     if got is not None and (found is None or got.obj < found.obj):
         found = got
     return found
