@@ -504,10 +504,11 @@ class Launcher:
     def _scenario_outcome(self) -> dict:
         """The scenario's own outcome keys (a kitting session: persona, pattern, who placed what...)."""
         out = dict(self.session_end.details) if self.session_end else {}
-        humans = [p for p in self.team.peers if p.kind == "human"]
-        if humans:
-            out.setdefault("persona", humans[0].params.get("persona", "collaborative-follow") if not humans[0].external
-                           else "external")
+        people = [p for p in self.team.peers if p.kind in ("human", "tablet")]
+        if people:  # a simulated participant's persona; a person (at a tablet, or an external peer) has none
+            first = people[0]
+            out.setdefault("persona", "person at the tablet" if first.kind == "tablet" else "external" if first.external
+                           else first.params.get("persona", "collaborative-follow"))
         if "pattern" in self.team.scenario_params:
             out.setdefault("pattern", self.team.scenario_params["pattern"])
         return out

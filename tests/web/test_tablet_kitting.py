@@ -147,6 +147,7 @@ def test_a_person_on_the_tablet_fills_the_pattern_in_physics(tmp_path, page):
     assert s["all_placed_correctly"] is True and s["zone_violations"] == 0
     assert all(v["state"] == "placed_correct" for v in final.values())
     assert s["tablets"]["participant"].startswith("http://127.0.0.1:")
+    assert s["persona"] == "person at the tablet"  # no simulated persona was at work
     assert person.assigned_one and person.rejected_one, person.did
     assert "on" in saw_light and "off" in saw_light  # the robot worked in the shared area, and stopped
     assert shot is not None and shot.exists()
