@@ -28,6 +28,9 @@ from .security import Guard, encode_dropped
 log = logging.getLogger("mixteam.peer")
 
 
+# seconds (wall) during which a new publisher's puts go by the full key expression instead (see publish)
+FRESH_PUBLISHER_S = 1.0
+
 class ZenohSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """How a peer joins the team's Zenoh network. Defaults: loopback, no multicast."""
 
@@ -175,6 +178,7 @@ class Peer:
         self._patterns: list[zenoh.KeyExpr] = []  # what this peer subscribes to
         self._entities: list[Any] = []
         self._publishers: dict[str, zenoh.Publisher] = {}
+        self._fresh: dict[str, float] = {}  # key -> until when its new publisher is bypassed (publish)
         self._running = False
         self.exit_code = 0
         self.clock = PacedClock(settings.own_clock) if settings.own_clock else None
@@ -288,7 +292,16 @@ class Peer:
         if pub is None:
             # Block rather than drop when a link is congested: a team's messages are its record
             pub = self._publishers[key] = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
-        pub.put(codec.encode(env))
+            self._fresh[key] = time.monotonic() + FRESH_PUBLISHER_S
+        data = codec.encode(env)
+        if key in self._fresh and time.monotonic() < self._fresh[key]:
+            # a put on a publisher declared a moment before can be lost in the router ("Route data with unknown
+            # scope", eclipse-zenoh/zenoh#980: a kitting planner's session end, the first message on its key,
+            # never arrived): the full key expression instead, until the declaration has settled
+            self.session.put(key, data, congestion_control=zenoh.CongestionControl.BLOCK)
+        else:
+            self._fresh.pop(key, None)
+            pub.put(data)
         if self.settings.lockstep:
             self._sent.append(Sent(self.name, key, env.seq))
         return env
@@ -546,6 +559,7 @@ class Peer:
                 pass
         self._entities.clear()
         self._publishers.clear()
+        self._fresh.clear()
         self._inbox.close()
         if self.session is not None and not self.session.is_closed():
             self.session.close()
