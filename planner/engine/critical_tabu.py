@@ -277,5 +277,5 @@ def warm_up() -> float:
     return time.perf_counter() - t0
 
 
-__all__ = ["critical_tabu", "repair_deadlines", "network_times", "apply_mg_move", "warm_up", "INSERT", "REORDER", "JOINT", "SWAP",
-           "INF"]
+__all__ = ["critical_tabu", "repair_deadlines", "network_times", "apply_mg_move", "warm_up", "INSERT", "REORDER",
+           "JOINT", "SWAP", "INF"]

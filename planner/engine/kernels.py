@@ -8,8 +8,9 @@ do i, after the decision authority), the capable members as CSR lists, each subt
 (-1: none), releases, deadlines, precedence successors / predecessors with lags (eq. 7), the windows
 (eq. 8) as backward edges, and the preference bounds (eqs. 16-17) and the load cap (003 eq. 12, the
 max-workload objective's bound) that a move must keep, and every subtask's sink arc weight (0 for
-the makespan; soft deadlines set it, ``retarget``) and the soft-deadline flag (flags[3]). A solution is an allocation assign[i] and,
-for every unary machine k (members 0..m-1, then resources), its order seq[k, :slen[k]].
+the makespan; soft deadlines set it, ``retarget``) and the soft-deadline flag (flags[3]). A
+solution is an allocation assign[i] and, for every unary machine k (members 0..m-1, then resources),
+its order seq[k, :slen[k]].
 
 ``times``: heads r (earliest starts on the full temporal network: the DAG of precedence and
 machine orders, then the windows' backward edges by label correcting), tails q (own duration
@@ -818,7 +819,8 @@ def run(P, S, tabu, ctl, fctl, iters, W):
     work arrays (``workspace``). ctl = [iteration, iterations since the last new best, random state,
     stall, top, use block moves, current slot, moves timed per move taken (of the `top` best: a timing
     that finds the move infeasible counts too)]; fctl = [best makespan (with soft deadlines: the best
-    objective F, see retarget), lower bound, load cap, 1.0 once the best meets every deadline, theta of retarget]. Returns
+    objective F, see retarget), lower bound, load cap, 1.0 once the best meets every deadline, theta of
+    retarget]. Returns
     0 (go on), 1 (the lower bound is reached) or 2 (the current solution is infeasible)."""
     n = P[0]
     A, SEQ, SL, BA, BSEQ, BSL = S

@@ -4,8 +4,9 @@ schedule; then improvement for the remaining time: on the makespan, the critical
 (critical_tabu.py; with workers > 1 a portfolio of processes, portfolio.py), with an objective term the
 tabu search with ruin-and-recreate kicks (improve.py). Small instances go to the exact searches
 (exact_sequence.py, exact_allocation.py) first; with deadlines the problem without them is searched
-and its schedule repaired (relax_repair.py) before the incumbent's own search. Returns the best schedule with its lower bound (an
-``EngineResult``); status OPTIMAL when the two meet, and ``method`` says what produced the schedule.
+and its schedule repaired (relax_repair.py) before the incumbent's own search. Returns the best
+schedule with its lower bound (an ``EngineResult``); status OPTIMAL when the two meet, and ``method``
+says what produced the schedule.
 
 The allocation MILP (allocation.py), ``allocation=``: "relaxation" (default), our makespan relaxation
 (every finish time and each member's head + load + tail bounded by z: its optimum bounds the makespan);
