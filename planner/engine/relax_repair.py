@@ -45,7 +45,8 @@ def relax_and_repair(cp: Compiled, start: Solution | None, deadline: float, lowe
     or None. The relaxed search begins from the shortest of: ``start`` (a schedule that keeps the
     windows), Tercio's sequencer on ``allocation`` without the deadlines, a serial schedule of the
     relaxed problem (its allocation sequenced when it breaks a window). Without ``start`` (nothing on
-    time yet) the least late of them is repaired first, with half the time. ``max_iters``: the iterations of all the searches together (deterministic)."""
+    time yet) the least late of them is repaired first, with half the time. ``max_iters``: the
+    iterations of all the searches together (deterministic)."""
     free = relaxed(cp)
     starts = [make_solution(free, start.assign, start.seqs) if start is not None else None]
     if allocation is not None:
