@@ -29,11 +29,18 @@ TARGET_SLACK = 1.05  # the repair aims at the relaxed schedule's makespan plus 5
 RELAXED_SHARE = 0.6  # of the time (or iterations) for the search on the makespan alone; the rest repairs
 
 
-def relaxed(cp: Compiled) -> Compiled:
-    """cp without its deadlines (compiled once per problem)."""
-    got = getattr(cp, "_without_deadlines", None)
-    if got is None:
-        got = compile_problem(msgspec.structs.replace(cp.problem, deadlines=[]))
+def relaxed(cp: Compiled) -> Compiled | None:
+    """cp without the deadlines that leave room (compiled once per problem), or None when none does.
+    A deadline at its subtask's release plus its longest duration pins the subtask where it is (a
+    reschedule's started work, replan.remaining_problem): that one is kept."""
+    got = getattr(cp, "_without_deadlines", False)
+    if got is False:
+        p = cp.problem
+        by_id = {t.id: t for t in p.subtasks}
+        pins = [d for d in p.deadlines
+                if d.finish_by <= by_id[d.subtask].release + max(x.ub for x in by_id[d.subtask].durations.values())
+                + 1e-9]
+        got = None if len(pins) == len(p.deadlines) else compile_problem(msgspec.structs.replace(p, deadlines=pins))
         cp._without_deadlines = got
     return got
 
@@ -48,6 +55,8 @@ def relax_and_repair(cp: Compiled, start: Solution | None, deadline: float, lowe
     time yet) the least late of them is repaired first, with half the time. ``max_iters``: the
     iterations of all the searches together (deterministic)."""
     free = relaxed(cp)
+    if free is None:
+        return None  # every deadline pins its subtask: nothing to relax
     starts = [make_solution(free, start.assign, start.seqs) if start is not None else None]
     if allocation is not None:
         ev, seqs = sequence(free, allocation, urgency=None)

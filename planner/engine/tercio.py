@@ -32,7 +32,7 @@ from .graph import objective, pref_ok
 from .improve import Solution, make_solution, tabu_search
 from .model import Compiled, Problem, ProblemError, compile_problem, is_integral
 from .portfolio import portfolio_tabu
-from .relax_repair import relax_and_repair
+from .relax_repair import relax_and_repair, relaxed
 from .construct import repaired_schedule, serial_schedule
 from .sequencer import latest_starts, sequence
 from .stn import flexible_windows
@@ -252,7 +252,7 @@ def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allo
                     how.append("a serial schedule (construct.py: allocation decided on the way)")
                 best = Solution(got[0], got[1], got[2], obj)
     info: dict = {}
-    if improve and plain and cp.has_deadlines and time.perf_counter() < deadline:
+    if improve and plain and cp.has_deadlines and relaxed(cp) is not None and time.perf_counter() < deadline:
         # tight deadlines: the problem without them searched first, then its schedule repaired
         # (relax_repair.py); the incumbent's own search below gets the rest
         now = time.perf_counter()

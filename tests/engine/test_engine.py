@@ -787,3 +787,25 @@ def test_validate_finds_no_cycle_whatever_the_order_of_the_subtasks():
     orders = [list(reversed(p.subtasks))] + [rng.sample(p.subtasks, len(p.subtasks)) for _ in range(20)]
     for subs in orders:
         validate(msgspec.structs.replace(p, subtasks=subs))
+
+
+def test_a_reschedules_pinned_started_work_is_not_relaxed():
+    """replan.remaining_problem pins started work with a deadline at its start plus its longest duration;
+    relax_repair.py keeps such deadlines (it drops only those that leave room), so a reschedule whose
+    only deadlines are pins skips the relaxation; the contrast generator's deadlines are all dropped."""
+    from planner.engine import remaining_problem
+    from planner.engine.generate import contrast_instance
+    from planner.engine.model import compile_problem
+    from planner.engine.relax_repair import relaxed
+    p = fetchbuild_instance(3, 12, 0)
+    s = solve(p, time_limit=5.0, iterations=2, search_iterations=500)
+    first = sorted(s.assignments, key=lambda a: a.start)[:2]
+    rest = remaining_problem(p, {a.subtask: (a.member, a.start) for a in first}, {}, 1.0, 1.0)
+    assert len(rest.deadlines) == 2
+    assert relaxed(compile_problem(rest)) is None
+    r = solve(rest, time_limit=5.0, iterations=2, search_iterations=500)
+    assert_valid(rest, r)
+    assert "relaxation and repair" not in r.method
+    c = contrast_instance(5, 50, 0)
+    free = relaxed(compile_problem(c))
+    assert c.deadlines and free is not None and free.problem.deadlines == []
