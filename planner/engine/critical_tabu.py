@@ -222,10 +222,9 @@ def _search(cp, assign, seqs, value, deadline, lower_bound=0.0, rng=None, top=2,
         deadline += warm_up()
     t0 = time.perf_counter()
     P = problem_arrays(cp)
+    theta = 0.5 if is_integral(cp) else 1e-6  # see kernels.retarget
     if soft:
         P = soft_arrays(P)
-    theta = 0.5 if is_integral(cp) else 1e-6
-    if soft:
         K.retarget(P, float(value if value is not None else target if target is not None else cp.horizon), theta)
     S = _state(cp, assign, seqs)
     W = K.workspace(cp.n, cp.nmach, len(cp.win))
