@@ -26,7 +26,7 @@ from .model import Compiled, compile_problem
 from .sequencer import latest_starts, sequence
 
 TARGET_SLACK = 1.05  # the repair aims at the relaxed schedule's makespan plus 5%
-RELAXED_SHARE = 0.6  # of the time (or iterations) for the search on the makespan alone; the rest repairs
+RELAXED_SHARE = 0.35  # of the time (or iterations) for the search on the makespan alone; the rest repairs
 
 
 def relaxed(cp: Compiled) -> Compiled | None:
