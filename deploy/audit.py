@@ -24,6 +24,7 @@ checks, for the scenario of the run (kitting, fetch/build or the pilot team of 0
 from __future__ import annotations
 
 import json
+import math
 import sqlite3
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -131,11 +132,14 @@ def _acted_once_common(rows: list[Row]) -> list[str]:
 def _failures_then_schedule(rows: list[Row]) -> tuple[Check, list[float]]:
     end = next((r for r in rows if r.kind == "session_end"), None)
     end_id = end.id if end is not None else rows[-1].id + 1 if rows else 0
+    end_time = end.time if end is not None else math.inf
     failures = []
     for r in rows:
         if r.id >= end_id:
             break
         if r.kind == "member_down":
+            if r.time >= end_time:
+                continue  # the team stopping at the end (the recorder's liveliness notes can overtake the end's row)
             failures.append((r, f"{r.key.rsplit('/', 1)[-1]} went down"))
         elif r.kind == "ack_finish" and r.body.get("ok") is False:
             failures.append((r, f"{r.body.get('member')} failed {r.body.get('subtask')}"))

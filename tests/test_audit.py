@@ -126,3 +126,20 @@ def test_kitting_recording_passes_and_an_unplaced_spot_fails(kitting_run, tmp_pa
 def test_not_a_run_folder(tmp_path):
     r = _cli(tmp_path)
     assert r.returncode != 0 and "no recording here" in (r.stdout + r.stderr)
+
+
+def test_the_team_stopping_at_the_end_needs_no_new_schedule(fetchbuild_run, tmp_path):
+    """A member going down at the session end's time, recorded just before the end's row (the recorder's
+    liveliness notes can overtake it under load), is the team stopping: not a failure to replan."""
+    run, con = _copy(fetchbuild_run, tmp_path, "endrace")
+    end_id, end_t = con.execute("SELECT id, time FROM messages WHERE kind = 'session_end' ORDER BY id LIMIT 1").fetchone()
+    top = con.execute("SELECT MAX(id) FROM messages").fetchone()[0]
+    key = con.execute("SELECT key FROM messages WHERE kind = 'member_down' LIMIT 1").fetchone()
+    con.execute("UPDATE messages SET id = ? WHERE id = ?", (top + 10, end_id))
+    con.execute("INSERT INTO messages (id, time, wall, key, sender, seq, kind, body, payload) "
+                "VALUES (?, ?, 0, ?, 'recorder', -1, 'member_down', '{}', x'')",
+                (end_id, end_t, key[0] if key else "mixteam/fetchbuild/alive/subject"))
+    con.commit()
+    con.close()
+    check = next(c for c in audit(run).checks if c.name == "failure -> schedule")
+    assert check.ok is not False, check
