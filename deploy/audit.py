@@ -16,7 +16,8 @@ checks, for the scenario of the run (kitting, fetch/build or the pilot team of 0
   placed_correct exactly where the world has the right block; dispatch teams, the subtasks the members reported
   done are those the world finished (n/a without a world).
 - ``failure -> schedule``: every failure (a ``member_down`` before the session's end, a failed ``ack_finish``, a
-  ``skill_failed``) is followed by a new ``schedule`` on the wire; the wall time from each failure to that
+  ``skill_failed``; a member's own failures while it is down are part of its going down) is followed by a new
+  ``schedule`` on the wire; the wall time from each failure to that
   schedule is reported.
 
 ``audit(path)`` returns an ``AuditReport``; the command prints its table and exits 1 on a violation.
@@ -134,13 +135,19 @@ def _failures_then_schedule(rows: list[Row]) -> tuple[Check, list[float]]:
     end_id = end.id if end is not None else rows[-1].id + 1 if rows else 0
     end_time = end.time if end is not None else math.inf
     failures = []
+    down: set[str] = set()  # members gone and not back: the world's word that their skill failed is that failure
     for r in rows:
         if r.id >= end_id:
             break
-        if r.kind == "member_down":
+        if r.kind == "member_up":
+            down.discard(r.key.rsplit("/", 1)[-1])
+        elif r.kind == "member_down":
             if r.time >= end_time:
                 continue  # the team stopping at the end (the recorder's liveliness notes can overtake the end's row)
+            down.add(r.key.rsplit("/", 1)[-1])
             failures.append((r, f"{r.key.rsplit('/', 1)[-1]} went down"))
+        elif r.body.get("member") in down:
+            continue  # (the schedule after the member went down may be recorded before the world's skill_failed)
         elif r.kind == "ack_finish" and r.body.get("ok") is False:
             failures.append((r, f"{r.body.get('member')} failed {r.body.get('subtask')}"))
         elif r.kind == "skill_failed":

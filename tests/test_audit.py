@@ -143,3 +143,30 @@ def test_the_team_stopping_at_the_end_needs_no_new_schedule(fetchbuild_run, tmp_
     con.close()
     check = next(c for c in audit(run).checks if c.name == "failure -> schedule")
     assert check.ok is not False, check
+
+
+@pytest.mark.parametrize("whose", ["robot", "human"])
+def test_a_skill_failing_because_its_member_went_down_is_that_failure(fetchbuild_run, tmp_path, whose):
+    """The robot goes down, the planner reschedules, and only then is the world's skill_failed for the robot's
+    skill recorded (the order seen in a loaded CI run): one failure, followed by a schedule. The same skill_failed
+    of a member still up is a failure of its own that needs a schedule after it."""
+    run, con = _copy(fetchbuild_run, tmp_path, f"downfail-{whose}")
+    end_id, t = con.execute("SELECT id, time FROM messages WHERE kind = 'session_end' ORDER BY id LIMIT 1").fetchone()
+    top = con.execute("SELECT MAX(id) FROM messages").fetchone()[0]
+    con.execute("UPDATE messages SET id = ? WHERE id = ?", (top + 10, end_id))
+    sched = con.execute("SELECT key, sender, body, payload FROM messages WHERE kind = 'schedule' LIMIT 1").fetchone()
+    rows = [(top + 1, "mixteam/fetchbuild/alive/robot", "recorder", -1, "member_down", "{}", b""),
+            (top + 2, sched[0], sched[1], 9000, "schedule", sched[2], sched[3]),
+            (top + 3, "mixteam/fetchbuild/world/event", "world", 9001, "skill_failed",
+             json.dumps({"kind": "skill_failed", "member": whose, "skill": "fetch", "reason": f"{whose} went down"}),
+             b"")]
+    for i, key, sender, seq, kind, body, payload in rows:
+        con.execute("INSERT INTO messages (id, time, wall, key, sender, seq, kind, body, payload) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", (i, t - 1, i * 1e-3, key, sender, seq, kind, body, payload))
+    con.commit()
+    con.close()
+    check = next(c for c in audit(run).checks if c.name == "failure -> schedule")
+    if whose == "robot":
+        assert check.ok is True, check
+    else:
+        assert check.ok is False and "human's fetch failed" in check.detail, check
