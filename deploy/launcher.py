@@ -38,6 +38,10 @@ from .teamfile import ClockSettings, PeerEntry, TeamFile
 
 GRACE_SECONDS = 5.0
 START_TIMEOUT = 30.0
+# How long a restart waits for the dead process's liveliness token to go (its session's lease is 10 s). Zenoh counts
+# tokens per key: a new instance's token declared while the old one is still up brings no PUT (and the old one's
+# going no DELETE), so the launcher would take the new instance as listening before it is, and its tick be lost.
+TOKEN_GONE_TIMEOUT = 15.0
 
 
 class LaunchError(RuntimeError):
@@ -106,6 +110,7 @@ class Launcher:
         self.endpoint = ""
         self.run_wall = 0.0
         self.retired: list[PeerProcess] = []  # earlier processes of restarted members
+        self._to_restart: dict[str, tuple[PeerProcess, float]] = {}  # ended, waiting for its token to go
         try:
             self.roster = roster(self.team)
         except SecurityError as e:
@@ -251,10 +256,18 @@ class Launcher:
         for pp in self._reap():
             entry = pp.entry
             if entry.restart == "on-failure" and pp.instance < entry.max_restarts and self.endpoint:
-                self.console.print(f"restarting {entry.name} (exit code {pp.exit_code}), restart {pp.instance + 1}")
-                self._spawn(entry, self.endpoint, pp.instance + 1)
+                self._to_restart[entry.name] = (pp, time.monotonic())
             elif not pp.expected_exit and dead is None:
                 dead = pp
+        for name, (pp, since) in list(self._to_restart.items()):
+            with self._lock:
+                gone = name not in self.alive
+            waited = time.monotonic() - since
+            if (gone or waited > TOKEN_GONE_TIMEOUT) and self.endpoint:
+                del self._to_restart[name]
+                self.console.print(f"restarting {name} (exit code {pp.exit_code}), restart {pp.instance + 1}"
+                                   + ("" if gone else f" (its old liveliness token still up after {waited:.0f} s)"))
+                self._spawn(pp.entry, self.endpoint, pp.instance + 1)
         return dead
 
     def _died_message(self, pp: PeerProcess) -> str:
@@ -452,6 +465,8 @@ class Launcher:
         """A restarted lockstep member is not back yet (it fails the run if it never comes)."""
         if self.clock_settings.mode != "lockstep":
             return False
+        if any(name in self.lockstep_members for name in self._to_restart):
+            return True  # its old token is not gone yet
         waiting = [pp for pp in self.procs.values()
                    if pp.instance > 0 and pp.entry.name in self.lockstep_members and pp.entry.name not in alive
                    and pp.exit_code is None]

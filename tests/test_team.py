@@ -195,6 +195,62 @@ def test_planner_killed_mid_session_restarts_and_rebuilds_its_state(tmp_path, wr
     assert seqs == list(range(len(seqs)))  # the restarted planner continued its own numbering
 
 
+def test_a_restart_waits_for_the_dead_instances_token_to_go(tmp_path, write_team):
+    """Zenoh counts liveliness tokens per key: while the killed planner's token is still up (here another session
+    holds the same token until 3 s after the kill; under load the router can notice a dead link late) the new
+    instance's token brings no PUT. The launcher must not take the new planner as listening before it is (its next
+    tick went out to nobody and the run stalled in a CI run): it restarts only once the old token is gone."""
+    from protocols import codec
+    from protocols.keys import TeamKeys
+    from protocols.messages import Tick
+    from protocols.peer import ZenohSettings, open_session
+
+    text = DEMO.replace('kind = "planner"', 'kind = "planner"\nrestart = "on-failure"') + \
+        '\n[[faults]]\nat = 40.0\nmember = "planner"\nfault = "kill"\n'
+    out = tmp_path / "run"
+    state = {"t": 0.0, "stop": False, "held": False}
+
+    def ghost():
+        while not (out / "endpoint.json").exists() and not state["stop"]:
+            time.sleep(0.05)
+        if state["stop"]:
+            return
+        ep = json.loads((out / "endpoint.json").read_text())
+        keys = TeamKeys(ep["team"])
+
+        def on_tick(sample):
+            env = codec.decode(sample.payload.to_bytes())
+            if not isinstance(env, codec.DecodeError) and isinstance(env.body, Tick):
+                state["t"] = max(state["t"], env.body.time)
+
+        with open_session(ZenohSettings(mode="client", connect=(ep["router"],))) as s:
+            sub = s.declare_subscriber(keys.clock, on_tick)
+            while state["t"] < 30.0 and not state["stop"]:
+                time.sleep(0.01)
+            token = s.liveliness().declare_token(keys.alive("planner"))
+            state["held"] = True
+            while state["t"] < 39.9 and not state["stop"]:
+                time.sleep(0.01)
+            time.sleep(3.0)  # the kill lands at 40 s; its token "outlives" the process by 3 s
+            token.undeclare()
+            sub.undeclare()
+
+    thread = threading.Thread(target=ghost, daemon=True)
+    thread.start()
+    try:
+        result = run_team(write_team(text), out)
+    finally:
+        state["stop"] = True
+        thread.join(20)
+    assert state["held"]
+    assert result.outcome == "completed", result.reason
+    planners = [p for p in result.summary["peers"] if p["name"] == "planner"]
+    assert [(p["instance"], p["exit_code"]) for p in planners] == [(0, -signal.SIGKILL), (1, 0)]
+    assert planners[1]["started"] - planners[0]["ended"] >= 2.0  # restarted once the old token was gone
+    ups = messages(out, "kind IN ('member_up', 'member_down') AND key LIKE '%/alive/planner'")
+    assert [r[3] for r in ups][:3] == ["member_up", "member_down", "member_up"]
+
+
 def test_peer_closes_cleanly_on_sigterm_and_sigint(tmp_path):
     """Every declared entity and the session are closed: the process exits 0 and promptly."""
     import msgspec
