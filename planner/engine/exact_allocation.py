@@ -15,6 +15,7 @@ papers, loads alone give 805; the start conflicts and the counting bound prove 8
 """
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import math
 import time
@@ -30,13 +31,20 @@ from .model import INF, Compiled, precedence_order
 from .sequencer import sequence
 
 QUICK = 0.005  # seconds: first budget of the exact search for an allocation within a pass's threshold
+QUICK_NODES = 250  # the same on a budget of work (about 0.005 s of the sequence search on this machine)
 PROBES = 4  # allocations cut with the least bounds that are probed after a pass
 
 
 def allocation_branch_and_bound(cp: Compiled, deadline: float, incumbent: float = INF,
-                                integral: bool = True, lower_bound: float = -INF) -> ExactResult:
-    """Exact search over (allocation, sequences) for small instances."""
-    return _AllocationSearch(cp, deadline, incumbent, integral, lower_bound).run()
+                                integral: bool = True, lower_bound: float = -INF,
+                                max_nodes: int | None = None) -> ExactResult:
+    """Exact search over (allocation, sequences) for small instances. ``max_nodes``: a budget of work as well,
+    its own nodes and those of the sequence searches it runs (each allocation's short search then gets
+    QUICK_NODES instead of QUICK seconds), so that what it finds does not depend on the machine's speed."""
+    search = _AllocationSearch(cp, deadline, incumbent, integral, lower_bound)
+    if max_nodes is not None:
+        search.max_nodes = max(1, max_nodes)
+    return dataclasses.replace(search.run(), nodes=search.nodes + search.nested)
 
 
 class _AllocationSearch:
@@ -122,6 +130,8 @@ class _AllocationSearch:
                           deadline)
         self.best_z, self.best_out = incumbent, None
         self.nodes = 0
+        self.nested = 0  # nodes of the sequence searches run for complete allocations
+        self.max_nodes = 1 << 62
         self.timed_out = False
         self.halt = False
         self.thr = 0.0
@@ -302,7 +312,7 @@ class _AllocationSearch:
         n, dur, cap, order, head, post, tasks, found, assign, load, hmin, pmin, path, abound, cp, deadline = \
             self._dfs_data
         self.nodes += 1
-        if (self.nodes & 1023) == 0 and time.perf_counter() > deadline:
+        if self.nodes + self.nested >= self.max_nodes or (self.nodes & 1023) == 0 and time.perf_counter() > deadline:
             self.timed_out = True
         if self.timed_out or self.halt:
             return
@@ -370,7 +380,8 @@ class _AllocationSearch:
         step, tol, order, tasks, viable = self.step, self.tol, self.order, self.tasks, self.viable
         horizon, cp, deadline, integral = self.horizon, self.cp, self.deadline, self.integral
         now = time.perf_counter()
-        if now > deadline:
+        left = self.max_nodes - self.nodes - self.nested
+        if now > deadline or left <= 0:
             self.timed_out = True
             return False
         goal = self.thr if goal is None else goal
@@ -382,9 +393,13 @@ class _AllocationSearch:
                 self._keep(al, seqs, ev.makespan)
                 goal = ev.makespan - step
             if not self.halt and goal >= b - 1e-9:
-                dl = deadline if budget is None else min(deadline, now + budget)
+                if self.max_nodes < 1 << 62:  # a budget of work: the short search's share is nodes too
+                    dl, nodes = deadline, left if budget is None else min(left, QUICK_NODES)
+                else:
+                    dl, nodes = (deadline if budget is None else min(deadline, now + budget)), None
                 found = branch_and_bound(cp, dl, incumbent=goal + step + tol, integral=integral,
-                                         lower_bound=max(self.lb, b), cap=[[a] for a in al])
+                                         lower_bound=max(self.lb, b), cap=[[a] for a in al], max_nodes=nodes)
+                self.nested += found.nodes
                 done = found.proven
                 if found.assign is not None:
                     self._keep(found.assign, found.seqs, found.makespan)

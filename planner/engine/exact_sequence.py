@@ -22,6 +22,7 @@ With integral data a node is pruned when its bound exceeds the incumbent minus o
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from itertools import combinations
@@ -42,6 +43,7 @@ class ExactResult:
     seqs: list[list[int]] | None
     makespan: float | None
     proven: bool
+    nodes: int = 0  # nodes the search expanded (its budget of work, see ``max_nodes``)
 
     @staticmethod
     def none(proven: bool) -> "ExactResult":
@@ -53,11 +55,16 @@ def small_enough(cp: Compiled) -> bool:
 
 
 def branch_and_bound(cp: Compiled, deadline: float, incumbent: float = INF, integral: bool = True,
-                     lower_bound: float = -INF, cap: list[list[int]] | None = None) -> ExactResult:
+                     lower_bound: float = -INF, cap: list[list[int]] | None = None,
+                     max_nodes: int | None = None) -> ExactResult:
     """The best schedule better than ``incumbent`` (none if there is none, or none was found by
     ``deadline``); ``cap``: each subtask's capable members, by default the problem's (one each: the
-    allocation is fixed)."""
-    return _SequenceSearch(cp, deadline, incumbent, integral, lower_bound, cap).run()
+    allocation is fixed). ``max_nodes``: a budget of work as well (a lockstep session's, so that what the
+    search finds does not depend on the machine's speed; the deadline then only guards against a hang)."""
+    search = _SequenceSearch(cp, deadline, incumbent, integral, lower_bound, cap)
+    if max_nodes is not None:
+        search.max_nodes = max(1, max_nodes)
+    return dataclasses.replace(search.run(), nodes=search.nodes)
 
 
 class _SequenceSearch:
@@ -109,6 +116,7 @@ class _SequenceSearch:
         self.incumbent = incumbent
         self.best_z, self.best_assign, self.best_seqs = incumbent, None, None
         self.nodes = 0
+        self.max_nodes = 1 << 62
         self.timed_out = False
         self.assign = [-1] * n
         self.p: list[float | None] = [None] * n  # exact duration once placed
@@ -227,7 +235,7 @@ class _SequenceSearch:
         (n, nmach, dur, cap, res, dl, post, psucc, step, linked, assign, p, nxt, last, seqs, npred, deadline,
          lower_bound) = self._dfs_data
         self.nodes += 1
-        if (self.nodes & 255) == 0 and time.perf_counter() > deadline:
+        if self.nodes >= self.max_nodes or (self.nodes & 255) == 0 and time.perf_counter() > deadline:
             self.timed_out = True
         if self.timed_out:
             return

@@ -39,6 +39,10 @@ from .stn import flexible_windows
 from .workload import solve_workload, workloads
 
 REPAIR_SHARE = 0.6  # with deadlines: of the improvement's time (or iterations) for relax_repair.py
+# With a budget of search iterations, each exact search's budget of nodes (about 2 s of the sequence search for
+# the lockstep planners' 2000 iterations on this machine; without it a fetch/build reschedule's search for the proof
+# of its makespan ran into the 60 s guard)
+EXACT_NODES_PER_ITERATION = 25
 WORKLOAD_ALTERNATIVES = 3  # max_workload: allocations at the optimal workload sequenced before the tabu search
 ALLOCATION_MODELS = {"relaxation": "the makespan-relaxation allocation MILP (ours)",
                      "eq14": "the allocation MILP of 001 eq. 14 as printed (min-max workload)"}
@@ -141,6 +145,11 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
             gc.enable()
 
 
+def exact_nodes(search_iterations: int | None) -> int | None:
+    """The exact searches' budget of work (nodes, each search) that goes with a budget of search iterations."""
+    return None if search_iterations is None else EXACT_NODES_PER_ITERATION * max(1, search_iterations)
+
+
 def _deadline(t0: float, time_limit: float) -> float:
     # the last move and the schedule's build finish within the limit, with room for a pause of the
     # machine (20-40 ms seen with two workers on two cores)
@@ -152,8 +161,8 @@ def _solve_workload(cp, t0, time_limit, iterations, seed, improve, search_iterat
     # the allocations at the optimal workload sequenced: a few (each is a MILP solve with a no-good cut); the
     # tabu search with the workload cap explores the allocations at that workload after them
     r = solve_workload(cp, t0, _deadline(t0, time_limit), rng, iterations=min(iterations, WORKLOAD_ALTERNATIVES),
-                       improve=improve,
-                       integral=is_integral(cp), max_iters=search_iterations)
+                       improve=improve, integral=is_integral(cp), max_iters=search_iterations,
+                       max_nodes=exact_nodes(search_iterations))
     if r.sol is None:
         return EngineResult(status=SolveStatus.UNKNOWN, makespan=None, lower_bound=float(r.lower_bound),
                             solve_seconds=time.perf_counter() - t0, problem=cp.problem.name, iterations=r.iterations,
@@ -171,6 +180,7 @@ def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allo
     t0 = time.perf_counter()
     deadline = _deadline(t0, time_limit)
     rng = random.Random(seed)
+    nodes = exact_nodes(search_iterations)  # (before the search's share of the iterations is taken from it)
     plain = cp.problem.preferences is None or (cp.problem.preferences.alpha is None and
                                                   cp.problem.preferences.utilization_target is None)
     lb = static_lower_bound(cp) if plain else -math.inf
@@ -179,7 +189,8 @@ def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allo
     if improve and cp.problem.preferences is None and small_enough(cp) and time_limit >= 1.0:
         # small instance: the exact allocation-first search (exact_allocation.py) runs first; when it finishes,
         # its schedule is optimal and the MILP / sequencer loop is not needed
-        found = allocation_branch_and_bound(cp, t0 + 0.8 * time_limit, integral=is_integral(cp), lower_bound=lb)
+        found = allocation_branch_and_bound(cp, t0 + 0.8 * time_limit, integral=is_integral(cp), lower_bound=lb,
+                                            max_nodes=nodes)
         if found.assign is not None:
             sol = make_solution(cp, found.assign, found.seqs)
             if sol is not None:
@@ -287,7 +298,8 @@ def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allo
         # small instance: exact branch and bound (exact_sequence.py), seeded with the incumbent
         integral = is_integral(cp)
         bb_deadline = time.perf_counter() + 0.6 * max(0.0, deadline - time.perf_counter())
-        found = branch_and_bound(cp, bb_deadline, incumbent=best.obj, integral=integral, lower_bound=lb)
+        found = branch_and_bound(cp, bb_deadline, incumbent=best.obj, integral=integral, lower_bound=lb,
+                                 max_nodes=nodes)
         if found.assign is not None and pref_ok(cp, found.assign):
             sol = make_solution(cp, found.assign, found.seqs)
             if sol is not None and sol.obj < best.obj - 1e-9:

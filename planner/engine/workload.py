@@ -90,11 +90,13 @@ class WorkloadResult:
 
 
 def solve_workload(cp: Compiled, t0: float, deadline: float, rng: random.Random, iterations: int = 25,
-                   improve: bool = True, integral: bool = True, max_iters: int | None = None) -> WorkloadResult:
+                   improve: bool = True, integral: bool = True, max_iters: int | None = None,
+                   max_nodes: int | None = None) -> WorkloadResult:
     """Minimise the max-workload objective (see the module docstring) until ``deadline``; ``iterations``:
     the allocations at the optimal workload that are sequenced (Tercio's 25); ``max_iters``: the tabu
     search's iteration budget for the makespan at the optimal workload (default ``secondary_iterations``:
-    a budget of work, not of time, so that the schedule does not depend on the machine's speed)."""
+    a budget of work, not of time, so that the schedule does not depend on the machine's speed); ``max_nodes``:
+    the exact sequence searches' budget of nodes (None: time only; each allocation's gets a fifth of it)."""
     if max_iters is None:
         max_iters = secondary_iterations(cp)
     small = small_enough(cp)
@@ -139,7 +141,8 @@ def solve_workload(cp: Compiled, t0: float, deadline: float, rng: random.Random,
             # no order by the fast sequencer: the exact search finds one or proves there is none
             exact_used = True
             fa = fixed_allocation(cp, assign)
-            found = branch_and_bound(fa, min(deadline, time.perf_counter() + 0.2 * span), integral=integral)
+            found = (branch_and_bound(fa, min(deadline, time.perf_counter() + 0.2 * span), integral=integral)
+                     if max_nodes is None else branch_and_bound(fa, deadline, integral=integral, max_nodes=max_nodes // 5))
             if found.assign is not None:
                 sol = make_solution(cp, found.assign, found.seqs)
             elif not found.proven:
@@ -187,7 +190,7 @@ def solve_workload(cp: Compiled, t0: float, deadline: float, rng: random.Random,
             best = sol
         if small and time.perf_counter() < deadline:
             fa = fixed_allocation(cp, best.assign)
-            found = branch_and_bound(fa, deadline, incumbent=best.ev.makespan, integral=integral)
+            found = branch_and_bound(fa, deadline, incumbent=best.ev.makespan, integral=integral, max_nodes=max_nodes)
             if found.assign is not None:
                 sol = make_solution(cp, found.assign, found.seqs)
                 if sol is not None and sol.ev.makespan < best.ev.makespan - EPS:

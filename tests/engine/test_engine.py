@@ -809,3 +809,30 @@ def test_a_reschedules_pinned_started_work_is_not_relaxed():
     c = contrast_instance(5, 50, 0)
     free = relaxed(compile_problem(c))
     assert c.deadlines and free is not None and free.problem.deadlines == []
+
+
+def test_a_budget_of_work_bounds_the_exact_searches_too():
+    """The fetch/build planner's reschedule after the PR2 went down at 61 s (tests/test_fetchbuild_faults.py's
+    restart case, written out by the planner): in lockstep (2000 search iterations) its exact sequence search for
+    the makespan with the allocation fixed ran 40 s quiet (2.35 million nodes) toward the 60 s guard, so the
+    schedule depended on the machine's load. On a budget of iterations every exact search stops on a budget of
+    nodes as well: the same schedule twice, long before the time limit could matter, and a search given
+    max_nodes expands no more."""
+    from planner.engine.exact_sequence import branch_and_bound
+    from planner.engine.model import compile_problem
+    from planner.engine.tercio import exact_nodes
+    from planner.engine.workload import fixed_allocation
+    import time as _t
+    p = read_problem(ROOT / "tests" / "engine" / "data" / "fetchbuild-reschedule.json")
+    a = solve(p, time_limit=600.0, search_iterations=2000)
+    b = solve(p, time_limit=600.0, search_iterations=2000)
+    assert_valid(p, a)
+    assert [(x.subtask, x.member, x.start) for x in a.assignments] == [(x.subtask, x.member, x.start)
+                                                                         for x in b.assignments]
+    assert "optimal for the allocation" not in a.method  # its proof needs ~47x the budget of nodes
+    assert exact_nodes(2000) < 2_350_000 // 10
+    cp = compile_problem(p)
+    fa = fixed_allocation(cp, [cp.members.index(next(x.member for x in a.assignments if x.subtask == sid))
+                               for sid in cp.ids])
+    found = branch_and_bound(fa, _t.perf_counter() + 600.0, incumbent=a.makespan, max_nodes=1000)
+    assert found.nodes <= 1000 and not found.proven
