@@ -30,13 +30,11 @@ import math
 import random
 import time
 
-import msgspec
 import numpy as np
 
 from . import kernels as K
 from .improve import Solution, make_solution
-from .graph import evaluate
-from .model import INF, Compiled, compile_problem, is_integral
+from .model import INF, Compiled, is_integral
 
 INSERT, REORDER, JOINT, SWAP = K.INSERT, K.REORDER, K.JOINT, K.SWAP
 
@@ -191,18 +189,14 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
     return out if out is not None and out.obj <= sol.obj + 1e-9 else sol
 
 
-def repair_deadlines(cp: Compiled, assign, seqs, deadline: float, lower_bound: float = 0.0,
+def repair_deadlines(cp: Compiled, assign, seqs, deadline: float, *, target: float, lower_bound: float = 0.0,
                      rng: random.Random | None = None, max_iters: int | None = None,
-                     info: dict | None = None, target: float | None = None,
-                     late: list | None = None) -> Solution | None:
+                     info: dict | None = None, late: list | None = None) -> Solution | None:
     """From orders that keep the windows but miss deadlines: the soft-deadline tabu search, which first
-    minimises F = max(makespan, target + the largest lateness) (``target``: by default the start's makespan;
-    -inf: the makespan alone, the total lateness breaking ties) and, once a schedule is on time, its
-    makespan; until ``deadline`` or ``max_iters``. The best schedule on time, or None; then ``late`` (if
-    given) gets the best late (assign, seqs)."""
-    if target is None:
-        ev = evaluate(compile_problem(msgspec.structs.replace(cp.problem, deadlines=[])), assign, seqs)
-        target = ev.makespan if ev.ok else float(cp.horizon)
+    minimises F = max(makespan, target + the largest lateness) (``target``: say the start's makespan without
+    the deadlines; -inf: the makespan alone, the total lateness breaking ties) and, once a schedule is on
+    time, its makespan; until ``deadline`` or ``max_iters``. The best schedule on time, or None; then
+    ``late`` (if given) gets the best late (assign, seqs)."""
     found = _search(cp, assign, seqs, None, deadline, lower_bound, rng, max_iters=max_iters, info=info,
                     soft=True, target=target, late=late)
     return make_solution(cp, *found) if found is not None else None

@@ -625,7 +625,9 @@ def _tabu_result(name: str, iters: int):
     if name == "late":  # soft deadlines: the repair of a schedule that misses them
         from planner.engine.critical_tabu import repair_deadlines
         cp, assign, seqs = _late_start()
-        got = repair_deadlines(cp, assign, seqs, _t.perf_counter() + 600.0, rng=random.Random(3), max_iters=iters)
+        from planner.engine.graph import evaluate
+        got = repair_deadlines(cp, assign, seqs, _t.perf_counter() + 600.0, rng=random.Random(3), max_iters=iters,
+                               target=evaluate(cp._without_deadlines, assign, seqs).makespan)
         return (None, None, None) if got is None else (got.obj, got.assign, got.seqs)
     p = fetchbuild_instance(5, 50, 1) if name == "fb" else read_problem(ROOT / "deploy" / "problems" / "jsp" / "ft06.jsp")
     cp = compile_problem(p)
@@ -665,7 +667,8 @@ def test_soft_deadlines_repair_a_schedule_that_misses_them():
     assert network_times(cp, assign, seqs) is None  # infeasible for the hard-deadline search
     free = evaluate(cp._without_deadlines, assign, seqs)
     late = max(free.start[i] + free.dur[i] - cp.deadline[i] for i in range(cp.n))
-    got = repair_deadlines(cp, assign, seqs, _t.perf_counter() + 600.0, rng=random.Random(1), max_iters=20000)
+    got = repair_deadlines(cp, assign, seqs, _t.perf_counter() + 600.0, rng=random.Random(1), max_iters=20000,
+                           target=free.makespan)
     assert got is not None
     asg = [type("A", (), {"subtask": cp.ids[i], "member": cp.members[got.assign[i]], "start": got.ev.start[i],
                           "finish": got.ev.start[i] + got.ev.dur[i]})() for i in range(cp.n)]
