@@ -1,10 +1,12 @@
 """Schedules built with the allocation decided on the way (a serial schedule-generation scheme): subtasks
 are taken one at a time among those whose precedence predecessors are scheduled, each put on the
 capable member where it finishes first, at the earliest time its member, its unary resource (eqs.
-10-13), its predecessors with their lags (eq. 7) and its release allow. Two priority rules: earliest
-finish first, and earliest deadline first (the latest start that the deadlines of eq. 9 allow along
-precedence, with every subtask at its shortest duration); with ``noise`` the priorities are drawn at
-random around them. The result is checked on the full temporal network (graph.evaluate: windows,
+10-13), its predecessors with their lags (eq. 7) and its release allow. Three priority rules: earliest
+finish first; earliest deadline first (the latest start that the deadlines of eq. 9 allow along
+precedence, with every subtask at its shortest duration); and "bottleneck": a station's subtask on its
+fastest member only, as soon as it can start, ahead of the rest, the longest tail first among those
+(Schrage's rule for the station as one machine), the others earliest finish first. With ``noise`` the
+first two are drawn at random around them. The result is checked on the full temporal network (graph.evaluate: windows,
 eq. 8, and deadlines), so it is a schedule or nothing. ``repaired_schedule`` repeats the scheme with
 the subtasks before a missed deadline moved up the priorities by how late it was (iterative repair).
 The Tercio loop falls back on these when the sequencer finds no order for the MILP's allocations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import random
 import time
 
+from .allocation import static_heads_tails
 from .graph import Eval, evaluate
 from .model import INF, Compiled, precedence_order
 
@@ -32,12 +35,16 @@ def serial_schedule(cp: Compiled, rule: str = "finish", rng: random.Random | Non
                     noise: float = 0.0, bonus: list[float] | None = None,
                     late: list[tuple[int, float]] | None = None,
                     alloc: list[int] | None = None) -> tuple[list[int], list[list[int]], Eval] | None:
-    """(assign, seqs, evaluation) of the serial scheme with priority ``rule`` ("finish" or "deadline"),
-    or None when its schedule breaks a window or a deadline. ``bonus``: subtracted from each subtask's
-    priority; ``late`` gets (subtask, how late) for every deadline the schedule misses, ``alloc`` the
+    """(assign, seqs, evaluation) of the serial scheme with priority ``rule`` ("finish", "deadline" or
+    "bottleneck"), or None when its schedule breaks a window or a deadline. ``bonus``: subtracted from
+    each subtask's priority (not with "bottleneck"); ``late`` gets (subtask, how late) for every deadline the schedule misses, ``alloc`` the
     allocation (also when the schedule fails)."""
     n = cp.n
     lst = latest_starts_shortest(cp) if rule == "deadline" else None
+    bottleneck = rule == "bottleneck"
+    if bottleneck:
+        tail = static_heads_tails(cp)[1]
+        fastest = [min(cp.cap[i], key=lambda a: (cp.dur[i][a], a)) for i in range(n)]
     free = [0.0] * cp.nmach
     ready = list(cp.release)
     npred = [len(cp.ppred[i]) for i in range(n)]
@@ -52,9 +59,14 @@ def serial_schedule(cp: Compiled, rule: str = "finish", rng: random.Random | Non
             base = ready[i]
             if r >= 0 and free[r] > base:
                 base = free[r]
-            for a in cp.cap[i]:
+            for a in ((fastest[i],) if bottleneck and r >= 0 else cp.cap[i]):
                 st = free[a] if free[a] > base else base
                 f = st + cp.dur[i][a]
+                if bottleneck:  # a station's next subtask as soon as it can start, the longest tail first
+                    key = (st, 0, -tail[i], i, a) if r >= 0 else (f, 1, 0.0, i, a)
+                    if best is None or key < best[0]:
+                        best = (key, i, a, st)
+                    continue
                 key0 = f if lst is None else lst[i]
                 if bonus is not None:
                     key0 -= bonus[i]

@@ -9,6 +9,13 @@ from its best schedule, aiming at a makespan 5% above it. On the bench's contras
 (planner.engine.generate.contrast_instance) this found schedules that the search from the
 deadline-feasible start did not reach in ten times the time, and schedules where every construction
 of Tercio's loop missed a deadline.
+
+Where the problem has stations (unary resources), a second start comes first, with a share of the time:
+the bottleneck start (construct.serial_schedule, rule "bottleneck": each station kept busy, its subtasks
+on their fastest members, the longest tail first), repaired directly. Contrast instances are often bound
+by a station's work (10 x 100 seed 2: 442 s of station work under an optimum near 474 s), and the
+other starts spread the station's subtasks over slower members (10 x 100 seed 2 at 20,000 iterations:
+480 s without it, 472-477 s with it).
 """
 from __future__ import annotations
 
@@ -26,6 +33,7 @@ from .model import Compiled, compile_problem
 from .sequencer import latest_starts, sequence
 
 TARGET_SLACK = 1.05  # the repair aims at the relaxed schedule's makespan plus 5%
+BOTTLENECK_SHARE = 0.15  # of the time (or iterations): the repair of the bottleneck start, when there is one
 RELAXED_SHARE = 0.35  # of the time (or iterations) for the search on the makespan alone; the rest repairs
 
 
@@ -52,7 +60,8 @@ def relax_and_repair(cp: Compiled, start: Solution | None, deadline: float, lowe
     or None. The relaxed search begins from the shortest of: ``start`` (a schedule that keeps the
     windows), Tercio's sequencer on ``allocation`` without the deadlines, a serial schedule of the
     relaxed problem (its allocation sequenced when it breaks a window). Without ``start`` (nothing on
-    time yet) the least late of them is repaired first, with half the time. ``max_iters``: the
+    time yet) the least late of them is repaired first, with half the time. Before them, the bottleneck
+    start (a station's work first) is repaired with BOTTLENECK_SHARE of it. ``max_iters``: the
     iterations of all the searches together (deterministic)."""
     free = relaxed(cp)
     if free is None:
@@ -69,17 +78,33 @@ def relax_and_repair(cp: Compiled, start: Solution | None, deadline: float, lowe
         got = (alloc, seqs) if ev is not None else None
     starts.append(make_solution(free, got[0], got[1]) if got is not None else None)
     starts = [x for x in starts if x is not None]
-    if not starts:
+    neck = serial_schedule(free, rule="bottleneck") if free.resources else None
+    if not starts and neck is None:
         return None
     found = None
+    if neck is not None:
+        # the stations kept busy with their fastest members: repaired directly, with a share of the time
+        now = time.perf_counter()
+        part = None if max_iters is None else max(1, int(BOTTLENECK_SHARE * max_iters))
+        own = random.Random()
+        own.setstate(rng.getstate())  # (the searches after it draw what they would have drawn without it)
+        found = repair_deadlines(cp, neck[0], neck[1], now + BOTTLENECK_SHARE * max(0.0, deadline - now),
+                                 lower_bound=lower_bound, rng=own, max_iters=part, info=info,
+                                 target=neck[2].makespan)
+        if max_iters is not None:
+            max_iters = max(1, max_iters - part)
+        if not starts:
+            return found
     if start is None:
         # nothing on time yet: first the repair of the start that misses its deadlines by the least
         # (a serial schedule often misses one or two), with half the time
         near = min(starts, key=lambda x: (_lateness(cp, x), x.obj))
         now = time.perf_counter()
         half = None if max_iters is None else max(1, max_iters // 2)
-        found = repair_deadlines(cp, near.assign, near.seqs, now + 0.5 * max(0.0, deadline - now),
-                                 lower_bound=lower_bound, rng=rng, max_iters=half, info=info, target=near.obj)
+        got = repair_deadlines(cp, near.assign, near.seqs, now + 0.5 * max(0.0, deadline - now),
+                               lower_bound=lower_bound, rng=rng, max_iters=half, info=info, target=near.obj)
+        if got is not None and (found is None or got.obj < found.obj):
+            found = got
         if max_iters is not None:
             max_iters = max(1, max_iters - half)
     sol = min(starts, key=lambda x: x.obj)

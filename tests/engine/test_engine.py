@@ -839,3 +839,27 @@ def test_a_budget_of_work_bounds_the_exact_searches_too():
                                for sid in cp.ids])
     found = branch_and_bound(fa, _t.perf_counter() + 600.0, incumbent=a.makespan, max_nodes=1000)
     assert found.nodes <= 1000 and not found.proven
+
+
+def test_the_bottleneck_start_keeps_the_station_on_its_fastest_members():
+    """construct.serial_schedule(rule="bottleneck") on contrast 10 x 100 seed 2 without its deadlines (442 s of
+    station work under an optimum near 474 s): every station subtask on its fastest member, each station's
+    subtasks in the order they start, a schedule the checker accepts; and on a budget of iterations the
+    engine, which repairs that start first, comes within 2% of CP-SAT's 474 (without the start: 491)."""
+    from planner.engine.construct import serial_schedule
+    from planner.engine.generate import contrast_instance
+    from planner.engine.model import compile_problem
+    from planner.engine.relax_repair import relaxed
+    p = contrast_instance(10, 100, 2)
+    free = relaxed(compile_problem(p))
+    assign, seqs, ev = serial_schedule(free, rule="bottleneck")
+    assert ev.ok
+    for i in range(free.n):
+        if free.res[i] >= 0:
+            assert free.dur[i][assign[i]] == min(free.dur[i][a] for a in free.cap[i])
+    for k in range(free.m, free.nmach):
+        starts = [ev.start[i] for i in seqs[k]]
+        assert starts == sorted(starts) and len(seqs[k]) == sum(1 for i in range(free.n) if free.res[i] == k)
+    s = solve(p, time_limit=120.0, iterations=3, search_iterations=6000)
+    assert_valid(p, s)
+    assert s.makespan <= 1.02 * 474
