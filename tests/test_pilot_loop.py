@@ -138,3 +138,26 @@ def test_a_failed_task_of_kooka_goes_by_the_world_and_counts_it_out(durations):
     assert sid in loop.finished and loop.disagreements
     assert "kooka" in loop.down
     assert [s.body for s in out if isinstance(s.body, Schedule)]
+
+
+def test_a_subtask_the_world_never_heard_of_goes_back_to_the_pool(durations):
+    """Kooka acknowledges the start of a fetch and dies before its skill request reaches the world (seen in a fault
+    study: Burra killed at 223 s, the session ran into max_time with 12 subtasks never done): the world never says
+    a word on it, so after twice its longest duration the fetch goes back to the pool and someone else gets it."""
+    loop = _loop(durations, "autonomous")
+    sc = Script(loop)
+    _kooka_three(sc)
+    out = sc.tick()
+    running = [sid for m, sid in _dispatches(out) if m == "kooka"]
+    assert running
+    sid = running[0]
+    sc.act("kooka", AckStart(member="kooka", subtask=sid))
+    loop.hear_member("kooka", False)
+    sc.tick()
+    assert sid in loop.awaiting and sid in loop.started
+    ub = loop.subs[sid].durations["kooka"].ub
+    scheds = []
+    for _ in range(int(2 * ub) + 3):
+        scheds += [s.body for s in sc.tick() if isinstance(s.body, Schedule)]
+    assert sid not in loop.awaiting and sid not in loop.started
+    assert scheds and [e.member for e in scheds[-1].entries if e.subtask == sid] in (["human"], ["burra"])

@@ -8,7 +8,9 @@ returns what to publish (``Send``); the peer (``planner.pilot.peer``) feeds it.
                6-7) are done
     failure    Kooka's liveliness goes (or its task fails: 004's fetcher does no more work after its
                malfunction): its unstarted work goes back to the pool, a subtask its body was doing stays until
-               the world says how it ended (done: finished by the world's word; failed: back to the pool), and
+               the world says how it ended (done: finished by the world's word; failed: back to the pool; no
+               word within twice its longest duration, as when the member died before its request reached
+               the world: back to the pool), and
                autonomous  the engine reallocates the rest among the members still up, at once;
                manual      the participant is asked to allocate the rest (``AllocationRequest``; 004's two options
                            are named in its note) and no new work is dispatched until it answers; its decision
@@ -76,6 +78,7 @@ class PilotLoop:
         self.dispatched: dict[str, str] = {}
         self.down: set[str] = set()
         self.awaiting: set[str] = set()  # subtasks a dead member's body was doing: the world will say
+        self._awaiting_since: dict[str, tuple[str, float]] = {}  # ... whose member went down when
         self.world_fetched: dict[str, str] = {}  # fetchKS -> who the world says brought the bin
         self.heard: list[tuple[str, bool, float]] = []
         self.phase = "start"
@@ -217,6 +220,7 @@ class PilotLoop:
         for sid, (m, _) in list(self.started.items()):
             if m == member and sid not in self.finished:
                 self.awaiting.add(sid)  # its body may still finish it: the world says (or it went back)
+                self._awaiting_since.setdefault(sid, (member, self.now))
         if self.failure is None:
             self.failure = {"member": member, "how": how, "at": self.now, "heard_wall": wall,
                             "kooka_bins": sorted(s for s, who in self.world_fetched.items() if who == member)}
@@ -240,6 +244,7 @@ class PilotLoop:
                 self.started.pop(sid, None)
                 self.dispatched.pop(sid, None)
                 self.awaiting.discard(sid)
+        self._awaiting_since = {s: v for s, v in self._awaiting_since.items() if s in self.awaiting}
 
     def _body_running(self, sid: str) -> bool:
         return sid in self._world_running
@@ -312,6 +317,26 @@ class PilotLoop:
                     self._reschedule_open()
         return self.take()
 
+    def _no_word_from_the_world(self) -> None:
+        """A dead member's subtask the world says nothing of within twice its longest duration (its request never
+        reached the world: the member died between its ack_start and its skill request) goes back to the pool."""
+        late = []
+        for sid in sorted(self.awaiting):
+            member, t0 = self._awaiting_since.get(sid, ("", self.now))
+            d = self.subs[sid].durations.get(member)
+            if d is not None and self.now - t0 > 2 * d.ub:
+                late.append(sid)
+        if not late:
+            return
+        self.log.warning("no word from the world on %s: back to the pool", ", ".join(late))
+        self._world_running = self._world_running - set(late)
+        self._resolve_awaiting()
+        if self.phase == "executing":
+            if self.p.authority == "autonomous":
+                self._replan_autonomous(f"{', '.join(late)} went back to the pool (no word from the world)")
+            else:
+                self._reschedule_open()
+
     def _reschedule_open(self) -> None:
         """Manual: a dead member's subtask came back after the participant chose: the participant's option gives it
         a member (its rule for that kind of work), the rest keeps its allocation, and the engine sequences again."""
@@ -338,6 +363,7 @@ class PilotLoop:
             if not alive:
                 self._running_at_death(member)
                 self._fail(member, "liveliness gone", wall)
+        self._no_word_from_the_world()
         if self.phase == "deciding" and self.now - self.asked_at > self.p.answer_timeout:
             self.log.warning("no allocation within %.0f s: the engine allocates", self.p.answer_timeout)
             self.decision_seconds += self.now - self.asked_at

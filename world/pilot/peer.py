@@ -13,7 +13,7 @@ import math
 
 import msgspec
 
-from protocols.events import KitBuilt, KitFetched
+from protocols.events import KitBuilt, KitFetched, SkillFailed
 from protocols.messages import Envelope, Pose, SkillReply, SkillRequest, Tick, WorldState
 
 from ..lab_peer import LabPeer
@@ -76,6 +76,9 @@ class PilotWorldPeer(LabPeer):
         for member in self.gone:
             self.log.warning("%s went down at %.1f: its body is halted", member, tick.time)
             self.world.halt(member, f"{member} went down")
+            for req, _ in [q for q in self.queued if q[0].member == member]:  # accepted, not started: ended too
+                self._publish_end(SkillFailed(t=tick.time, member=member, skill=req.skill, subtask=req.subtask,
+                                              reason=f"{member} went down before it started", request=req.id))
             self.queued = [q for q in self.queued if q[0].member != member]
         self.gone = []
         due = [q for q in self.queued if q[1] < tick.time]
