@@ -18,6 +18,11 @@ from .conftest import REPO, messages, run_team
 TEAM = REPO / "deploy" / "pilot.toml"
 
 
+def _mk(path):
+    path.mkdir(parents=True)
+    return path
+
+
 def _run(root, authority, text=None):
     team = root / f"{authority}.toml"
     team.write_text((text or TEAM.read_text()).replace('authority = "autonomous"', f'authority = "{authority}"'))
@@ -134,3 +139,17 @@ def test_004s_options_as_allocations():
     assert classify({**ind, "fetch13": "burra"}, m) == "other"
     with pytest.raises(ValueError, match="option"):
         option_assignments(rest, "both", m)
+
+
+def test_a_lockstep_session_is_the_same_twice(tmp_path):
+    """In lockstep the pilot planner's engine runs on a budget of iterations (planner.engine.LOCKSTEP_ITERATIONS),
+    not on seconds: two runs of one seed, side by side on a busy machine, dispatch the same work at the same times
+    (on time limits the dispatch after Kooka's failure moved by a tick between two runs of a fault study)."""
+    with ThreadPoolExecutor(2) as pool:
+        runs = list(pool.map(lambda k: _run(_mk(tmp_path / f"r{k}"), "autonomous"), (0, 1)))
+    rows = []
+    for res, out in runs:
+        assert res.outcome == "completed", res.reason
+        rows.append([(m[0], {k: v for k, v in json.loads(m[4]).items() if k != "solve_ms"})  # (the wall clock's)
+                     for m in messages(out, "kind IN ('dispatch', 'schedule') AND sender = 'planner'")])
+    assert rows[0] == rows[1]

@@ -43,6 +43,10 @@ REPAIR_SHARE = 0.6  # with deadlines: of the improvement's time (or iterations) 
 # the lockstep planners' 2000 iterations on this machine; without it a fetch/build reschedule's search for the proof
 # of its makespan ran into the 60 s guard)
 EXACT_NODES_PER_ITERATION = 25
+# The planners' budget of search iterations in lockstep, so that a record does not depend on the machine (about
+# 0.1-0.2 s of search on this machine; its time limit then only guards against a hang)
+LOCKSTEP_ITERATIONS = 2000
+GUARD_SECONDS = 60.0
 WORKLOAD_ALTERNATIVES = 3  # max_workload: allocations at the optimal workload sequenced before the tabu search
 ALLOCATION_MODELS = {"relaxation": "the makespan-relaxation allocation MILP (ours)",
                      "eq14": "the allocation MILP of 001 eq. 14 as printed (min-max workload)"}

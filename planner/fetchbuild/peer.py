@@ -17,7 +17,9 @@ from protocols.peer import Peer
 
 from .loop import FetchBuildLoop
 from .problem import fetch_ids, load_problem
-from .settings import LOCKSTEP_ITERATIONS, FetchBuildPlannerSettings, Send
+from planner.engine import LOCKSTEP_ITERATIONS
+
+from .settings import FetchBuildPlannerSettings, Send
 
 
 class FetchBuildPlanner(Peer):

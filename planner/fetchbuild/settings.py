@@ -8,11 +8,9 @@ from typing import Any, Literal
 
 import msgspec
 
-from planner.engine import EngineResult, Problem, ProblemError, solve
+from planner.engine import GUARD_SECONDS, EngineResult, Problem, ProblemError, solve
 from protocols.messages import AUTHORITY_MODES, Body, Envelope, Rejection, SessionEnd
 
-LOCKSTEP_ITERATIONS = 2000  # the engine's search budget in lockstep (about 0.1-0.2 s of search on this machine)
-GUARD_SECONDS = 60.0  # with a budget of iterations, the time limit that only stops a hang
 # The engine's objectives (planner.engine's problem format): 003 eq. 12's, the default, and 001's makespan.
 OBJECTIVES = ("max_workload", "makespan")
 # The three preference settings of the study (001 5.2); the engine knows more (its PREFERENCE_SETTINGS).

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import msgspec
 
-from planner.engine import EngineResult, Problem, ProblemError, remaining_problem, solve, with_authority
+from planner.engine import (GUARD_SECONDS, EngineResult, Problem, ProblemError, remaining_problem, solve,
+                            with_authority)
 from protocols.events import KitFetched, SkillDone, SkillFailed, ZoneViolation
 from protocols.messages import (AckFinish, AckStart, AllocationChoice, AllocationItem, AllocationRequest, Body,
                                 Dispatch, Envelope, MemberDurations, Rejection, Schedule, ScheduledSubtask, SessionEnd,
@@ -50,6 +51,9 @@ class PilotPlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=Tr
     fails_for_good: tuple[str, ...] = ("kooka",)  # a member whose failed task means it does no more work (004)
     solve_seconds: float = 1.0
     reschedule_seconds: float = 0.5
+    # A budget of work instead of seconds (the planner peer sets planner.engine.LOCKSTEP_ITERATIONS in lockstep,
+    # so that a lockstep record does not depend on the machine; the time limits then only guard against a hang)
+    search_iterations: int | None = None
     answer_timeout: float = 900.0  # simulated s to wait for the participant's allocation, then the engine decides
 
 
@@ -111,8 +115,10 @@ class PilotLoop:
         """The engine's schedule; on a busy machine the time limit may pass before any schedule is found: then once
         more with 4x, then 20x the limit (an infeasible problem is an error at once)."""
         t0 = time.perf_counter()
+        budget = self.p.search_iterations
         for k in (1, 4, 20):
-            r = solve(p, time_limit=limit * k, seed=self.seed)
+            r = solve(p, time_limit=limit * k, seed=self.seed) if budget is None else \
+                solve(p, time_limit=GUARD_SECONDS, seed=self.seed, search_iterations=budget)
             if r.makespan is not None or "infeasible" in str(r.status).lower():
                 break
             self.log.warning("no schedule within %.1f s: trying again with more time", limit * k)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import msgspec
 
+from planner.engine import LOCKSTEP_ITERATIONS
 from protocols.messages import Envelope, Tick
 from protocols.peer import Peer
 
@@ -24,6 +25,8 @@ class PilotPlanner(Peer):
     def setup(self) -> None:
         p = self.params
         p = msgspec.structs.replace(p, authority=p.authority or self.settings.scenario.get("authority", "autonomous"))
+        if self.settings.lockstep and p.search_iterations is None:  # lockstep: the same record on any machine
+            p = msgspec.structs.replace(p, search_iterations=LOCKSTEP_ITERATIONS)
         if not p.robot_seconds or not p.human_fetch_seconds:
             raise ValueError("no durations: give params.lab (the launcher reads robot_seconds and human_fetch_seconds "
                              "from the lab's motions and walks)")
