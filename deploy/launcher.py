@@ -374,6 +374,7 @@ class Launcher:
             clock = ClockSource(session, self.keys, cs.mode, cs.dt, cs.speed, set(self.lockstep_members))
             if self.time_owner:  # tick 0 starts the session; from there the world's physics publishes time
                 watch = ClockWatch(session, self.keys, self.time_owner)
+                self._say_alive(clock)
                 clock.step()
                 clock.close()
                 clock = watch
@@ -445,6 +446,7 @@ class Launcher:
                     clock.hand_over()  # a restarted world takes time over from where the team is
                 if clock.time >= cs.max_time:
                     return "max_time", f"the session did not end within max_time = {cs.max_time:g} s", clock.time
+                self._say_alive(clock)
                 clock.step(lambda: self.session_end is not None or self._any_unexpected_exit())
                 if progress and time.monotonic() - last_draw > 0.1:
                     progress.update(task, completed=clock.time, note=f"{len(self.alive)} members up")
@@ -452,6 +454,12 @@ class Launcher:
         finally:
             if progress:
                 progress.stop()
+
+    def _say_alive(self, clock) -> None:
+        """The members up go with the next tick (Tick.alive): lockstep members take joins and leaves from there."""
+        if isinstance(clock, ClockSource):
+            with self._lock:
+                clock.alive = tuple(sorted(self.alive))
 
     def _process_up(self, name: str) -> bool:
         pp = self.procs.get(name)
@@ -488,6 +496,12 @@ class Launcher:
                 pp.proc.wait(GRACE_SECONDS)
             except subprocess.TimeoutExpired:
                 pp.proc.kill()
+            end = time.monotonic() + TOKEN_GONE_TIMEOUT
+            while time.monotonic() < end:  # and its token gone: the next tick says so to every lockstep member
+                with self._lock:
+                    if fault.member not in self.alive:
+                        break
+                time.sleep(0.005)
             clock.forget(fault.member)
         else:  # a fault the member acts out itself
             body = Fault(member=fault.member, fault=fault.fault, detail=fault.detail)

@@ -37,6 +37,7 @@ class ClockSource:
         self._pub = session.declare_publisher(keys.clock, congestion_control=zenoh.CongestionControl.BLOCK)
         self._acks = session.declare_subscriber(keys.all_tick_acks, self._on_ack) if mode == "lockstep" else None
         self._wall0: float | None = None
+        self.alive: tuple[str, ...] | None = None  # said with each tick (Tick.alive): the owner sets it
 
     @property
     def time(self) -> float:
@@ -97,7 +98,7 @@ class ClockSource:
         with self._cond:
             expect, self._sent = tuple(sorted(self._sent, key=lambda m: (m.sender, m.seq))), []
         body = Tick(tick=self.tick, time=round(self.tick * self.dt, 9), dt=self.dt, mode=self.mode,
-                    expect=expect if self.mode == "lockstep" else ())
+                    expect=expect if self.mode == "lockstep" else (), alive=self.alive)
         self._pub.put(codec.encode(codec.make(self.keys.team, self.sender, self._seq, body.time, body)))
         self._seq += 1
         return body.time

@@ -246,13 +246,17 @@ class Tick(_Body, frozen=True, tag="tick"):
 
     ``expect`` lists what the members published during the previous tick: a member
     acts on this tick only once it holds every one of those on keys it listens to,
-    so no transport reordering can change a lockstep run."""
+    so no transport reordering can change a lockstep run. ``alive``: the members up
+    as the clock's owner sees them (lockstep: the launcher's liveliness view; a
+    lockstep member takes every join and leave from here, at the tick it came with,
+    so the tick a failure is acted on does not depend on the network); None: not said."""
 
     tick: Annotated[int, msgspec.Meta(ge=0)]
     time: Seconds
     dt: Annotated[float, msgspec.Meta(gt=0.0)]
     mode: ClockMode
     expect: tuple[Sent, ...] = ()
+    alive: tuple[str, ...] | None = None
 
 
 class TickAck(_Body, frozen=True, tag="tick_ack"):

@@ -174,6 +174,8 @@ class Peer:
         self._held: list[tuple[Callable, Envelope]] = []
         self._sent: list[Sent] = []  # published since the last tick acknowledgement (lockstep)
         self._acked_tick = -1
+        self._watching = False  # watch_members was called
+        self._alive_seen: set[str] = set()  # lockstep: the members up as the last tick said
         self._deferred: list[tuple] = []  # ticks that came while waiting for announced messages
         self._patterns: list[zenoh.KeyExpr] = []  # what this peer subscribes to
         self._entities: list[Any] = []
@@ -275,7 +277,12 @@ class Peer:
             query.drop()  # tells the asker no more replies come (else it waits for its timeout)
 
     def watch_members(self) -> None:
-        """Report members' liveliness to ``on_member`` (including those already up)."""
+        """Report members' liveliness to ``on_member`` (including those already up). In lockstep from the
+        ticks (Tick.alive, the launcher's view: each join and leave at the tick it came with, the same in every
+        run of a seed); otherwise from the peer's own liveliness subscription, as it happens."""
+        self._watching = True
+        if self.settings.lockstep:
+            return
         inbox = self._inbox
         keys = self.keys
 
@@ -448,6 +455,13 @@ class Peer:
             due.sort(key=lambda he: (he[1].time, he[1].sender, he[1].seq))
             for handler, held_env in due:
                 handler(held_env)
+            if self._watching and tick.alive is not None:
+                alive = set(tick.alive)
+                for m in sorted(self._alive_seen - alive):
+                    self.on_member(m, False)
+                for m in sorted(alive - self._alive_seen):
+                    self.on_member(m, True)
+                self._alive_seen = alive
         self.on_tick(tick)
         if not self.settings.lockstep and self.settings.pace_ack_every and tick.tick % self.settings.pace_ack_every == 0:
             self.session.put(self.keys.tick_ack(self.name), codec.encode(codec.make(  # not numbered with our messages

@@ -143,8 +143,9 @@ def test_004s_options_as_allocations():
 
 def test_a_lockstep_session_is_the_same_twice(tmp_path):
     """In lockstep the pilot planner's engine runs on a budget of iterations (planner.engine.LOCKSTEP_ITERATIONS),
-    not on seconds: two runs of one seed, side by side on a busy machine, dispatch the same work at the same times
-    (on time limits the dispatch after Kooka's failure moved by a tick between two runs of a fault study)."""
+    not on seconds, and every member hears of Kooka's death from the tick that says so (Tick.alive), not from its
+    own liveliness subscription: two runs of one seed, side by side on a busy machine, dispatch the same work at
+    the same times (a CI run had the replan after Kooka's kill at 109 s in one run and 110 s in the other)."""
     with ThreadPoolExecutor(2) as pool:
         runs = list(pool.map(lambda k: _run(_mk(tmp_path / f"r{k}"), "autonomous"), (0, 1)))
     rows = []

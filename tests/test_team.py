@@ -246,7 +246,11 @@ def test_a_restart_waits_for_the_dead_instances_token_to_go(tmp_path, write_team
     assert result.outcome == "completed", result.reason
     planners = [p for p in result.summary["peers"] if p["name"] == "planner"]
     assert [(p["instance"], p["exit_code"]) for p in planners] == [(0, -signal.SIGKILL), (1, 0)]
-    assert planners[1]["started"] - planners[0]["ended"] >= 2.0  # restarted once the old token was gone
+    con = sqlite3.connect(out / "session.sqlite")
+    (gone,) = con.execute("SELECT MIN(wall) FROM messages WHERE kind = 'member_down' AND key LIKE '%/alive/planner'"
+                          ).fetchone()
+    con.close()
+    assert gone <= planners[1]["started"] + 1.0  # restarted once the old token was gone (it outlived the kill by 3 s)
     ups = messages(out, "kind IN ('member_up', 'member_down') AND key LIKE '%/alive/planner'")
     assert [r[3] for r in ups][:3] == ["member_up", "member_down", "member_up"]
 
