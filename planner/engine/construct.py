@@ -6,8 +6,8 @@ finish first; earliest deadline first (the latest start that the deadlines of eq
 precedence, with every subtask at its shortest duration); and "bottleneck": a station's subtask on its
 fastest member only, as soon as it can start, ahead of the rest, the longest tail first among those
 (Schrage's rule for the station as one machine), the others earliest finish first. With ``noise`` the
-first two are drawn at random around them. The result is checked on the full temporal network (graph.evaluate: windows,
-eq. 8, and deadlines), so it is a schedule or nothing. ``repaired_schedule`` repeats the scheme with
+first two are drawn at random around them. The result is checked on the full temporal network
+(graph.evaluate: windows, eq. 8, and deadlines), so it is a schedule or nothing. ``repaired_schedule`` repeats the scheme with
 the subtasks before a missed deadline moved up the priorities by how late it was (iterative repair).
 The Tercio loop falls back on these when the sequencer finds no order for the MILP's allocations
 (tight deadlines)."""
@@ -37,8 +37,8 @@ def serial_schedule(cp: Compiled, rule: str = "finish", rng: random.Random | Non
                     alloc: list[int] | None = None) -> tuple[list[int], list[list[int]], Eval] | None:
     """(assign, seqs, evaluation) of the serial scheme with priority ``rule`` ("finish", "deadline" or
     "bottleneck"), or None when its schedule breaks a window or a deadline. ``bonus``: subtracted from
-    each subtask's priority (not with "bottleneck"); ``late`` gets (subtask, how late) for every deadline the schedule misses, ``alloc`` the
-    allocation (also when the schedule fails)."""
+    each subtask's priority (not with "bottleneck"); ``late`` gets (subtask, how late) for every deadline
+    the schedule misses, ``alloc`` the allocation (also when the schedule fails)."""
     n = cp.n
     lst = latest_starts_shortest(cp) if rule == "deadline" else None
     bottleneck = rule == "bottleneck"

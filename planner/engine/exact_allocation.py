@@ -26,7 +26,7 @@ from .allocation import static_heads_tails
 from .allocation_bounds import (kth_step, late_options, offload_bound, offload_room, start_delays,
                                 allocation_bound)
 from .disjunctive import disjunctive_feasible
-from .exact_sequence import ExactResult, branch_and_bound
+from .exact_sequence import NO_BUDGET, ExactResult, branch_and_bound
 from .model import INF, Compiled, precedence_order
 from .sequencer import sequence
 
@@ -131,7 +131,7 @@ class _AllocationSearch:
         self.best_z, self.best_out = incumbent, None
         self.nodes = 0
         self.nested = 0  # nodes of the sequence searches run for complete allocations
-        self.max_nodes = 1 << 62
+        self.max_nodes = NO_BUDGET
         self.timed_out = False
         self.halt = False
         self.thr = 0.0
@@ -393,7 +393,7 @@ class _AllocationSearch:
                 self._keep(al, seqs, ev.makespan)
                 goal = ev.makespan - step
             if not self.halt and goal >= b - 1e-9:
-                if self.max_nodes < 1 << 62:  # a budget of work: the short search's share is nodes too
+                if self.max_nodes != NO_BUDGET:  # a budget of work: the short search's share is nodes too
                     dl, nodes = deadline, left if budget is None else min(left, QUICK_NODES)
                 else:
                     dl, nodes = (deadline if budget is None else min(deadline, now + budget)), None

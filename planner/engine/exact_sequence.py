@@ -50,6 +50,9 @@ class ExactResult:
         return ExactResult(None, None, None, proven)
 
 
+NO_BUDGET = 1 << 62  # max_nodes without a budget of work: the deadline alone stops a search
+
+
 def small_enough(cp: Compiled) -> bool:
     return cp.n <= 24 and cp.m <= 4
 
@@ -116,7 +119,7 @@ class _SequenceSearch:
         self.incumbent = incumbent
         self.best_z, self.best_assign, self.best_seqs = incumbent, None, None
         self.nodes = 0
-        self.max_nodes = 1 << 62
+        self.max_nodes = NO_BUDGET
         self.timed_out = False
         self.assign = [-1] * n
         self.p: list[float | None] = [None] * n  # exact duration once placed
@@ -300,4 +303,4 @@ class _SequenceSearch:
                 return
 
 
-__all__ = ["ExactResult", "branch_and_bound", "small_enough"]
+__all__ = ["ExactResult", "NO_BUDGET", "branch_and_bound", "small_enough"]

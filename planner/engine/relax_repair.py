@@ -103,8 +103,7 @@ def relax_and_repair(cp: Compiled, start: Solution | None, deadline: float, lowe
         half = None if max_iters is None else max(1, max_iters // 2)
         got = repair_deadlines(cp, near.assign, near.seqs, now + 0.5 * max(0.0, deadline - now),
                                lower_bound=lower_bound, rng=rng, max_iters=half, info=info, target=near.obj)
-        if got is not None and (found is None or got.obj < found.obj):
-            found = got
+        found = _shorter(found, got)
         if max_iters is not None:
             max_iters = max(1, max_iters - half)
     sol = min(starts, key=lambda x: x.obj)
@@ -121,9 +120,11 @@ def relax_and_repair(cp: Compiled, start: Solution | None, deadline: float, lowe
         mk = evaluate(free, late[0], late[1]).makespan
         got = repair_deadlines(cp, late[0], late[1], deadline, lower_bound=lower_bound, rng=rng, max_iters=rest,
                                info=info, target=TARGET_SLACK * mk)
-    if got is not None and (found is None or got.obj < found.obj):
-        found = got
-    return found
+    return _shorter(found, got)
+
+
+def _shorter(a: Solution | None, b: Solution | None) -> Solution | None:
+    return a if b is None or a is not None and a.obj <= b.obj else b
 
 
 def _lateness(cp: Compiled, sol: Solution) -> float:
