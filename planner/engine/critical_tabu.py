@@ -7,8 +7,10 @@ search (N5) and its successors (N6-style) on every member and resource order.
 Each iteration computes heads and tails once and, for every critical subtask v, ranks moves by the
 estimated longest path through the moved subtasks: v to the best position of M&G's range (after
 every subtask that must precede it, before every one that must follow it) on each member allowed
-to do it, v within its resource's order, both at once (joint), v swapped with a subtask of
-another member (load balance), and the block moves. The best few are timed exactly (cycles, windows
+to do it, v within its resource's order, both at once (joint: to another member; twin: on its own
+member, moved in both orders, for two subtasks adjacent on a member and a station alike cannot pass
+each other in one order alone), v swapped with a subtask of another member (load balance), and the
+block moves (an N5 swap of such a pair made in both orders). The best few are timed exactly (cycles, windows
 and deadlines checked) in that order: the first that shortens the schedule is taken at once, else
 the best non-tabu one even if worse, a move that would put a subtask back where it came from being
 tabu for a few iterations. After `stall` iterations without a new best, the search restarts from the

@@ -20,9 +20,11 @@ deadline unless deadlines are soft).
 
 ``gen_moves``: the candidate moves of the critical subtasks, each with an estimate of the longest
 path through the moved subtasks (Mastrolilli & Gambardella's insertion range on each allowed
-member, the resource order, both at once, swaps with another member's subtask), and the
+member, the resource order, both at once, the twin move (v kept on its member, moved in its
+member's and its resource's order at once), swaps with another member's subtask), and the
 critical-block moves of the job-shop tabu searches (Nowicki & Smutnicki's N5: swap the first two
-and the last two subtasks of a block of adjacent critical subtasks on one order; N6-style: move a
+and the last two subtasks of a block of adjacent critical subtasks on one order, in both orders when
+the two are adjacent on a member and a station alike, where a swap in one alone is a cycle; N6-style: move a
 subtask of a block to its front or its back, or the front or back subtask into the block), whose
 estimates are exact longest paths through the reordered segment (Balas & Vazacopoulos).
 
@@ -366,7 +368,8 @@ def segment_estimate(P, k, seg, ns, before, after, r, p, q, mpred, msucc, rpred,
 
 
 @jit
-def block_moves(P, seq, slen, cmax, r, p, q, mpred, msucc, rpred, rsucc, cand, cnt, ctl, seg, heads):
+def block_moves(P, assign, seq, slen, cmax, r, p, q, mpred, msucc, rpred, rsucc, posm, posr, cand, cnt, ctl, seg,
+                heads):
     """The critical-block moves on every member and resource order: N5 (swap the first two and the last two
     subtasks of every block of adjacent critical subtasks, Nowicki & Smutnicki) and the N6-style moves of a
     block's first subtask right after its last and of its last right before its first; each estimated by
@@ -402,7 +405,14 @@ def block_moves(P, seq, slen, cmax, r, p, q, mpred, msucc, rpred, rsucc, cand, c
                 bef = seq[k, j - 1] if j > 0 else -1
                 aft = seq[k, j + 2] if j + 2 < L else -1
                 est = segment_estimate(P, k, seg, 2, bef, aft, r, p, q, mpred, msucc, rpred, rsucc, heads)
-                cand, cnt = add(cand, cnt, est, rnd(ctl), kind, seq[k, j + 1], k, j, -1)
+                u = seq[k, j]
+                w = seq[k, j + 1]
+                if k < m and rpred[w] == u:  # adjacent on the station too: swapped in both (the twin move)
+                    cand, cnt = add(cand, cnt, est, rnd(ctl), JOINT, w, k, j, posr[u])
+                elif k >= m and mpred[w] == u:  # adjacent on their member too
+                    cand, cnt = add(cand, cnt, est, rnd(ctl), JOINT, w, assign[w], posm[u], j)
+                else:
+                    cand, cnt = add(cand, cnt, est, rnd(ctl), kind, w, k, j, -1)
             if 2 < nb <= maxblock:
                 # N6-style: the first right after the last, the last right before the first
                 for e in range(2):
@@ -519,6 +529,11 @@ def gen_moves(P, assign, seq, slen, cmax, r, p, q, mpred, msucc, rpred, rsucc, p
         _v, rpos, sr, tr = best_insertion(E[k], NQ[k], slen[k], posr[v], h, t)
         if rpos < 0:
             continue
+        # twin move: v kept on its member, moved in both its orders at once (two subtasks adjacent on a
+        # member and on a station swap only in both: either alone makes a cycle)
+        _v, pos, sm, tm = best_insertion(E[a], NQ[a], slen[a], posm[v], h, t)
+        if pos >= 0:
+            cand, cnt = add(cand, cnt, max(sm, sr) + p[v] + max(tm, tr), rnd(ctl), JOINT, v, a, pos, rpos)
         for e in range(cap_ptr[v], cap_ptr[v + 1]):
             b = cap_idx[e]
             if b != a and max(h, sr) + dur[v, b] + max(t, tr) <= cm:
@@ -527,7 +542,8 @@ def gen_moves(P, assign, seq, slen, cmax, r, p, q, mpred, msucc, rpred, rsucc, p
                     cand, cnt = add(cand, cnt, max(sm, sr) + dur[v, b] + max(tm, tr), rnd(ctl), JOINT, v, b, pos,
                                     rpos)
     if use_blocks:
-        cand, cnt = block_moves(P, seq, slen, cmax, r, p, q, mpred, msucc, rpred, rsucc, cand, cnt, ctl, seg, heads)
+        cand, cnt = block_moves(P, assign, seq, slen, cmax, r, p, q, mpred, msucc, rpred, rsucc, posm, posr, cand, cnt,
+                                ctl, seg, heads)
     return cand, cnt
 
 

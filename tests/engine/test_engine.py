@@ -748,6 +748,29 @@ def test_block_moves_are_generated_and_adjacent_swaps_keep_the_orders_acyclic():
     assert swaps
 
 
+def test_two_subtasks_adjacent_on_a_member_and_a_station_are_swapped_in_both():
+    """The twin move: x and y share member m1 and the station, in that order on both; y's successor z
+    (on m2) makes the schedule 70 s, and y first makes it 60 s. Moving y in either order alone makes a
+    cycle and no other member may do them, so only a move in both orders at once (kernels.gen_moves,
+    block_moves) reaches 60; the tabu search from the bad order finds it."""
+    from planner.engine.critical_tabu import critical_tabu
+    from planner.engine.improve import make_solution
+    from planner.engine.model import Duration, Precedence, Problem, Subtask, compile_problem
+    d = lambda c: Duration(c, c, c)  # noqa: E731
+    p = Problem(members=["m1", "m2"], subtasks=[Subtask("x", {"m1": d(10)}, "station"),
+                                                Subtask("y", {"m1": d(10)}, "station"),
+                                                Subtask("z", {"m2": d(50)})],
+                precedence=[Precedence("y", "z", 0.0)], windows=[], deadlines=[], name="twin")
+    cp = compile_problem(p)
+    x, y, z = (cp.ids.index(t) for t in "xyz")
+    seqs = [[x, y], [z], [x, y]]  # m1, m2, the station
+    start = make_solution(cp, [0, 0, 1], seqs)
+    assert start.obj == pytest.approx(70.0)
+    got = critical_tabu(cp, start, deadline=float("inf"), lower_bound=0.0, rng=random.Random(0), max_iters=20)
+    assert got.obj == pytest.approx(60.0)
+    assert got.seqs[0] == [y, x] and got.seqs[2] == [y, x]
+
+
 def test_search_iterations_budget_is_deterministic():
     """With a budget of iterations the improvement search does the same work on any machine: two
     solves give the same schedule."""
