@@ -5,7 +5,8 @@ capable member where it finishes first, at the earliest time its member, its una
 finish first; earliest deadline first (the latest start that the deadlines of eq. 9 allow along
 precedence, with every subtask at its shortest duration); and "bottleneck": a station's subtask on its
 fastest member only, as soon as it can start, ahead of the rest, the longest tail first among those
-(Schrage's rule for the station as one machine), the others earliest finish first. With ``noise`` the
+(Schrage's rule for the station as one machine), unless a station subtask's window (eq. 8) would close
+while that one runs (that one goes first), the others earliest finish first. With ``noise`` the
 first two are drawn at random around them. The result is checked on the full temporal network
 (graph.evaluate: windows, eq. 8, and deadlines), so it is a schedule or nothing. ``repaired_schedule`` repeats the scheme with
 the subtasks before a missed deadline moved up the priorities by how late it was (iterative repair).
@@ -45,6 +46,10 @@ def serial_schedule(cp: Compiled, rule: str = "finish", rng: random.Random | Non
     if bottleneck:
         tail = static_heads_tails(cp)[1]
         fastest = [min(cp.cap[i], key=lambda a: (cp.dur[i][a], a)) for i in range(n)]
+        closes: list[list[tuple[int, float]]] = [[] for _ in range(n)]  # i's windows (first end, max)
+        for u, v, D in cp.win:
+            closes[v].append((u, D))
+        start = [INF] * n
     free = [0.0] * cp.nmach
     ready = list(cp.release)
     npred = [len(cp.ppred[i]) for i in range(n)]
@@ -77,8 +82,12 @@ def serial_schedule(cp: Compiled, rule: str = "finish", rng: random.Random | Non
                     best = (key, i, a, st)
         if best is None:
             return None
+        if bottleneck and cp.res[best[1]] >= 0:
+            best = _window_first(cp, best, eligible, free, ready, fastest, closes, start)
         _key, i, a, st = best
         f = st + cp.dur[i][a]
+        if bottleneck:
+            start[i] = st
         fin[i] = f
         assign[i] = a
         seqs[a].append(i)
@@ -101,6 +110,23 @@ def serial_schedule(cp: Compiled, rule: str = "finish", rng: random.Random | Non
     if not ev.ok:
         return None
     return assign, seqs, ev
+
+
+def _window_first(cp: Compiled, best, eligible, free, ready, fastest, closes, start):
+    """The bottleneck rule's look-ahead: a station subtask whose window (eq. 8) is open and would close
+    while the station's chosen next subtask runs goes first (the one whose window closes first)."""
+    r = cp.res[best[1]]
+    f = best[3] + cp.dur[best[1]][best[2]]
+    pick = None
+    for i in eligible:
+        if i == best[1] or cp.res[i] != r or not closes[i]:
+            continue
+        a = fastest[i]
+        latest = min((start[u] + D for u, D in closes[i] if start[u] < INF), default=INF) - cp.dur[i][a]
+        st = max(ready[i], free[a], free[r])
+        if latest < f and st <= latest and (pick is None or latest < pick[0]):
+            pick = (latest, i, a, st)
+    return best if pick is None else ((pick[3], -1, 0.0, pick[1], pick[2]), pick[1], pick[2], pick[3])
 
 
 def repaired_schedule(cp: Compiled, rule: str = "finish", passes: int = 20, rng: random.Random | None = None,

@@ -864,6 +864,27 @@ def test_a_budget_of_work_bounds_the_exact_searches_too():
     assert found.nodes <= 1000 and not found.proven
 
 
+def test_the_bottleneck_start_takes_a_window_before_it_closes():
+    """The bottleneck rule's look-ahead: after u, the station may take v (u -> v, f_v - s_u <= 25, eq. 8)
+    or w (the longest tail: z, 100 s, follows it); Schrage's rule takes w, and v would then finish at 50.
+    The look-ahead sees that v's window closes while w runs and takes v first: the schedule keeps the
+    window, the station runs u, v, w, and the makespan is 150."""
+    from planner.engine.construct import serial_schedule
+    from planner.engine.model import Duration, Precedence, Problem, Subtask, Window, compile_problem
+    d = lambda c: Duration(c, c, c)  # noqa: E731
+    p = Problem(members=["m1", "m2"],
+                subtasks=[Subtask("u", {"m1": d(10)}, "station"), Subtask("v", {"m1": d(10)}, "station"),
+                          Subtask("x", {"m2": d(5)}), Subtask("w", {"m1": d(30)}, "station"),
+                          Subtask("z", {"m2": d(100)})],
+                precedence=[Precedence("u", "v", 0.0), Precedence("x", "w", 0.0), Precedence("w", "z", 0.0)],
+                windows=[Window("u", "v", 25.0)], deadlines=[], name="window-first")
+    cp = compile_problem(p)
+    got = serial_schedule(cp, rule="bottleneck")
+    assert got is not None and got[2].ok
+    assert [cp.ids[i] for i in got[1][cp.m]] == ["u", "v", "w"]
+    assert got[2].makespan == pytest.approx(150.0)
+
+
 def test_the_bottleneck_start_keeps_the_station_on_its_fastest_members():
     """construct.serial_schedule(rule="bottleneck") on contrast 10 x 100 seed 2 without its deadlines (442 s of
     station work under an optimum near 474 s): every station subtask on its fastest member, each station's
