@@ -23,6 +23,7 @@ import time
 import msgspec
 
 from planner.engine import Authority, Problem
+from planner.silence import overdue
 from protocols.events import SkillDone, SkillFailed
 
 from .dispatch import Execution
@@ -53,14 +54,11 @@ class Liveness:
                 self._gone(member, wall, has_world)
             elif alive and member in self.down:
                 self._back(member, wall)
-        for sid, (member, t0) in list(self.awaiting.items()):
-            if sid in self.exe.finished:
-                del self.awaiting[sid]
-                continue
-            ub = self.s.subs[sid].durations[member].ub
-            if self.s.now - t0 > 2 * ub:
-                del self.awaiting[sid]
-                self._to_pool(sid, f"no word from the world on {member}'s {sid} within {2 * ub:g} s")
+        for sid in [sid for sid in self.awaiting if sid in self.exe.finished]:
+            del self.awaiting[sid]
+        for sid, limit in overdue([(sid, m, t0) for sid, (m, t0) in self.awaiting.items()], self.s.subs, self.s.now):
+            member, _ = self.awaiting.pop(sid)
+            self._to_pool(sid, f"no word from the world on {member}'s {sid} within {limit:g} s")
 
     def _gone(self, member: str, wall: float, has_world: bool) -> None:
         s, exe = self.s, self.exe
@@ -119,6 +117,7 @@ class Liveness:
 
     def _to_pool(self, sid: str, why: str) -> None:
         self._release(sid)
+        self._restrict()  # no longer started: a member that is down can no longer be given it
         self.exe.failures.append({"subtask": sid, "member": "", "at": self.s.now, "detail": why})
         self.exe.reschedule(why, sid)
 

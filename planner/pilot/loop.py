@@ -28,6 +28,7 @@ import msgspec
 
 from planner.engine import (GUARD_SECONDS, EngineResult, Problem, ProblemError, remaining_problem, solve,
                             with_authority)
+from planner.silence import overdue
 from protocols.events import KitFetched, SkillDone, SkillFailed, ZoneViolation
 from protocols.messages import (AckFinish, AckStart, AllocationChoice, AllocationItem, AllocationRequest, Body,
                                 Dispatch, Envelope, MemberDurations, Rejection, Schedule, ScheduledSubtask, SessionEnd,
@@ -326,12 +327,8 @@ class PilotLoop:
     def _no_word_from_the_world(self) -> None:
         """A dead member's subtask the world says nothing of within twice its longest duration (its request never
         reached the world: the member died between its ack_start and its skill request) goes back to the pool."""
-        late = []
-        for sid in sorted(self.awaiting):
-            member, t0 = self._awaiting_since.get(sid, ("", self.now))
-            d = self.subs[sid].durations.get(member)
-            if d is not None and self.now - t0 > 2 * d.ub:
-                late.append(sid)
+        late = [sid for sid, _limit in overdue([(sid, *self._awaiting_since.get(sid, ("", self.now)))
+                                                 for sid in sorted(self.awaiting)], self.subs, self.now)]
         if not late:
             return
         self.log.warning("no word from the world on %s: back to the pool", ", ".join(late))

@@ -10,7 +10,8 @@ from planner.engine import check
 from planner.fetchbuild.loop import FetchBuildLoop
 from planner.fetchbuild.problem import fetch_ids, load_problem, prefetched, with_handoff, with_robot_seconds
 from planner.fetchbuild.settings import FetchBuildPlannerSettings, Send
-from protocols.events import KitFetched, SkillDone, ZoneViolation
+from planner.silence import SILENCE_FACTOR
+from protocols.events import KitFetched, SkillDone, SkillFailed, ZoneViolation
 from protocols.messages import (AckFinish, AckStart, AllocationChoice, AllocationRequest, Dispatch, Envelope,
                                 Rejection, SagatAnswer, SagatFreeze, SagatResponse, Schedule, SessionEnd, Tick)
 from tests.conftest import REPO
@@ -83,6 +84,39 @@ class Script:
 
     def of(self, kind: type, member: str | None = None) -> list:
         return [s.body for s in self.sent if isinstance(s.body, kind) and (member is None or s.member == member)]
+
+
+@pytest.mark.parametrize("word", ["none", "skill_failed"])
+def test_a_dead_members_subtask_goes_back_to_the_pool_and_to_a_member_still_up(word):
+    """With a world (its events heard), a dead member's subtask in progress waits for the world's word on what
+    the body did: its skill_failed sends it back to the pool at once; without a word, twice its longest duration
+    does (planner.silence). Either way someone still up does it (the dead member kept its durations only while
+    the subtask was started: the reschedule gave it back to the dead robot before), and every subtask is done."""
+    loop = make_loop(authority="autonomous")
+    sc = Script(loop)
+    while not sc.doing:
+        sc.step()
+    loop.on_world(sc.env("world", SkillFailed(member="robot", skill="noop", reason="a world is here")), sc.t)
+    member, (sid, _end) = next(iter(sc.doing.items()))
+    del sc.doing[member]  # it dies: it reports nothing more
+    sc.todo.pop(member, None)
+    loop.on_member(member, False)
+    before = len(sc.of(Dispatch, member))
+    sc.step()
+    assert sid in loop.liveness.awaiting
+    if word == "skill_failed":
+        loop.on_world(sc.env("world", SkillFailed(member=member, skill="fetch", reason=f"{member} went down",
+                                                  subtask=sid)), sc.t)
+    else:
+        for _ in range(int(SILENCE_FACTOR * loop.session.subs[sid].durations[member].ub) - 2):
+            sc.step()
+        assert sid in loop.liveness.awaiting  # not before its time
+    end = sc.run()
+    assert sid not in loop.liveness.awaiting
+    done = {r["subtask"]: r for r in end.details["executed"]}
+    assert set(done) == {t.id for t in BASE.subtasks}
+    assert done[sid]["member"] != member
+    assert not sc.of(Dispatch, member)[before:]  # nothing for the dead member
 
 
 def _manual_allocation(loop: FetchBuildLoop) -> dict[str, str]:
