@@ -91,7 +91,7 @@ def test_autonomous_kooka_down_replans_without_it(durations):
     assert len(sched) == 1, "a new schedule at the tick after the DELETE"
     assert all(e.member != "kooka" for e in sched[0].entries if e.subtask not in loop.started)
     # the fetch its body was doing waits for the world's word; a failure puts it back
-    assert set(running) <= loop.awaiting
+    assert set(running) <= loop.awaiting.keys()
     for sid in running:
         sc.world(SkillFailed(member="kooka", skill="fetch", reason="kooka went down", subtask=sid))
         assert sid not in loop.started and sid not in loop.finished

@@ -26,10 +26,14 @@ class LabPeer(Peer):
     moves: ClassVar[tuple[type, ...]] = ()  # events after which the poses are published at once
     next_state = 0.0  # simulated time of the next regular pose publication
 
+    def __init__(self, settings) -> None:
+        super().__init__(settings)
+        # member -> request id -> its end (``_publish_end`` keeps every end that names its request)
+        self.ended: dict[str, dict[int, SkillDone | SkillFailed]] = {}
+
     def serve_bodies(self, members) -> None:
         self.queued: list[tuple[SkillRequest, float]] = []  # accepted: start at the first tick after it
         self.serving: dict[str, SkillRequest] = {}  # member -> the request its latest skill serves
-        self.ended: dict[str, dict[int, SkillDone | SkillFailed]] = {}  # member -> request id -> its end
         self.estop = False
         for member in members:
             self.serve(self.keys.skill(member), self.on_skill)

@@ -14,5 +14,5 @@ from .authority import (PREFERENCE_SETTINGS, select_schedules, with_authority, w
 __all__ = ["check", "Authority", "Compiled", "Deadline", "Duration", "Precedence", "Preferences", "Problem",
            "ProblemError", "Subtask", "Window", "compile_problem", "parse_fjs", "problem_from_dict",
            "read_fjs", "read_problem", "validate", "Dispatcher", "flexible_windows", "reschedule",
-           "remaining_problem", "Assignment", "EngineResult", "GUARD_SECONDS", "LOCKSTEP_ITERATIONS", "SolveStatus", "solve", "PREFERENCE_SETTINGS",
-           "select_schedules", "with_authority", "with_preference_setting"]
+           "remaining_problem", "Assignment", "EngineResult", "GUARD_SECONDS", "LOCKSTEP_ITERATIONS", "SolveStatus",
+           "solve", "PREFERENCE_SETTINGS", "select_schedules", "with_authority", "with_preference_setting"]

@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import msgspec
 
+from planner.engine import LOCKSTEP_ITERATIONS
 from protocols.messages import EmergencyStop, Envelope, Tick
 from protocols.peer import Peer
 
 from .loop import FetchBuildLoop
 from .problem import fetch_ids, load_problem
-from planner.engine import LOCKSTEP_ITERATIONS
-
 from .settings import FetchBuildPlannerSettings, Send
 
 

@@ -82,8 +82,8 @@ class PilotLoop:
         self.finished: dict[str, float] = {}
         self.dispatched: dict[str, str] = {}
         self.down: set[str] = set()
-        self.awaiting: set[str] = set()  # subtasks a dead member's body was doing: the world will say
-        self._awaiting_since: dict[str, tuple[str, float]] = {}  # ... whose member went down when
+        # subtasks a dead member's body was doing (the world will say) -> (that member, when it went down)
+        self.awaiting: dict[str, tuple[str, float]] = {}
         self.world_fetched: dict[str, str] = {}  # fetchKS -> who the world says brought the bin
         self.heard: list[tuple[str, bool, float]] = []
         self.phase = "start"
@@ -226,8 +226,7 @@ class PilotLoop:
             del self.dispatched[sid]
         for sid, (m, _) in list(self.started.items()):
             if m == member and sid not in self.finished:
-                self.awaiting.add(sid)  # its body may still finish it: the world says (or it went back)
-                self._awaiting_since.setdefault(sid, (member, self.now))
+                self.awaiting.setdefault(sid, (member, self.now))  # its body may still finish it: the world says
         if self.failure is None:
             self.failure = {"member": member, "how": how, "at": self.now, "heard_wall": wall,
                             "kooka_bins": sorted(s for s, who in self.world_fetched.items() if who == member)}
@@ -243,15 +242,14 @@ class PilotLoop:
         """A dead member's subtask: done if the world says its bin arrived (or its step was built), else back."""
         for sid in sorted(self.awaiting):
             if sid in self.finished:
-                self.awaiting.discard(sid)
+                self.awaiting.pop(sid, None)
             elif sid in self.world_fetched or sid in self._world_built:
                 self.finished[sid] = self.now
-                self.awaiting.discard(sid)
+                self.awaiting.pop(sid, None)
             elif not self._body_running(sid):
                 self.started.pop(sid, None)
                 self.dispatched.pop(sid, None)
-                self.awaiting.discard(sid)
-        self._awaiting_since = {s: v for s, v in self._awaiting_since.items() if s in self.awaiting}
+                self.awaiting.pop(sid, None)
 
     def _body_running(self, sid: str) -> bool:
         return sid in self._world_running
@@ -327,8 +325,8 @@ class PilotLoop:
     def _no_word_from_the_world(self) -> None:
         """A dead member's subtask the world says nothing of within twice its longest duration (its request never
         reached the world: the member died between its ack_start and its skill request) goes back to the pool."""
-        late = [sid for sid, _limit in overdue([(sid, *self._awaiting_since.get(sid, ("", self.now)))
-                                                 for sid in sorted(self.awaiting)], self.subs, self.now)]
+        late = [sid for sid, _limit in overdue([(sid, m, t0) for sid, (m, t0) in sorted(self.awaiting.items())],
+                                                self.subs, self.now)]
         if not late:
             return
         self.log.warning("no word from the world on %s: back to the pool", ", ".join(late))

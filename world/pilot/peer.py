@@ -39,7 +39,6 @@ class PilotWorldPeer(LabPeer):
         self.lab = load_pilot_lab(p.lab)
         self.world = PilotWorld(self.lab, seed=self.settings.seed, robots=tuple(p.robots), human=p.human)
         self.queued: list[tuple[SkillRequest, float]] = []
-        self.ended: dict = {}  # member -> request id -> its end (LabPeer._publish_end keeps those that name one)
         self.gone: list[str] = []  # members whose liveliness went, halted at the next tick
         for member in self.world.members():
             self.serve(self.keys.skill(member), self.on_skill)
