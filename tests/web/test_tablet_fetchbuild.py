@@ -10,6 +10,7 @@ import sqlite3
 import time
 
 import pytest
+from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 from .tablet_session import TeamRun, team_with_tablet
 
@@ -33,6 +34,31 @@ def allocate(page) -> dict[str, str]:
         choice[sid] = m
         page.click(f"#alloc-table button[data-subtask='{sid}'][data-member='{m}']")
     return choice
+
+
+def dispatch(page) -> dict[str, str]:
+    """The page's own subtasks and their states."""
+    return dict(page.eval_on_selector_all("#dispatch tr[data-subtask]",
+                                          "rs => rs.map(r => [r.dataset.subtask, r.dataset.dispatch])"))
+
+
+def window(page, sid: str) -> tuple[float, float]:
+    """When the schedule on the page has the subtask start and finish."""
+    sched = page.query_selector(f"#schedule tr[data-scheduled='{sid}']")
+    cells = sched.query_selector_all("td") if sched else []
+    return (float(cells[2].inner_text()), float(cells[3].inner_text())) if cells else (0.0, 0.0)
+
+
+def press(page, sid: str, act: str, done: set[str]) -> None:
+    """Tap Start or Finished and wait for the page to show it; a tap the page did not take is tried again on
+    the next pass (the page's state decides, not our record of taps)."""
+    page.click(f"#dispatch [data-act='{act}'][data-subtask='{sid}']")
+    done.add(sid)
+    gone = "dispatched" if act == "start" else "started"
+    try:
+        page.wait_for_selector(f"#dispatch tr[data-subtask='{sid}']:not([data-dispatch='{gone}'])", timeout=5000)
+    except PlaywrightTimeout:
+        pass
 
 
 @pytest.mark.timeout(600)
@@ -74,24 +100,22 @@ def test_the_page_allocates_in_manual_mode_and_does_its_subtasks(tmp_path, page)
                     box.check()
                 page.click("#send-sagat")
                 answered = True
-            for row in page.query_selector_all("#dispatch tr[data-subtask]"):
-                sid, state = row.get_attribute("data-subtask"), row.get_attribute("data-dispatch")
-                sched = page.query_selector(f"#schedule tr[data-scheduled='{sid}']")
-                cells = sched.query_selector_all("td") if sched else []
-                start, end = (float(cells[2].inner_text()), float(cells[3].inner_text())) if cells else (0.0, 0.0)
-                if state == "dispatched" and t >= start and not (started - finished):
-                    page.click(f"#dispatch [data-act='start'][data-subtask='{sid}']")
-                    started.add(sid)
-                    break
+            states = dispatch(page)
+            busy = "started" in states.values()  # one subtask at a time, as the page says (not as we clicked)
+            for sid, state in states.items():
+                start, end = window(page, sid)
                 if state == "started" and t >= end:
-                    page.click(f"#dispatch [data-act='finish'][data-subtask='{sid}']")
-                    finished.add(sid)
+                    press(page, sid, "finish", finished)
+                    break
+                if state == "dispatched" and t >= start and not busy:
+                    press(page, sid, "start", started)
                     break
             page.wait_for_timeout(200)
-        assert page.get_attribute("#status", "data-status") == "ended"
+        seen = f"the page's subtasks: {dispatch(page)}; its log: {page.inner_text('#fb-log')!r}"
+        assert page.get_attribute("#status", "data-status") == "ended", seen
         result = run.wait(120)
 
-    assert result.outcome == "completed", result.reason
+    assert result.outcome == "completed", f"{result.reason}; {seen}"
     s = result.summary
     assert s["tablets"]["subject"].startswith("http://")
     assert answered and "sa_score" in s, sorted(s)

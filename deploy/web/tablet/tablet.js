@@ -13,6 +13,22 @@ const el = (tag, attrs = {}, text = "") => {
   return e;
 };
 
+// Make `nodes` the children of `parent`, keeping each child that is unchanged: a view comes with every tick,
+// and a button replaced between its press and its release never gets the click (the person's tap is lost).
+// A kept child takes the fresh one's click handlers, so no handler acts on an older view.
+function patch(parent, nodes) {
+  nodes.forEach((fresh, i) => {
+    const old = parent.children[i];
+    if (!old) parent.append(fresh);
+    else if (!old.isEqualNode(fresh)) old.replaceWith(fresh);
+    else {
+      const from = [fresh, ...fresh.querySelectorAll("*")];
+      [old, ...old.querySelectorAll("*")].forEach((e, j) => { e.onclick = from[j].onclick; });
+    }
+  });
+  while (parent.children.length > nodes.length) parent.lastElementChild.remove();
+}
+
 let ws = null;
 let view = null;
 let everConnected = false;
@@ -135,7 +151,7 @@ function renderKitting(v, force = false) {
   if (sig === lastKitting && !force) { logHistory(v); return; }
   lastKitting = sig;
   const board = $("#board");
-  board.replaceChildren(...v.workspaces.map((spots, w) => {
+  patch(board, v.workspaces.map((spots, w) => {
     const box = el("div", { class: "workspace", "data-workspace": `W${w + 1}` });
     box.append(el("h3", {}, `W${w + 1}`));
     for (const sp of spots) {
@@ -190,8 +206,8 @@ function renderActions(v) {
   if (!selected || !v.controls[selected]) {
     sel.textContent = "Tap a spot";
     sel.dataset.selected = "";
-    actions.replaceChildren();
-    colors.replaceChildren();
+    patch(actions, []);
+    patch(colors, []);
     return;
   }
   const spot = v.workspaces.flat().find((s) => s.spot === selected);
@@ -200,13 +216,13 @@ function renderActions(v) {
   $("#selected-state").textContent = spot ? `(${spot.state.replaceAll("_", " ")}; sheet: ${spot.choices.join(" or ")})` : "";
   const row = v.controls[selected];
   const pick = chosenColor[selected];
-  colors.replaceChildren(...v.colors.map((c) => {
+  patch(colors, v.colors.map((c) => {
     const b = el("button", { class: `c-${c}`, "data-color": c, "data-spot": selected,
       "aria-pressed": pick === c ? "true" : "false", title: `use a ${c} block` }, c[0].toUpperCase());
     b.onclick = () => { chosenColor[selected] = c; renderKitting(view, true); };
     return b;
   }));
-  actions.replaceChildren(...Object.entries(row).map(([code, c]) => {
+  patch(actions, Object.entries(row).map(([code, c]) => {
     const b = el("button", { "data-code": code, "data-spot": selected, "data-enabled": c.enabled ? "true" : "false",
       "aria-disabled": c.enabled ? "false" : "true", title: c.enabled ? c.title : `${c.title}: not now — ${c.why}`,
       "data-why": c.why || "" });
@@ -274,7 +290,7 @@ function renderFetchBuild(v) {
       }
       return tr;
     });
-    $("#alloc-table").replaceChildren(head, ...rows);
+    patch($("#alloc-table"), [head, ...rows]);
     $("#send-allocation").onclick = () => {
       const frame = { type: "allocate", assignments: alloc };
       const p = $("#prefers").value;
@@ -284,7 +300,7 @@ function renderFetchBuild(v) {
   }
   const head = el("tr");
   head.append(...["subtask", "window", "state", ""].map((t) => el("th", {}, t)));
-  $("#dispatch").replaceChildren(head, ...v.dispatch.map((d) => {
+  patch($("#dispatch"), [head, ...v.dispatch.map((d) => {
     const tr = el("tr", { "data-subtask": d.subtask, "data-dispatch": d.state });
     tr.append(el("td", {}, d.subtask), el("td", {}, `start ${d.earliest}–${d.latest} s`),
       el("td", {}, d.state + (d.started !== null ? ` (at ${d.started} s)` : "") + (d.finished !== null ? ` → ${d.finished} s` : "")));
@@ -300,7 +316,7 @@ function renderFetchBuild(v) {
     }
     tr.append(td);
     return tr;
-  }));
+  })]);
   const sg = v.sagat;
   $("#sagat").hidden = !sg;
   if (sg && $("#sagat").dataset.at !== String(sg.at)) {
@@ -331,11 +347,11 @@ function renderFetchBuild(v) {
   }
   const sh = el("tr");
   sh.append(...["subtask", "member", "start", "finish"].map((t) => el("th", {}, t)));
-  $("#schedule").replaceChildren(sh, ...v.schedule.map((e) => {
+  patch($("#schedule"), [sh, ...v.schedule.map((e) => {
     const tr = el("tr", { "data-scheduled": e.subtask, "data-assignee": e.member, class: e.member === v.member ? "mine" : "" });
     tr.append(el("td", {}, e.subtask), el("td", {}, e.member), el("td", {}, String(e.start)), el("td", {}, String(e.finish)));
     return tr;
-  }));
+  })]);
   for (const h of v.history || []) {
     if (h.outcome && h.outcome !== "sent") {
       if (!renderFetchBuild.seen) renderFetchBuild.seen = new Set();
