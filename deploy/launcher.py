@@ -143,6 +143,11 @@ class Launcher:
             else:
                 self.alive.discard(member)
 
+    def _token_up(self, member: str) -> bool:
+        """The member's liveliness token is up (a dead process's lasts until its session's lease ends)."""
+        with self._lock:
+            return member in self.alive
+
     def _on_session(self, sample: zenoh.Sample) -> None:
         env = codec.decode(sample.payload.to_bytes())
         if isinstance(env, codec.DecodeError) or not isinstance(env.body, SessionEnd):
@@ -260,8 +265,7 @@ class Launcher:
             elif not pp.expected_exit and dead is None:
                 dead = pp
         for name, (pp, since) in list(self._to_restart.items()):
-            with self._lock:
-                gone = name not in self.alive
+            gone = not self._token_up(name)
             waited = time.monotonic() - since
             if (gone or waited > TOKEN_GONE_TIMEOUT) and self.endpoint:
                 del self._to_restart[name]
@@ -497,11 +501,8 @@ class Launcher:
             except subprocess.TimeoutExpired:
                 pp.proc.kill()
             end = time.monotonic() + TOKEN_GONE_TIMEOUT
-            while time.monotonic() < end:  # and its token gone: the next tick says so to every lockstep member
-                with self._lock:
-                    if fault.member not in self.alive:
-                        break
-                time.sleep(0.005)
+            while self._token_up(fault.member) and time.monotonic() < end:
+                time.sleep(0.005)  # and its token gone: the next tick says so to every lockstep member
             clock.forget(fault.member)
         else:  # a fault the member acts out itself
             body = Fault(member=fault.member, fault=fault.fault, detail=fault.detail)
