@@ -34,6 +34,7 @@ from .model import Compiled, Problem, ProblemError, compile_problem, is_integral
 from .portfolio import portfolio_tabu
 from .relax_repair import relax_and_repair, relaxed
 from .construct import repaired_schedule, serial_schedule
+from .critical_tabu import warm_up
 from .sequencer import latest_starts, sequence
 from .stn import flexible_windows
 from .workload import solve_workload, workloads
@@ -127,9 +128,12 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
     model ("relaxation" or "eq14", see the module docstring). ``search_iterations``: a budget of work:
     the improvement search stops after this many iterations, and Tercio's `iterations` run to the end
     (each allocation MILP with the time left), so the schedule does not depend on the machine's speed
-    as long as the work fits in the time limit (which still bounds it)."""
+    as long as the work fits in the time limit (which still bounds it). The first solve of a process loads the
+    compiled kernels (numba's on-disk cache, about 0.5 s here; compiled the first time ever) before its clock
+    starts, as an import would: the time limit is the solve's."""
     if allocation not in ALLOCATION_MODELS:
         raise ValueError(f"allocation must be one of {sorted(ALLOCATION_MODELS)}, got {allocation!r}")
+    warm_up()
     # the search makes many short-lived lists and no reference cycles: a collector pause would only
     # overrun the time limit
     collecting = gc.isenabled()
