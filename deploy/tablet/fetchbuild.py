@@ -23,8 +23,9 @@ QUESTIONS = {1: "What is each member doing now?", 5: "What did each member finis
 class FetchBuildState:
     """The participant's side of the fetch/build team, as the tablet holds it."""
 
-    def __init__(self, member: str):
+    def __init__(self, member: str, world_body: bool = False):
         self.member = member
+        self.world_body = world_body  # the person's avatar in the world does the work: the world says when it ends
         self.request: AllocationRequest | None = None
         self.asked_at = 0.0
         self.answered: int | None = None  # the attempt answered last
@@ -123,4 +124,4 @@ class FetchBuildState:
             for e in sorted(self.schedule.entries, key=lambda e: e.start)]
         mine = [{"subtask": sid, **e} for sid, e in self.dispatch.items()]
         return {"scenario": "fetchbuild", "time": round(now, 2), "member": self.member, "allocation": alloc,
-                "dispatch": mine, "sagat": sagat, "schedule": sched}
+                "dispatch": mine, "sagat": sagat, "schedule": sched, "world_body": self.world_body}

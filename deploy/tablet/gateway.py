@@ -8,8 +8,9 @@ connected (closing the last page is the member leaving; opening one again is the
 
 Kitting (000 Fig. 7, IV.B): the page shows the workspaces, the robot's action, the warning light and the
 schedule's next steps, and offers H1-H6 where the transition table allows them. The person's physical
-work is done by the participant's body, as for a simulated persona: the world's avatar (``skill/<member>``)
-or, without a world, the scenario's nominal time. Fetch/build (001, 003): the allocation screen, the
+work is done by the participant's body, as for a simulated persona: the world's avatar (``skill/<member>``,
+through the members' own ``agents.body.SkillClient``: each request with its id, its end the world's event that
+names it, a skill past ``skill_limit_s`` cancelled and confirmed) or, without a world, the scenario's nominal time. Fetch/build (001, 003): the allocation screen, the
 dispatched subtasks (the person starts each; the body does it) and the SAGAT probe.
 
 It is not a lockstep member (a person does not acknowledge ticks): teams with a tablet run on the
@@ -23,14 +24,12 @@ import time
 from pathlib import Path
 from typing import Any, Literal
 
-import msgspec
-
 from protocols import actions as A
 from protocols import subtask as st
-from protocols.events import LightChanged, SkillDone, SkillEnd
-from protocols.kitting import KittingTiming
+from agents.body import BodySettings, SkillClient
+from protocols.events import LightChanged
 from protocols.messages import (AckFinish, AckStart, AllocationRequest, Dispatch, Envelope, Rejection,
-                                SagatFreeze, Schedule, SessionEnd, SkillRequest, Tick, WorldState)
+                                SagatFreeze, Schedule, SessionEnd, Tick, WorldState)
 from protocols.patterns import pattern as study_pattern
 from protocols.peer import Peer
 
@@ -43,12 +42,13 @@ from .fetchbuild import FetchBuildState
 PUSH_EVERY = 0.25  # wall seconds between views pushed for time alone
 
 
-class TabletSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+class TabletSettings(BodySettings, frozen=True, forbid_unknown_fields=True):
+    """The body's settings are a member's (``agents.body.BodySettings``: skill_limit_s, world, timing for the
+    kitting nominal body), with the person's avatar in the world by default."""
     host: str = "127.0.0.1"  # where the page is served (0.0.0.0: every address of this host)
     port: int = 0  # 0: a free port
     scenario: Literal["", "kitting", "fetchbuild"] = ""  # empty: the team's scenario_params say (authority -> fetchbuild)
     body: Literal["world", "nominal"] = "world"  # who moves for the person: the world's avatar, or nominal time
-    timing: KittingTiming = msgspec.field(default_factory=KittingTiming)  # kitting, nominal body
     robot: str = "fetch"  # the kitting robot's member name (its action is shown)
     pattern: str | None = None  # the sheet the participant holds; default: the scenario's pattern
     bounds: dict[str, tuple[float, float, str]] = {}  # fetch/build: subtask -> (lb, ub, kind), from the problem
@@ -57,7 +57,7 @@ class TabletSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # team is secured (the launcher gave this member a credential) or the page is served off loopback.
     login: Literal["auto", "on", "off"] = "auto"
     login_ttl: float = 8 * 3600.0  # seconds a printed login URL stays valid
-    skill_timeout: float = 10.0  # wall seconds to wait for the body to answer a request
+    skill_timeout: float = 10.0  # wall seconds to wait for the body to answer a request (not its end)
 
 
 class TabletGateway(Peer):
@@ -89,10 +89,13 @@ class TabletGateway(Peer):
             self.subscribe(self.keys.board, self.on_board)
             self.subscribe(self.keys.schedule, self.on_schedule)
         else:
-            self.fb = FetchBuildState(self.name)
+            self.fb = FetchBuildState(self.name, world_body=self.params.body == "world")
             self.fb_current: str | None = None
             self.fb_done_at: float | None = None
             self.subscribe(self.keys.schedule, self.on_schedule)
+        self.skills = SkillClient(self, self._body_done)  # the avatar in the world (body = "world")
+        if p.body == "world":
+            self.watch_members()  # a world that goes takes the skill in progress with it
         self.subscribe(self.keys.command(self.name), self.on_command)
         self.subscribe(self.keys.world_event, self.on_world)
         self.subscribe(self.keys.world_state, self.on_world_state)
@@ -246,11 +249,10 @@ class TabletGateway(Peer):
             self.done_at = work.started + took
             return
         self.done_at = None
-        skill = "remove" if work.code is A.ActionCode.H3 else "place"
-        reply = self.request(self.keys.skill(self.name), SkillRequest(
-            member=self.name, skill=skill, subtask=work.subtask, color=work.color), timeout=self.params.skill_timeout)
-        if reply is None or not getattr(reply.body, "accepted", False):
-            self._kitting_done(False, "no answer from the body" if reply is None else getattr(reply.body, "reason", ""))
+        why = self.skills.start("remove" if work.code is A.ActionCode.H3 else "place", subtask=work.subtask,
+                                color=work.color)
+        if why:
+            self._kitting_done(False, why)
 
     def _kitting_done(self, ok: bool, detail: str) -> None:
         self.publish(self.keys.action(self.name), AckFinish(member=self.name, subtask=self.working.subtask,
@@ -299,13 +301,20 @@ class TabletGateway(Peer):
             if isinstance(ev, LightChanged):
                 self.light, self.light_seen = ev.on, True
                 self.push(force=True)
-            elif isinstance(ev, SkillEnd) and ev.member == self.name:
-                ok, why = isinstance(ev, SkillDone), "" if isinstance(ev, SkillDone) else ev.reason
-                if self.scenario == "kitting" and self.working is not None:
-                    self._kitting_done(ok, why)
-                elif self.scenario != "kitting" and self.fb_current is not None:
-                    self._fb_finish(ok, why)
-                self.push(force=True)
+            else:
+                self.skills.hear(ev)  # the end of our request, if it names it (-> _body_done)
+
+    def on_member(self, member: str, alive: bool) -> None:
+        with self.lock:
+            self.skills.member(member, alive)
+
+    def _body_done(self, ok: bool, why: str) -> None:
+        """The avatar's skill ended (the world's word, or its cancel confirmed, or the world gone)."""
+        if self.scenario == "kitting" and self.working is not None:
+            self._kitting_done(ok, why)
+        elif self.scenario != "kitting" and self.fb_current is not None:
+            self._fb_finish(ok, why)
+        self.push(force=True)
 
     def on_world_state(self, env: Envelope) -> None:
         if isinstance(env.body, WorldState) and self.scenario == "kitting" and env.body.light != self.light:
@@ -326,11 +335,9 @@ class TabletGateway(Peer):
         self.fb_current = sid
         self.fb.dispatch[sid].update(state="started", started=round(self.now, 1))
         if self.params.body == "world":  # the avatar walks and works for the time the person means to take
-            reply = self.request(self.keys.skill(self.name), SkillRequest(
-                member=self.name, skill="build" if kind == "build" else "fetch", subtask=sid,
-                seconds=max(lb, 0.0)), timeout=self.params.skill_timeout)
-            if reply is None or not getattr(reply.body, "accepted", False):
-                self._fb_finish(False, "no answer from the body" if reply is None else getattr(reply.body, "reason", ""))
+            why = self.skills.start("build" if kind == "build" else "fetch", subtask=sid, seconds=max(lb, 0.0))
+            if why:
+                self._fb_finish(False, why)
 
     def _fb_finish(self, ok: bool, detail: str) -> None:
         sid, self.fb_current = self.fb_current, None
@@ -341,6 +348,7 @@ class TabletGateway(Peer):
     # --- time ----------------------------------------------------------------------------------------
     def on_tick(self, tick: Tick) -> None:
         with self.lock:
+            self.skills.tick()  # a skill past its limit is cancelled; an unanswered cancel asked again
             if self.status == "waiting":
                 self.status = "running"
             if self.scenario == "kitting":

@@ -22,5 +22,5 @@ def test_bad_tablet_params_name_the_member_and_the_fields(tmp_path):
     from protocols.peer import PeerSettings
 
     settings = PeerSettings(name="participant", kind="tablet", team="demo", params={"colour": "x"})
-    with pytest.raises(ValueError, match="participant.*params.* of a tablet are: host, port"):
+    with pytest.raises(ValueError, match=r"participant.*params.* of a tablet are: .*\bhost, port\b.*skill_limit_s"):
         peer_class("tablet")(settings)

@@ -309,6 +309,8 @@ function renderFetchBuild(v) {
       const b = el("button", { "data-subtask": d.subtask, "data-act": "start" }, "Start");
       b.onclick = () => send({ type: "start", subtask: d.subtask });
       td.append(b);
+    } else if (d.state === "started" && v.world_body) {  // the avatar does it: the world says when it is done
+      td.append(el("span", { "data-subtask": d.subtask, "data-act": "working" }, "your avatar is at it"));
     } else if (d.state === "started") {
       const b = el("button", { "data-subtask": d.subtask, "data-act": "finish" }, "Finished");
       b.onclick = () => send({ type: "finish", subtask: d.subtask });
