@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+from deploy.audit import audit
+
 from .tablet_session import TeamRun, team_with_tablet
 
 SHOTS = Path("/tmp/shots")
@@ -168,3 +170,5 @@ def test_a_person_on_the_tablet_fills_the_pattern_in_physics(tmp_path, page):
     assert "reject_assignment" in [k for k, _ in sent] and "assign_task" in [k for k, _ in sent]
     assert ups and ups[0] == ("member_up",)  # the page's member joined when the page opened
     assert s["placed_by"].get("participant", 0) >= 1
+    rep = audit(out)  # one end per skill request of the avatar's, nothing acted on twice, board = world
+    assert rep.ok, rep.as_dict()
