@@ -260,8 +260,14 @@ def run_on_cluster(client, todo: list[Any], folder_of: Callable[[Any], Path], as
         for spec in todo:
             submit(spec)
         for fut in pending:
-            spec = futures.pop(fut)
+            spec = futures.pop(fut, None)
+            if spec is None:
+                continue  # a try collected before, yielded again
             summary, why = _collect(fut, folder_of(spec))
+            # let the result go: a collected session's data left on a worker that then dies would be computed
+            # again (the whole session run once more) for as long as this client held the future
+            fut.release()
+            del fut
             if summary is None:  # this try was lost
                 if tries[spec.name] < TRIES:
                     console.print(f"[yellow]{spec.name}[/]: {why}; submitted again (try {tries[spec.name] + 1} "

@@ -107,7 +107,9 @@ def test_a_worker_killed_mid_study_costs_only_its_session(study_file, local_run,
     log = console.file.getvalue()
     assert killed, "the session to kill was never seen running"
     assert f"{victim}: its worker was lost" in log and "submitted again (try 2 of 3)" in log
-    assert summary["sessions"] == 6 and summary["completed"] == 6
+    outcomes = {d.name: json.loads((d / "summary.json").read_text()).get("outcome") if (d / "summary.json").exists()
+                else None for d in (out / "sessions").iterdir()}
+    assert summary["sessions"] == 6 and summary["completed"] == 6, f"{outcomes}\n{log}"
     assert sorted(d.name for d in (out / "sessions").iterdir()) == sorted(session_summaries(local_out))
     assert all(len(p["sessions"]) == 2 for p in summary["participant_records"])  # nothing counted twice
     assert session_ends(out / "sessions" / victim) == 1  # one run of it recorded, not two
