@@ -2,7 +2,8 @@
 participant on the tablet page, under autonomous authority (003 III.A): the person starts each subtask
 dispatched to them when its window opens, and their avatar in the world does it; the page offers no
 "Finished" (the world says when the body is done) and a finish the page sends anyway is refused with the
-reason. Every kit must be fetched and built once, by the world's word (deploy.audit)."""
+reason. Every kit must be fetched and built once, by the world's word (deploy.audit). Slow (the default run has
+the page's half in test_tablet_page.py and the request ids' in the kitting tablet test's audit)."""
 from __future__ import annotations
 
 import json
@@ -17,6 +18,7 @@ from .tablet_session import TeamRun, team_with_tablet
 from .test_tablet_fetchbuild import dispatch, press, window
 
 
+@pytest.mark.slow  # a whole session in physics behind a browser, 2 min here: `pytest -m slow`
 @pytest.mark.timeout(720)
 def test_the_persons_avatar_does_the_subtasks_the_page_starts(tmp_path, page):
     text = team_with_tablet("fetchbuild.toml", speed=8.0, human="fb-human", params='body = "world"')

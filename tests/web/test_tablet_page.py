@@ -11,9 +11,10 @@ WEB = Path(__file__).resolve().parents[2] / "deploy" / "web" / "tablet"
 ORIGIN = "http://tablet.test"
 
 
-def view(t: float, state: str = "dispatched") -> dict:
+def view(t: float, state: str = "dispatched", world_body: bool = False) -> dict:
     return {"type": "view", "status": "running", "end_reason": "", "member": "subject", "rejections": [],
             "history": [], "scenario": "fetchbuild", "time": t, "allocation": None, "sagat": None,
+            "world_body": world_body,
             "dispatch": [{"subtask": "fetch1", "state": state, "earliest": 0.0, "latest": 90.0,
                           "started": None if state == "dispatched" else 5.0, "finished": None}],
             "schedule": [{"subtask": "fetch1", "member": "subject", "start": 0.0, "finish": 40.0}]}
@@ -73,3 +74,10 @@ def test_a_row_whose_state_changed_is_redrawn_with_its_new_button(tablet):
     page.click("#dispatch [data-act='finish'][data-subtask='fetch1']")
     page.wait_for_timeout(300)
     assert sent == [{"type": "finish", "subtask": "fetch1"}]
+
+
+def test_with_the_avatar_in_the_world_the_page_offers_no_finish(tablet):
+    page, send, sent = tablet
+    send(view(1.0, "started", world_body=True))  # the world says when the avatar is done, not the person
+    assert page.locator("#dispatch [data-act='finish']").count() == 0
+    assert page.locator("#dispatch [data-act='working'][data-subtask='fetch1']").count() == 1
