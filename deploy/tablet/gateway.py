@@ -10,8 +10,9 @@ Kitting (000 Fig. 7, IV.B): the page shows the workspaces, the robot's action, t
 schedule's next steps, and offers H1-H6 where the transition table allows them. The person's physical
 work is done by the participant's body, as for a simulated persona: the world's avatar (``skill/<member>``,
 through the members' own ``agents.body.SkillClient``: each request with its id, its end the world's event that
-names it, a skill past ``skill_limit_s`` cancelled and confirmed) or, without a world, the scenario's nominal time. Fetch/build (001, 003): the allocation screen, the
-dispatched subtasks (the person starts each; the body does it) and the SAGAT probe.
+names it, a skill past ``skill_limit_s`` cancelled and confirmed) or, without a world, the scenario's nominal
+time. Fetch/build (001, 003): the allocation screen, the dispatched subtasks (the person starts each; the body
+does it) and the SAGAT probe.
 
 It is not a lockstep member (a person does not acknowledge ticks): teams with a tablet run on the
 ``realtime`` or ``fast`` clock. Every page frame is handled under one lock with the peer's own loop."""
@@ -24,9 +25,9 @@ import time
 from pathlib import Path
 from typing import Any, Literal
 
+from agents.body import BodySettings, SkillClient
 from protocols import actions as A
 from protocols import subtask as st
-from agents.body import BodySettings, SkillClient
 from protocols.events import LightChanged
 from protocols.messages import (AckFinish, AckStart, AllocationRequest, Dispatch, Envelope, Rejection,
                                 SagatFreeze, Schedule, SessionEnd, Tick, WorldState)
