@@ -25,7 +25,6 @@ import json
 import logging
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import tarfile
@@ -267,7 +266,6 @@ def run_on_cluster(client, todo: list[Any], folder_of: Callable[[Any], Path], as
             # let the result go: a collected session's data left on a worker that then dies would be computed
             # again (the whole session run once more) for as long as this client held the future
             fut.release()
-            del fut
             if summary is None:  # this try was lost
                 if tries[spec.name] < TRIES:
                     console.print(f"[yellow]{spec.name}[/]: {why}; submitted again (try {tries[spec.name] + 1} "

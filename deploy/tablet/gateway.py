@@ -92,7 +92,6 @@ class TabletGateway(Peer):
         else:
             self.fb = FetchBuildState(self.name, world_body=self.params.body == "world")
             self.fb_current: str | None = None
-            self.fb_done_at: float | None = None
             self.subscribe(self.keys.schedule, self.on_schedule)
         self.skills = SkillClient(self, self._body_done)  # the avatar in the world (body = "world")
         if p.body == "world":

@@ -61,6 +61,26 @@ def press(page, sid: str, act: str, done: set[str]) -> None:
         pass
 
 
+def work(page, t: float, started: set[str], finished: set[str] | None = None) -> None:
+    """One look at the page as the person: say a started subtask is finished once its scheduled end has come
+    (``finished`` None: the world says so, not the person), else start a dispatched one whose window has
+    opened, one subtask at a time as the page shows it (not as we tapped)."""
+    states = dispatch(page)
+    busy = "started" in states.values()
+    for sid, state in states.items():
+        start, end = window(page, sid)
+        if state == "started" and finished is not None and t >= end:
+            press(page, sid, "finish", finished)
+            return
+        if state == "dispatched" and t >= start and not busy:
+            press(page, sid, "start", started)
+            return
+
+
+def what_the_page_showed(page) -> str:
+    return f"the page's subtasks: {dispatch(page)}; its log: {page.inner_text('#fb-log')!r}"
+
+
 @pytest.mark.timeout(600)
 def test_the_page_allocates_in_manual_mode_and_does_its_subtasks(tmp_path, page):
     text = team_with_tablet("fetchbuild-nominal.toml", speed=8.0, human="fb-human", params='body = "nominal"')
@@ -100,18 +120,9 @@ def test_the_page_allocates_in_manual_mode_and_does_its_subtasks(tmp_path, page)
                     box.check()
                 page.click("#send-sagat")
                 answered = True
-            states = dispatch(page)
-            busy = "started" in states.values()  # one subtask at a time, as the page says (not as we clicked)
-            for sid, state in states.items():
-                start, end = window(page, sid)
-                if state == "started" and t >= end:
-                    press(page, sid, "finish", finished)
-                    break
-                if state == "dispatched" and t >= start and not busy:
-                    press(page, sid, "start", started)
-                    break
+            work(page, t, started, finished)
             page.wait_for_timeout(200)
-        seen = f"the page's subtasks: {dispatch(page)}; its log: {page.inner_text('#fb-log')!r}"
+        seen = what_the_page_showed(page)
         assert page.get_attribute("#status", "data-status") == "ended", seen
         result = run.wait(120)
 

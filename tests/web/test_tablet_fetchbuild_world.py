@@ -15,7 +15,7 @@ import pytest
 from deploy.audit import audit
 
 from .tablet_session import TeamRun, team_with_tablet
-from .test_tablet_fetchbuild import dispatch, press, window
+from .test_tablet_fetchbuild import dispatch, what_the_page_showed, work
 
 
 @pytest.mark.slow  # a whole session in physics behind a browser, 2 min here: `pytest -m slow`
@@ -37,13 +37,9 @@ def test_the_persons_avatar_does_the_subtasks_the_page_starts(tmp_path, page):
                 page.evaluate(f"send({{type: 'finish', subtask: '{sid}'}})")  # as a page that offered it would
                 page.wait_for_function("document.querySelector('#fb-log').textContent.includes('Not sent')")
                 refused = page.inner_text("#fb-log")
-            busy = "started" in states.values()
-            for sid, state in states.items():
-                if state == "dispatched" and t >= window(page, sid)[0] and not busy:
-                    press(page, sid, "start", started)
-                    break
+            work(page, t, started)
             page.wait_for_timeout(250)
-        seen = f"the page's subtasks: {dispatch(page)}; its log: {page.inner_text('#fb-log')!r}"
+        seen = what_the_page_showed(page)
         assert page.get_attribute("#status", "data-status") == "ended", seen
         result = run.wait(120)
 
