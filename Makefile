@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench clean browser
+.PHONY: demo test bench clean browser docs site
 
 # The browser tests drive Debian's Chromium through Playwright (no browser download works here).
 CHROMIUM ?= /usr/bin/chromium
@@ -31,8 +31,14 @@ test: $(STAMP) $(CHROMIUM)  ## run the test suite (slow studies excluded)
 	$(PY) -m planner.engine  # the kernels' cache up to date (seconds when it is; compiles after an edit)
 	MIXTEAM_CHROMIUM=$(CHROMIUM) $(PY) -m pytest -q
 
+docs: $(STAMP)  ## write the manual's generated pages (docs/reference/: protocol, parameters, CLI)
+	$(PY) -m deploy.docs_pages
+
+site: docs  ## build the manual (docs/, mkdocs.yml) into site/; strict: a broken link or a page left out fails
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
+
 bench: $(STAMP)
 	$(VENV)/bin/mixteam bench protocol --out runs/bench-protocol.json
 
 clean:
-	rm -rf $(VENV) runs
+	rm -rf $(VENV) runs site

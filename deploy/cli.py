@@ -56,8 +56,8 @@ def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern
 
     import msgspec
 
-    from .launcher import LaunchError, Launcher
-    from .teamfile import TeamFileError, load_team, with_choices
+    from deploy.run.launcher import LaunchError, Launcher
+    from deploy.team.teamfile import TeamFileError, load_team, with_choices
 
     try:
         team = load_team(teamfile)
@@ -103,7 +103,7 @@ def study(studyfile: Path, participants, seed, out, jobs, cluster, explain) -> N
     if explain:
         import json
 
-        from . import explain as ex
+        from deploy.studies import explain as ex
 
         try:
             sections = ex.explain(studyfile)
@@ -116,7 +116,7 @@ def study(studyfile: Path, participants, seed, out, jobs, cluster, explain) -> N
         else:
             ex.print_tables(sections)
         return
-    from .study import run_study
+    from deploy.studies.study import run_study
 
     try:
         folder, _ = run_study(studyfile, participants=participants, seed=seed, out=out, jobs=jobs, cluster=cluster)
@@ -133,7 +133,7 @@ def study(studyfile: Path, participants, seed, out, jobs, cluster, explain) -> N
 def estop(target: str, release: bool, reason: str, team: str | None) -> None:
     """Engage the emergency stop of a running team (TARGET: its run folder, its team file with a fixed router,
     or an endpoint with --team): every robot holds, nothing new starts; --release lets it go on."""
-    from .estop_command import EstopError, send_estop
+    from deploy.run.estop_command import EstopError, send_estop
 
     try:
         t = send_estop(target, engaged=not release, reason=reason, team=team)
@@ -153,7 +153,7 @@ def estop(target: str, release: bool, reason: str, team: str | None) -> None:
               help="Serve the experimenter's live view of the replay on HOST:PORT (alone: a free port on 127.0.0.1).")
 def replay(rundir: Path, speed: float, connect, listen, live) -> None:
     """Publish the recording of RUNDIR again, on the same keys, at any speed."""
-    from .replay import replay_run
+    from deploy.record.replay import replay_run
 
     try:
         n = replay_run(rundir, speed=speed, connect=tuple(connect), listen=tuple(listen), live=live,
@@ -169,7 +169,7 @@ def report(rundir: Path) -> None:
     """Draw the report of a run folder (report.html, report.pdf and the PNG figures: outcome, measures,
     Gantt charts, board timeline, belief traces; fetch/build: 003/001's measures) or of a study folder
     (report.html: findings, figures, design, parameters, links to each session's report)."""
-    from .report import make_report
+    from deploy.studies.report import make_report
 
     try:
         for path in make_report(rundir):
@@ -186,7 +186,7 @@ def audit(rundir: Path, as_json: bool) -> None:
     failure followed by a new schedule. Exit 1 on a violation."""
     import json as _json
 
-    from .audit import AuditError, audit as run_audit, print_report
+    from deploy.record.audit import AuditError, audit as run_audit, print_report
 
     try:
         rep = run_audit(rundir)
@@ -223,7 +223,7 @@ def protocol_schema(out: Path) -> None:
 @click.option("--quick", is_flag=True, help="A short run (fewer repetitions or instances) to check it works.")
 def bench(name: str, out: Path | None, quick: bool) -> None:
     """Run a benchmark: prints its figures as a table, next to the issue's targets."""
-    from .bench import run_bench
+    from deploy.bench import run_bench
 
     try:
         run_bench(name, out, quick=quick)
@@ -231,11 +231,11 @@ def bench(name: str, out: Path | None, quick: bool) -> None:
         raise click.ClickException(str(e)) from None
 
 
-from .solve_command import solve  # noqa: E402 - the engine's command lives beside its module
+from deploy.solve_command import solve  # noqa: E402 - the engine's command lives beside its module
 
 main.add_command(solve)
 
-from .keys_command import keys  # noqa: E402 - the team's credentials and TLS material
+from deploy.team.keys_command import keys  # noqa: E402 - the team's credentials and TLS material
 
 main.add_command(keys)
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 
-@click.command("solve")
+@click.command("solve", context_settings={"help_option_names": ["-h", "--help"]})  # also when called alone
 @click.argument("problem", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--time-limit", "time_limit", type=float, default=10.0, show_default=True,
               help="Seconds of solving (stops earlier once the schedule is proven optimal).")

@@ -73,27 +73,38 @@ class ClockSource:
         with self._cond:
             return sorted(m for m in self.waiting_for if self._acked.get(m, -1) < self.tick)
 
+    def settle(self, should_abort: Callable[[], bool] = lambda: False, stall_timeout: float = 120.0) -> bool:
+        """Wait until the next tick may go: every lockstep member acknowledged this one (or, paced, the next is
+        due). False if ``should_abort`` said stop first. A lockstep member silent for ``stall_timeout`` wall
+        seconds stalls the run (long enough for a first compile of the engine's kernels on a busy machine,
+        about 45 s; a dead member is forgotten at once by its liveliness instead). Settled, it stays settled
+        until ``step``: what the launcher does here (a fault) lands between two ticks in every run."""
+        if self.tick < 0:
+            return True
+        if self.mode == "lockstep":
+            deadline = time.monotonic() + stall_timeout
+            with self._cond:
+                while any(self._acked.get(m, -1) < self.tick for m in self.waiting_for):
+                    if should_abort():
+                        return False
+                    if time.monotonic() > deadline:
+                        raise LockstepStalled(f"no acknowledgement of tick {self.tick} from {', '.join(self.lagging())}")
+                    self._cond.wait(0.05)
+            return True
+        if self._wall0 is None:
+            self._wall0 = time.monotonic()
+        rate = 1.0 if self.mode == "realtime" else self.speed
+        due = self._wall0 + (self.tick + 1) * self.dt / rate
+        while (pause := due - time.monotonic()) > 0:
+            if should_abort():
+                return False
+            time.sleep(min(pause, 0.05))
+        return True
+
     def step(self, should_abort: Callable[[], bool] = lambda: False, stall_timeout: float = 120.0) -> float:
-        """Publish the next tick (after pacing or acknowledgements). Returns its sim time. A lockstep member silent
-        for ``stall_timeout`` wall seconds stalls the run (long enough for a first compile of the engine's kernels
-        on a busy machine, about 45 s; a dead member is forgotten at once by its liveliness instead)."""
-        if self.tick >= 0:
-            if self.mode == "lockstep":
-                deadline = time.monotonic() + stall_timeout
-                with self._cond:
-                    while any(self._acked.get(m, -1) < self.tick for m in self.waiting_for):
-                        if should_abort():
-                            return self.time
-                        if time.monotonic() > deadline:
-                            raise LockstepStalled(f"no acknowledgement of tick {self.tick} from {', '.join(self.lagging())}")
-                        self._cond.wait(0.05)
-            else:
-                if self._wall0 is None:
-                    self._wall0 = time.monotonic()
-                rate = 1.0 if self.mode == "realtime" else self.speed
-                due = self._wall0 + (self.tick + 1) * self.dt / rate
-                while (pause := due - time.monotonic()) > 0 and not should_abort():
-                    time.sleep(min(pause, 0.05))
+        """Publish the next tick once settled (``settle``). Returns its sim time."""
+        if not self.settle(should_abort, stall_timeout):
+            return self.time
         self.tick += 1
         with self._cond:
             expect, self._sent = tuple(sorted(self._sent, key=lambda m: (m.sender, m.seq))), []
@@ -224,6 +235,9 @@ class ClockWatch:
                 self.tick, self.time, self.wall = env.body.tick, env.body.time, time.monotonic()
                 self._last = env.body
             self._cond.notify_all()
+
+    def settle(self, should_abort: Callable[[], bool] = lambda: False, stall_timeout: float = 0.0) -> bool:
+        return True  # the owner paces its own ticks
 
     def step(self, should_abort: Callable[[], bool] = lambda: False, stall_timeout: float = 0.0) -> float:
         with self._cond:

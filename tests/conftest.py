@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
-from deploy.launcher import Launcher, RunResult
-from deploy.teamfile import load_team
+from deploy.run.launcher import Launcher, RunResult
+from deploy.team.teamfile import load_team
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from deploy.audit import audit
+from deploy.record.audit import audit
 
 from .conftest import REPO, run_team
 

@@ -7,7 +7,7 @@ import sys
 import time
 
 from protocols import codec
-from protocols.peer import ZenohSettings, free_endpoint, open_session
+from protocols.session import ZenohSettings, free_endpoint, open_session
 
 from .conftest import DEMO, REPO, messages, run_team
 

@@ -1,4 +1,4 @@
-"""A study's sessions on a Dask cluster (deploy/cluster.py, issue 19): the same sessions as the local
+"""A study's sessions on a Dask cluster (deploy/studies/cluster.py, issue 19): the same sessions as the local
 pool, a worker killed with SIGKILL mid-study costs only its session, and a stopped cluster run resumes.
 Real sessions (each a launcher with its own peer processes) on a real LocalCluster."""
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
-from deploy.study import run_study
+from deploy.studies.study import run_study
 
 from .conftest import REPO
 from .test_study import _processes_mentioning
@@ -117,13 +117,13 @@ def test_a_worker_killed_mid_study_costs_only_its_session(study_file, local_run,
     time.sleep(0.5)
     assert _processes_mentioning(f"mixteam-{victim}-") == []  # the lost try's peers went with their worker,
     deadline = time.monotonic() + 30  # and so did its session process (at once; at worst after its 20 s)
-    while _processes_mentioning(f"deploy.sessions {killed[0]} ") and time.monotonic() < deadline:
+    while _processes_mentioning(f"deploy.studies.sessions {killed[0]} ") and time.monotonic() < deadline:
         time.sleep(0.2)
-    assert _processes_mentioning(f"deploy.sessions {killed[0]} ") == []
+    assert _processes_mentioning(f"deploy.studies.sessions {killed[0]} ") == []
 
 
 def _worker_of(pid: int) -> int:
-    """The worker a session process names on its command line (python -m deploy.sessions WORKER FD)."""
+    """The worker a session process names on its command line (python -m deploy.studies.sessions WORKER FD)."""
     return int(Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")[3])
 
 
@@ -160,7 +160,7 @@ def test_a_cluster_run_stopped_halfway_resumes(study_file, local_run, tmp_path):
     assert 3 <= len(finished) < 6
     time.sleep(1.0)
     assert _processes_mentioning("mixteam-P0") == []  # no session of the stopped run still going
-    orphans = [p for p in _processes_mentioning("-m deploy.sessions ") if _parent(p, gone=0) == 1]
+    orphans = [p for p in _processes_mentioning("-m deploy.studies.sessions ") if _parent(p, gone=0) == 1]
     assert orphans == []  # nor a session process of its workers
     console = quiet()
     _, summary = run_study(study_file, participants=None, seed=None, out=out, jobs=2, console=console,
@@ -227,8 +227,9 @@ def test_a_sweep_that_names_what_does_not_exist_is_refused(tmp_path):
 
 
 def test_a_study_on_a_scheduler_and_workers_of_ones_own(study_file, local_run, tmp_path):
-    """`dask scheduler` and `dask worker ADDRESS` as the README starts them on several hosts, here on
-    loopback: the study's first participant (its two sessions) gives the same sessions as the local pool."""
+    """`dask scheduler` and `dask worker ADDRESS` as the manual (docs/studies/cluster.md) starts them on several
+    hosts, here on loopback: the study's first participant (its two sessions) gives the same sessions as the
+    local pool."""
     import socket
 
     local_out, _ = local_run

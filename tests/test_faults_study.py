@@ -7,8 +7,8 @@ import json
 import shutil
 import sqlite3
 
-from deploy.audit import audit
-from deploy.faults_study import run_faults_study
+from deploy.record.audit import audit
+from deploy.studies.faults import run_faults_study
 
 from .conftest import REPO
 

@@ -12,7 +12,7 @@ import pytest
 from agents.fetchbuild import deciding as D
 from agents.fetchbuild.memory import Memory, answers
 from agents.fetchbuild.persona import PARAMETERS, FetchBuildPersona, fetchbuild_persona
-from deploy.paths import FETCHBUILD_PERSONAS
+from deploy.team.paths import FETCHBUILD_PERSONAS
 from planner.engine import read_problem
 
 from .conftest import REPO

@@ -10,8 +10,8 @@ import io
 import pytest
 from rich.console import Console
 
-from deploy.fetchbuild_study import DIRECTIONS
-from deploy.study import run_study
+from deploy.studies.fetchbuild import DIRECTIONS
+from deploy.studies.study import run_study
 
 from .conftest import REPO
 

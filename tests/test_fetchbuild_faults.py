@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 
-from deploy.audit import audit
+from deploy.record.audit import audit
 
 from .conftest import REPO, messages, run_team
 

@@ -101,7 +101,7 @@ def test_emergency_stop_from_the_command_line_pauses_the_team(tmp_path):
     import threading
     import time
 
-    from deploy.estop_command import send_estop
+    from deploy.run.estop_command import send_estop
 
     out = tmp_path / "run"
     box = {}

@@ -27,7 +27,7 @@ import sys, time, zenoh
 from protocols import codec
 from protocols.keys import TeamKeys
 from protocols.messages import SessionEnd
-from protocols.peer import ZenohSettings, open_session
+from protocols.session import ZenohSettings, open_session
 endpoint, team, cred, ca = sys.argv[1:5]
 keys = TeamKeys(team)
 s = open_session(ZenohSettings(mode="client", connect=(endpoint,), credential=cred, root_ca=ca))

@@ -4,7 +4,8 @@ from __future__ import annotations
 import threading
 
 from protocols.messages import Rejection, SkillReply, SkillRequest
-from protocols.peer import Peer, PeerSettings, ZenohSettings, free_endpoint, open_session, wait_for
+from protocols.peer import Peer, wait_for
+from protocols.session import PeerSettings, ZenohSettings, free_endpoint, open_session
 
 
 class Body(Peer):

@@ -4,8 +4,8 @@ from __future__ import annotations
 import pytest
 
 from agents.kitting.persona import kitting_persona, load_kitting_personas
-from deploy.paths import KITTING_PERSONAS
-from deploy.teamfile import load_team, with_choices
+from deploy.team.paths import KITTING_PERSONAS
+from deploy.team.teamfile import load_team, with_choices
 
 from .conftest import DEMO, run_team
 

@@ -10,7 +10,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from deploy.audit import audit
+from deploy.record.audit import audit
 from planner.pilot.problem import classify, option_assignments
 
 from .conftest import REPO, messages, run_team

@@ -6,7 +6,7 @@ from __future__ import annotations
 import msgspec
 import pytest
 
-from deploy.resolve import member_params
+from deploy.team.resolve import member_params
 from planner.pilot.loop import PilotLoop, PilotPlannerSettings
 from planner.pilot.problem import pilot_problem
 from protocols import codec
@@ -85,7 +85,7 @@ def test_autonomous_kooka_down_replans_without_it(durations):
     running = [sid for m, sid in _dispatches(out) if m == "kooka"]
     for sid in running:
         sc.act("kooka", AckStart(member="kooka", subtask=sid))
-    loop.hear_member("kooka", False)
+    loop.on_member("kooka", False)
     out = sc.tick()
     sched = [s.body for s in out if isinstance(s.body, Schedule)]
     assert len(sched) == 1, "a new schedule at the tick after the DELETE"
@@ -103,7 +103,7 @@ def test_manual_asks_and_takes_only_a_complete_allocation(durations):
     loop = _loop(durations, "manual")
     sc = Script(loop)
     _kooka_three(sc)
-    loop.hear_member("kooka", False)
+    loop.on_member("kooka", False)
     out = sc.tick()
     req = [s.body for s in out if isinstance(s.body, AllocationRequest)]
     assert len(req) == 1 and "independent" in req[0].note and "burra_fetches" in req[0].note
@@ -152,7 +152,7 @@ def test_a_subtask_the_world_never_heard_of_goes_back_to_the_pool(durations):
     assert running
     sid = running[0]
     sc.act("kooka", AckStart(member="kooka", subtask=sid))
-    loop.hear_member("kooka", False)
+    loop.on_member("kooka", False)
     sc.tick()
     assert sid in loop.awaiting and sid in loop.started
     ub = loop.subs[sid].durations["kooka"].ub

@@ -10,13 +10,13 @@ import time
 
 from rich.console import Console
 
-from deploy.launcher import Launcher
-from deploy.teamfile import load_team
+from deploy.run.launcher import Launcher
+from deploy.team.teamfile import load_team
 from protocols import codec
 from protocols.actions import make_action
 from protocols.keys import TeamKeys
 from protocols.messages import Rejection, SessionEnd
-from protocols.peer import ZenohSettings, free_endpoint, open_session
+from protocols.session import ZenohSettings, free_endpoint, open_session
 from protocols.subtask import SubtaskState, TaskBoard
 
 TEAM = """

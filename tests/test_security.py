@@ -11,14 +11,15 @@ import time
 import pytest
 import zenoh
 
-from deploy.security import (SecurityError, check_keys, issue_token, make_keys, roster, router_config,
+from deploy.team.security import (SecurityError, check_keys, issue_token, make_keys, roster, router_config,
                              security_on, verify_token)
-from deploy.teamfile import load_team
+from deploy.team.teamfile import load_team
 from protocols import codec
 from protocols.actions import SelectTask
 from protocols.keys import TeamKeys
 from protocols.messages import EmergencyStop, Fault, SessionEnd, Tick
-from protocols.peer import Peer, PeerSettings, ZenohSettings, free_endpoint, open_session, wait_for
+from protocols.peer import Peer, wait_for
+from protocols.session import PeerSettings, ZenohSettings, free_endpoint, open_session
 from protocols.security import Guard, access_control
 
 from .conftest import DEMO, messages, run_team
@@ -209,7 +210,7 @@ def test_a_member_subscribed_to_the_whole_team_hears_only_what_its_role_may(team
 def test_forged_and_replayed_envelopes_are_dropped_with_their_reason_recorded(team, tmp_path):
     """Without credentials (the second line alone): a sender that is not the key's member, another
     team's envelope, a replay and a control message from a member are each dropped and recorded."""
-    from deploy.recorder import Recorder
+    from deploy.record.recorder import Recorder
 
     endpoint = free_endpoint()
     cast = roster(team)
@@ -365,7 +366,7 @@ def test_keys_command_writes_a_folder_and_refuses_a_used_one(tmp_path, write_tea
     assert again.exit_code != 0 and "is not empty" in again.output
     external = DEMO.replace('name = "fetch"\nkind = "fetch"', 'name = "fetch"\nkind = "fetch"\nexternal = true\nlockstep = false')
     secured = external + f'\n[security]\nenabled = "on"\nkeys = "{tmp_path / "missing"}"\n'
-    from deploy.launcher import LaunchError
+    from deploy.run.launcher import LaunchError
 
     with pytest.raises(LaunchError, match="holds no team keys.*mixteam keys"):
         run_team(write_team(secured, "ext.toml"), tmp_path / "run")

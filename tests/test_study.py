@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from rich.console import Console
 
-from deploy import kitting_analysis as KA
-from deploy.kitting_study import KittingStudy, design, group_sizes
-from deploy.study import run_study
+from deploy.studies import kitting_analysis as KA
+from deploy.studies.kitting import KittingStudy, design, group_sizes
+from deploy.studies.study import run_study
 
 from .conftest import REPO
 

@@ -9,7 +9,7 @@ import sys
 import threading
 import time
 
-from protocols.peer import free_endpoint
+from protocols.session import free_endpoint
 
 from .conftest import DEMO, REPO, messages, pid_alive, run_team
 
@@ -88,8 +88,8 @@ def test_peer_that_fails_to_start_is_reported(tmp_path, write_team):
 
 def test_peer_that_dies_is_reported_with_name_code_and_log(tmp_path, write_team):
     team = write_team(DEMO.replace('mode = "lockstep"', 'mode = "realtime"'))
-    from deploy.launcher import Launcher
-    from deploy.teamfile import load_team
+    from deploy.run.launcher import Launcher
+    from deploy.team.teamfile import load_team
     import io
     from rich.console import Console
 
@@ -117,8 +117,11 @@ def test_fault_plan_kill_robot_and_the_human_finishes(tmp_path, write_team):
     assert result.outcome == "completed", result.reason
     fetch = next(p for p in result.summary["peers"] if p["name"] == "fetch")
     assert fetch["exit_code"] == -signal.SIGKILL
-    late = messages(out, "sender = 'fetch' AND seq >= 0 AND time > 31")
+    late = messages(out, "sender = 'fetch' AND seq >= 0 AND time > 30")
     assert late == []
+    # the kill lands between two ticks: every run has its acknowledgement of tick 30, none of a later one
+    acks = [t for t, *_ in messages(out, "sender = 'fetch' AND kind = 'tick_ack'")]
+    assert max(acks) == 30.0
     assert messages(out, "kind = 'member_down' AND sender = 'fetch'")
 
 
@@ -127,7 +130,7 @@ def test_sigkilled_peer_is_seen_gone_by_the_others(tmp_path):
     import msgspec
     import zenoh
 
-    from protocols.peer import PeerSettings, ZenohSettings, open_session
+    from protocols.session import PeerSettings, ZenohSettings, open_session
 
     endpoint = free_endpoint()
     procs = {}
@@ -147,7 +150,7 @@ def test_sigkilled_peer_is_seen_gone_by_the_others(tmp_path):
                 spec.write_bytes(msgspec.json.encode(PeerSettings(
                     name=name, kind=kind, team="live", params=params,
                     zenoh=ZenohSettings(mode="client", connect=(endpoint,)))))
-                procs[name] = subprocess.Popen([sys.executable, "-m", "deploy.peer_main", str(spec)], cwd=REPO,
+                procs[name] = subprocess.Popen([sys.executable, "-m", "deploy.run.peer_main", str(spec)], cwd=REPO,
                                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             deadline = time.monotonic() + 30
             while up < {"recorder", "a", "b"} and time.monotonic() < deadline:
@@ -203,7 +206,7 @@ def test_a_restart_waits_for_the_dead_instances_token_to_go(tmp_path, write_team
     from protocols import codec
     from protocols.keys import TeamKeys
     from protocols.messages import Tick
-    from protocols.peer import ZenohSettings, open_session
+    from protocols.session import ZenohSettings, open_session
 
     text = DEMO.replace('kind = "planner"', 'kind = "planner"\nrestart = "on-failure"') + \
         '\n[[faults]]\nat = 40.0\nmember = "planner"\nfault = "kill"\n'
@@ -259,7 +262,7 @@ def test_peer_closes_cleanly_on_sigterm_and_sigint(tmp_path):
     """Every declared entity and the session are closed: the process exits 0 and promptly."""
     import msgspec
 
-    from protocols.peer import PeerSettings, ZenohSettings, open_session
+    from protocols.session import PeerSettings, ZenohSettings, open_session
 
     endpoint = free_endpoint()
     with open_session(ZenohSettings(mode="router", listen=(endpoint,))) as router:
@@ -267,7 +270,7 @@ def test_peer_closes_cleanly_on_sigterm_and_sigint(tmp_path):
             spec = tmp_path / f"echo-{sig}.json"
             spec.write_bytes(msgspec.json.encode(PeerSettings(
                 name="e", kind="echo", team="sig", zenoh=ZenohSettings(mode="client", connect=(endpoint,)))))
-            proc = subprocess.Popen([sys.executable, "-m", "deploy.peer_main", str(spec)], cwd=REPO,
+            proc = subprocess.Popen([sys.executable, "-m", "deploy.run.peer_main", str(spec)], cwd=REPO,
                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
             deadline = time.monotonic() + 20
             while time.monotonic() < deadline and not list(router.liveliness().get("mixteam/sig/alive/e", timeout=0.5)):

@@ -148,7 +148,28 @@ class ZoneMonitor:
         self._robot_due = self._avatar_due = 0.0
 
 
-class StationMonitor:
+class SeparationLog:
+    """What a dispatch lab's monitors (``StationMonitor``, ``world.pilot.monitor.PilotMonitor``) keep of zones and
+    separations: each violation reported once per occurrence (``_reported``), the least distance of each pair."""
+
+    def _separation(self, t: float, a: str, b: str, sep: float, d: float, out: list) -> None:
+        """Members ``a`` and ``b`` are ``d`` apart, ``sep`` the least they may be: a ZoneViolation when they come
+        closer (once, until they are apart again)."""
+        self.min_distance[(a, b)] = min(self.min_distance[(a, b)], d)
+        key = ("separation", a, b)
+        if d < sep and key not in self._reported:
+            self._reported.add(key)
+            out.append(ZoneViolation(t=t, member=a, other=b, zone="separation", depth=sep - d))
+        elif d >= sep:
+            self._reported.discard(key)
+
+    def _forget_left(self) -> None:
+        """A zone's violation is over once one of its two members has left it."""
+        self._reported = {k for k in self._reported
+                          if k[0] == "separation" or (k[0] in self.inside[k[1]] and k[0] in self.inside[k[2]])}
+
+
+class StationMonitor(SeparationLog):
     """FCL checks every physics step: who is in which station's zone, no two members in one zone, and the
     members' separation distances (the PR2's link shapes and a held kit; the humans' capsules).
 
@@ -246,13 +267,7 @@ class StationMonitor:
                 continue
             self.checks += 1
             d = min(self._signed(oa, ob) for oa in objects(a) for ob in objects(b))
-            self.min_distance[(a, b)] = min(self.min_distance[(a, b)], d)
-            key = ("separation", a, b)
-            if d < sep and key not in self._reported:
-                self._reported.add(key)
-                out.append(ZoneViolation(t=t, member=a, other=b, zone="separation", depth=sep - d))
-            elif d >= sep:
-                self._reported.discard(key)
+            self._separation(t, a, b, sep, d, out)
             self._pair_due[(a, b)] = t + abs(d - sep) / (self.speed[a] + self.speed[b])
         self.violations += sum(isinstance(e, ZoneViolation) for e in out)
         return out
@@ -267,6 +282,5 @@ class StationMonitor:
                         self._reported.add((z, a, b))
                         depth = min(-min(self._signed(o, zone) for o in objects(m)) for m in (a, b))
                         out.append(ZoneViolation(t=t, member=b, other=a, zone=z, depth=depth))
-        self._reported = {k for k in self._reported
-                          if k[0] == "separation" or (k[0] in self.inside[k[1]] and k[0] in self.inside[k[2]])}
+        self._forget_left()
         return out

@@ -31,22 +31,18 @@ class HumanMemberSettings(MemberSettings, frozen=True, forbid_unknown_fields=Tru
 class FetchBuildHuman(FetchBuildMember):
     """A human member: the participant (allocates on request, answers SAGAT) or the confederate."""
 
-    kind = "fb-human"
-    settings_type = HumanMemberSettings
+    kind, settings_type = "fb-human", HumanMemberSettings
+    persona_presets = (fetchbuild_persona, "deploy/fetchbuild-personas.toml")
 
     def setup(self) -> None:
         super().setup()
-        p = self.params
-        if not p.personas:
-            raise ValueError("no presets file: give params.personas (the launcher fills in deploy/fetchbuild-personas.toml)")
-        self.persona = fetchbuild_persona(p.persona, p.overrides, p.personas)
-        self.pace, self.pace_sd, self.reaction_s = self.persona.pace, self.persona.pace_sd, self.persona.reaction_s
-        self.overrun_p, self.overrun_factor = self.persona.overrun, self.persona.overrun_factor
+        pers = self.persona
+        self.pace, self.pace_sd = pers.pace, pers.pace_sd  # its reaction_s: agents.dispatch.member
+        self.overrun_p, self.overrun_factor = pers.overrun, pers.overrun_factor
         # the choices, the decision times and the memory each draw from their own stream: timing or
         # remembering differently changes nobody's work
         self.time_rng = random.Random(f"{self.settings.seed}:{self.name}:deciding")
         self.memory_rng = random.Random(f"{self.settings.seed}:{self.name}:memory")
-        pers = self.persona
         self.memory = Memory(pers.memory_decay, pers.recall_threshold, pers.recall_noise)
         self.not_mine: set[str] = set()  # semi: the subtasks it left to the robot to allocate
         self.answer: tuple[float, Any] | None = None  # (when, body) waiting for its decision time

@@ -4,7 +4,6 @@ told to, and, in the manual condition, decides after Kooka's failure between 004
 ``AllocationChoice`` that gives every listed subtask a member by the chosen option."""
 from __future__ import annotations
 
-import random
 from statistics import mean
 from typing import Any
 
@@ -34,17 +33,11 @@ class PilotHumanSettings(PilotMemberSettings, frozen=True, forbid_unknown_fields
 
 
 class PilotHuman(PilotMember):
-    kind = "pilot-human"
-    settings_type = PilotHumanSettings
+    kind, settings_type = "pilot-human", PilotHumanSettings
+    persona_presets = (pilot_persona, "deploy/pilot-personas.toml")
 
     def setup(self) -> None:
         super().setup()
-        p = self.params
-        if not p.personas:
-            raise ValueError("no presets file: give params.personas (the launcher fills in deploy/pilot-personas.toml)")
-        self.persona = pilot_persona(p.persona, p.overrides, p.personas)
-        self.reaction_s = self.persona.reaction_s
-        self.rng = random.Random(f"{self.settings.seed}:{self.name}")
         self.seen: dict[str, list[float]] = {"own_build": [], "burra_build": [], "robot_fetch": []}
         self._starts: dict[str, tuple[str, float]] = {}
         self.answer: tuple[float, AllocationChoice] | None = None

@@ -7,7 +7,8 @@ import sys
 import msgspec
 
 from protocols.messages import Envelope, Probe
-from protocols.peer import Peer, ZenohSettings, open_session
+from protocols.peer import Peer
+from protocols.session import ZenohSettings, open_session
 
 
 class EchoSettings(msgspec.Struct, frozen=True):

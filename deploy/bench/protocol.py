@@ -4,7 +4,7 @@ payload size. Target: mixteam's layer adds at most 20% to raw Zenoh's median.
 
 Security (issue #16): the same round trip between two clients of a team's router, once through a
 plain router and once through a router with TLS, usrpwd credentials and the team's access-control
-list (deploy/security.py), in alternating blocks of the same run."""
+list (deploy/team/security.py), in alternating blocks of the same run."""
 from __future__ import annotations
 
 import json
@@ -22,7 +22,8 @@ import zenoh
 from protocols import codec
 from protocols.actions import AssignTask
 from protocols.messages import Envelope, Probe
-from protocols.peer import Peer, PeerSettings, ZenohSettings, free_endpoint, open_session, wait_for
+from protocols.peer import Peer, wait_for
+from protocols.session import PeerSettings, ZenohSettings, free_endpoint, open_session
 
 TEAM = "bench"
 ACTION = AssignTask(actor="human", subtask=7, color="pink")
@@ -84,7 +85,7 @@ def _probe_echo(driver_settings: PeerSettings, echo_settings: PeerSettings, roun
     """Start the echo peer as its own process, send it ``rounds`` probes one after another; the round trips (us)."""
     spec.write_bytes(msgspec.json.encode(echo_settings))
     driver = _Driver(driver_settings, rounds, "echo")
-    proc = subprocess.Popen([sys.executable, "-m", "deploy.peer_main", str(spec)],
+    proc = subprocess.Popen([sys.executable, "-m", "deploy.run.peer_main", str(spec)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         timer = threading.Timer(120, driver.stop, args=(1,))
@@ -101,8 +102,8 @@ def _probe_echo(driver_settings: PeerSettings, echo_settings: PeerSettings, roun
 
 def _routed_block(rounds: int, workdir: Path, secure: bool) -> list[float]:
     """Driver and echo as clients of a router, as in a team: plain, or with TLS + usrpwd + ACL."""
-    from deploy.security import make_keys, router_config
-    from deploy.teamfile import PeerEntry, TeamFile
+    from deploy.team.security import make_keys, router_config
+    from deploy.team.teamfile import PeerEntry, TeamFile
 
     port = free_endpoint().rsplit(":", 1)[1]
     endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{port}"

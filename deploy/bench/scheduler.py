@@ -28,7 +28,7 @@ import msgspec
 from planner.engine import check, read_problem, solve
 from planner.engine.generate import contrast_instance, fetchbuild_instance
 
-from ..paths import FETCHBUILD_PROBLEM, PROBLEMS
+from deploy.team.paths import FETCHBUILD_PROBLEM, PROBLEMS
 
 FJSP = Path(os.environ.get("MIXTEAM_FJSP_DIR", PROBLEMS / "fjsp"))
 JSP = PROBLEMS / "jsp"

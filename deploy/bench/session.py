@@ -17,9 +17,9 @@ from typing import Callable
 import msgspec
 from rich.console import Console
 
-from ..launcher import Launcher
-from ..paths import DEPLOY
-from ..teamfile import load_team
+from deploy.run.launcher import Launcher
+from deploy.team.paths import DEPLOY
+from deploy.team.teamfile import load_team
 
 TARGET = 30.0  # x real time, for every case (issue #14)
 

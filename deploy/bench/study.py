@@ -24,15 +24,15 @@ from typing import Callable
 
 from rich.console import Console
 
-from ..kitting_study import KittingStudy, design, sessions
-from ..paths import REPO
-from ..sessions import default_jobs, run_sessions
+from deploy.studies.kitting import KittingStudy, design, sessions
+from deploy.team.paths import REPO
+from deploy.studies.sessions import default_jobs, run_sessions
 
 TARGET_OVERHEAD = 0.05  # the cluster's extra time per session, as a share of the pool's time per session
 
 
 def run(progress: Callable[[str], None] = print, quick: bool = False) -> dict:
-    from .. import cluster as dask_cluster
+    from deploy.studies import cluster as dask_cluster
 
     participants = 3 if quick else 6
     study = KittingStudy(team=str(REPO / "deploy" / "demo.toml"), participants=participants, patterns=("B", "D"),

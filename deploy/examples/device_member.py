@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """A robot member written from the protocol alone: zenoh, a MessagePack codec and
 protocols/schema/messages.schema.json. It imports nothing of mixteam, so that a driver in another
-language can do the same step by step (README "Devices on other hosts", protocols/schema/PROTOCOL.md).
+language can do the same step by step (docs/tablet.md "Devices on other hosts", protocols/schema/PROTOCOL.md).
 
 It joins a running kitting team as its robot (a team file names it `external = true`, `lockstep = false`):
 

@@ -17,13 +17,13 @@ tabu for a few iterations. After `stall` iterations without a new best, the sear
 best with a few random moves.
 
 With deadlines (eq. 9) the search is soft by default: every subtask gets a sink arc of weight
-max(0, T - d_i) for the best makespan T found (kernels.retarget), so the longest path is
+max(0, T - d_i) for the best makespan T found (kernels.search.retarget), so the longest path is
 F = max(makespan, T + the largest lateness) and a move that makes a subtask late is worse by how late it
 makes it, instead of being ruled out; only schedules on time become the best. A search may also start
 from a schedule that misses deadlines (``repair_deadlines``): it then minimises the lateness first.
 
-The loops are array code (kernels.py), compiled by numba; ``critical_tabu`` runs them in chunks of
-iterations between looks at the clock. With ``max_iters`` the search is deterministic: the same
+The loops are array code (the kernels package), compiled by numba; ``critical_tabu`` runs them in chunks
+of iterations between looks at the clock. With ``max_iters`` the search is deterministic: the same
 iterations, whatever the machine's speed.
 """
 from __future__ import annotations
@@ -34,11 +34,10 @@ import time
 
 import numpy as np
 
-from . import kernels as K
 from .improve import Solution, make_solution
+from .kernels import HAVE_NUMBA, moves, search, temporal
+from .kernels.moves import INSERT, JOINT, REORDER, SWAP
 from .model import INF, Compiled, is_integral
-
-INSERT, REORDER, JOINT, SWAP = K.INSERT, K.REORDER, K.JOINT, K.SWAP
 
 
 class Times:
@@ -52,7 +51,7 @@ class Times:
 
 
 def problem_arrays(cp: Compiled) -> tuple:
-    """The kernels' form of the problem (see kernels.py), built once per compiled problem."""
+    """The kernels' form of the problem (see the kernels package), built once per compiled problem."""
     got = getattr(cp, "_kernel_arrays", None)
     if got is not None:
         return got
@@ -123,7 +122,7 @@ def _lists(cp: Compiled, A, SEQ, SL) -> tuple[list[int], list[list[int]]]:
 
 
 def _new_tabu():
-    if K.HAVE_NUMBA:
+    if HAVE_NUMBA:
         from numba import types
         from numba.typed import Dict
         return Dict.empty(key_type=types.int64, value_type=types.int64)
@@ -132,14 +131,15 @@ def _new_tabu():
 
 def network_times(cp: Compiled, assign, seqs) -> Times | None:
     """Times on the full temporal network (member and resource orders, windows, deadlines), or None when
-    the orders are infeasible (kernels.times)."""
+    the orders are infeasible (kernels.temporal.times)."""
     P = problem_arrays(cp)
     A, SEQ, SL, _, _, _ = _state(cp, assign, seqs)
     n = cp.n
     p, r, q = np.zeros(n), np.zeros(n), np.zeros(n)
     ints = np.zeros((6, n), dtype=np.int64)
     stack = np.zeros(17 * n + len(cp.win) + 8, dtype=np.int64)
-    c = K.times(P, A[0], SEQ[0], SL[0], p, r, q, ints[0], ints[5], ints[1], ints[2], ints[3], ints[4], stack)
+    c = temporal.times(P, A[0], SEQ[0], SL[0], p, r, q, ints[0], ints[5], ints[1], ints[2], ints[3], ints[4],
+                       stack)
     if c < 0:
         return None
     return Times(float(c), r.tolist(), q.tolist(), p.tolist(), *(ints[k].tolist() for k in range(1, 5)))
@@ -147,17 +147,17 @@ def network_times(cp: Compiled, assign, seqs) -> Times | None:
 
 def _mg_moves(cp: Compiled, assign, seqs, T: Times, rng: random.Random, blocks: bool = True) -> list[tuple]:
     """The candidate moves (estimate, tiebreak, kind, v, k, pos, x) of the current schedule, best first
-    (kernels.gen_moves)."""
+    (kernels.moves.gen_moves)."""
     P = problem_arrays(cp)
     A, SEQ, SL, _, _, _ = _state(cp, assign, seqs)
     n, nmach = cp.n, cp.nmach
     ctl = np.array([0, 0, rng.randrange(1, 2 ** 31 - 1), 0, 0, 0, 0, 4], dtype=np.int64)
     arr = [np.array(x, dtype=float) for x in (T.r, T.p, T.q)]
     links = [np.array(x, dtype=np.int64) for x in (T.mpred, T.msucc, T.rpred, T.rsucc)]
-    cand, cnt = K.gen_moves(P, A[0], SEQ[0], SL[0], T.cmax, *arr, *links, np.zeros(n, dtype=np.int64),
-                            np.zeros(n, dtype=np.int64), np.zeros((nmach, n + 1)), np.zeros((nmach, n + 1)),
-                            np.zeros((16, K.NC)), ctl, blocks, np.zeros(K.MAXBLOCK, dtype=np.int64),
-                            np.zeros(K.MAXBLOCK))
+    cand, cnt = moves.gen_moves(P, A[0], SEQ[0], SL[0], T.cmax, *arr, *links, np.zeros(n, dtype=np.int64),
+                                np.zeros(n, dtype=np.int64), np.zeros((nmach, n + 1)), np.zeros((nmach, n + 1)),
+                                np.zeros((16, moves.NC)), ctl, blocks, np.zeros(moves.MAXBLOCK, dtype=np.int64),
+                                np.zeros(moves.MAXBLOCK))
     out = [(float(c[0]), float(c[1]), int(c[2]), int(c[3]), int(c[4]), int(c[5]), int(c[6])) for c in cand[:cnt]]
     out.sort()
     return out
@@ -167,7 +167,7 @@ def apply_mg_move(cp: Compiled, seqs, assign, kind, v, k, pos, x) -> tuple[list[
     """The (assign, seqs) after a move of _mg_moves; the inputs are not changed."""
     P = problem_arrays(cp)
     A, SEQ, SL, _, _, _ = _state(cp, assign, seqs)
-    K.apply_move(P, A[0], SEQ[0], SL[0], kind, v, k, pos, x)
+    moves.apply_move(P, A[0], SEQ[0], SL[0], kind, v, k, pos, x)
     return _lists(cp, A[0], SEQ[0], SL[0])
 
 
@@ -181,8 +181,8 @@ def critical_tabu(cp: Compiled, sol: Solution, deadline: float, lower_bound: flo
     its optimum while the makespan improves). ``info``: "iterations" and "seconds" are added to it.
     ``attempts``: moves timed per iteration, per move of the `top` (infeasible ones included; default 4,
     16 with hard deadlines, which make many moves infeasible). ``soft`` (default: when the problem has
-    deadlines): deadlines weigh in the objective instead of ruling moves out (kernels.retarget), so the
-    search may pass through late schedules; only schedules on time are kept."""
+    deadlines): deadlines weigh in the objective instead of ruling moves out (kernels.search.retarget), so
+    the search may pass through late schedules; only schedules on time are kept."""
     if sol.ev.makespan <= lower_bound + 1e-6:
         return sol
     found = _search(cp, sol.assign, sol.seqs, sol.ev.makespan, deadline, lower_bound, rng, top, stall,
@@ -212,18 +212,19 @@ def _search(cp, assign, seqs, value, deadline, lower_bound=0.0, rng=None, top=2,
     if attempts is None:
         attempts = 16 if cp.has_deadlines and not soft else 4
     rng = rng or random.Random(0)
-    if K.HAVE_NUMBA and not _WARM:
+    if HAVE_NUMBA and not _WARM:
         # the compiled kernels are loaded from numba's cache once per process (or compiled, the first time
         # ever): the search gets its time after that
         deadline += warm_up()
     t0 = time.perf_counter()
     P = problem_arrays(cp)
-    theta = 0.5 if is_integral(cp) else 1e-6  # see kernels.retarget
+    theta = 0.5 if is_integral(cp) else 1e-6  # see kernels.search.retarget
     if soft:
         P = soft_arrays(P)
-        K.retarget(P, float(value if value is not None else target if target is not None else cp.horizon), theta)
+        search.retarget(P, float(value if value is not None else target if target is not None else cp.horizon),
+                        theta)
     S = _state(cp, assign, seqs)
-    W = K.workspace(cp.n, cp.nmach, len(cp.win))
+    W = search.workspace(cp.n, cp.nmach, len(cp.win))
     tabu = _new_tabu()
     stall = stall or max(200, 4 * cp.n)
     ctl = np.array([0, 0, rng.randrange(1, 2 ** 31 - 1), stall, top, int(blocks), 0, attempts], dtype=np.int64)
@@ -235,7 +236,7 @@ def _search(cp, assign, seqs, value, deadline, lower_bound=0.0, rng=None, top=2,
         if todo <= 0:
             break
         c0 = time.perf_counter()
-        status = K.run(P, S, tabu, ctl, fctl, todo, W)
+        status = search.run(P, S, tabu, ctl, fctl, todo, W)
         now = time.perf_counter()
         if status != 0 or now >= deadline:
             break
@@ -260,7 +261,7 @@ def warm_up() -> float:
     Once per process: later calls return 0 at once."""
     global _WARM
     t0 = time.perf_counter()
-    if K.HAVE_NUMBA and not _WARM:
+    if HAVE_NUMBA and not _WARM:
         _WARM = True
         from .construct import serial_schedule
         from .generate import fetchbuild_instance

@@ -213,7 +213,7 @@ class PilotLoop:
             self.failure["schedule_wall"] = time.time()
 
     # ---- failures ---------------------------------------------------------------------------------------------
-    def hear_member(self, member: str, alive: bool) -> None:
+    def on_member(self, member: str, alive: bool) -> None:
         if member in self.members:
             self.heard.append((member, alive, time.time()))
 

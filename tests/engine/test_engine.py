@@ -654,7 +654,7 @@ def _late_start(members: int = 5, subtasks: int = 50, seed: int = 0):
 
 
 def test_soft_deadlines_repair_a_schedule_that_misses_them():
-    """The soft-deadline search (kernels.retarget: lateness weighed in makespan units) from the best
+    """The soft-deadline search (kernels.search.retarget: lateness weighed in makespan units) from the best
     schedule without deadlines, which misses some, returns a schedule that meets every deadline
     (checked), no longer than the start's makespan plus the lateness it repaired; the search with hard
     deadlines cannot even start from it."""
@@ -751,7 +751,7 @@ def test_block_moves_are_generated_and_adjacent_swaps_keep_the_orders_acyclic():
 def test_two_subtasks_adjacent_on_a_member_and_a_station_are_swapped_in_both():
     """The twin move: x and y share member m1 and the station, in that order on both; y's successor z
     (on m2) makes the schedule 70 s, and y first makes it 60 s. Moving y in either order alone makes a
-    cycle and no other member may do them, so only a move in both orders at once (kernels.gen_moves,
+    cycle and no other member may do them, so only a move in both orders at once (kernels.moves.gen_moves,
     block_moves) reaches 60; the tabu search from the bad order finds it."""
     from planner.engine.critical_tabu import critical_tabu
     from planner.engine.improve import make_solution
@@ -801,7 +801,7 @@ def test_validate_finds_no_cycle_whatever_the_order_of_the_subtasks():
     last-in-first-out pass with a cap on relabels reported a "positive cycle" for some orders); a real
     contradiction is still found (test_contradictory_window_is_infeasible_and_named)."""
     import msgspec
-    from deploy.resolve import member_params
+    from deploy.team.resolve import member_params
     from planner.engine import validate
     from planner.pilot.problem import pilot_problem
     from planner.pilot.loop import PilotPlannerSettings

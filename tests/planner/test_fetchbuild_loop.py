@@ -361,7 +361,7 @@ def test_no_probe_without_sagat_at():
 # --- the thin peer --------------------------------------------------------------------------------------------------
 def _peer(params: dict, scenario: dict | None = None) -> tuple:
     from planner.fetchbuild.peer import FetchBuildPlanner
-    from protocols.peer import PeerSettings
+    from protocols.session import PeerSettings
 
     sent: list[tuple[str, object]] = []
     pl = FetchBuildPlanner(PeerSettings(name="planner", kind="fetchbuild-planner", team="fb", params=params,

@@ -9,8 +9,8 @@ from pathlib import Path
 
 from rich.console import Console
 
-from deploy.launcher import Launcher, RunResult
-from deploy.teamfile import load_team
+from deploy.run.launcher import Launcher, RunResult
+from deploy.team.teamfile import load_team
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -61,7 +61,7 @@ class TeamRun:
         from protocols import codec
         from protocols.keys import TeamKeys
         from protocols.messages import SessionEnd
-        from protocols.peer import ZenohSettings, open_session
+        from protocols.session import ZenohSettings, open_session
 
         if not self.launcher.endpoint:
             return

@@ -7,7 +7,7 @@ import threading
 
 import pytest
 
-from deploy.launcher import LaunchError
+from deploy.run.launcher import LaunchError
 from tests.conftest import DEMO, messages, run_team
 
 FAST_DEMO = DEMO.replace('mode = "lockstep"', 'mode = "fast"\nspeed = 6.0') + """
@@ -54,8 +54,8 @@ def test_the_live_view_needs_the_wall_clock(write_team, tmp_path):
 
 
 def test_the_live_view_of_a_replay(tmp_path, page):
-    from deploy.replay import replay_run
-    from protocols.peer import free_endpoint
+    from deploy.record.replay import replay_run
+    from protocols.session import free_endpoint
     from tests.conftest import REPO
 
     rec = tmp_path / "rec"

@@ -14,9 +14,9 @@ import pytest
 from matplotlib.text import Text
 from rich.console import Console
 
-from deploy.report import make_report
-from deploy.report_data import load_run, kitting_actual, spot_label
-from deploy.study import run_study
+from deploy.studies.report import make_report
+from deploy.reports.data import load_run, kitting_actual, spot_label
+from deploy.studies.study import run_study
 from tests.conftest import REPO, run_team
 
 
@@ -96,7 +96,7 @@ def test_planned_and_actual_gantt_use_the_team_names(demo_run):
 
 
 def test_the_board_timeline_reaches_the_last_placement(demo_run):
-    from deploy import report_figures as F
+    from deploy.reports import figures as F
 
     rec = load_run(demo_run)
     fig = F.board_timeline(rec, demo_run / "board-check.png")
@@ -195,7 +195,7 @@ def _overlaps(fig) -> list[tuple[str, str]]:
 
 
 def test_no_figure_has_overlapping_text(demo_run, fetchbuild_run, study, monkeypatch, tmp_path):
-    from deploy import kitting_figures
+    from deploy.studies import kitting_figures
 
     drawn = []
     monkeypatch.setattr(plt, "close", lambda fig=None: drawn.append(fig))

@@ -2,7 +2,7 @@
 participant on the tablet page, under autonomous authority (003 III.A): the person starts each subtask
 dispatched to them when its window opens, and their avatar in the world does it; the page offers no
 "Finished" (the world says when the body is done) and a finish the page sends anyway is refused with the
-reason. Every kit must be fetched and built once, by the world's word (deploy.audit). Slow (the default run has
+reason. Every kit must be fetched and built once, by the world's word (deploy.record.audit). Slow (the default run has
 the page's half in test_tablet_page.py and the request ids' in the kitting tablet test's audit)."""
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from deploy.audit import audit
+from deploy.record.audit import audit
 
 from .tablet_session import TeamRun, team_with_tablet
 from .test_tablet_fetchbuild import dispatch, what_the_page_showed, work

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from deploy.audit import audit
+from deploy.record.audit import audit
 
 from .tablet_session import TeamRun, team_with_tablet
 

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import pytest
 
-from deploy.launcher import LaunchError, Launcher
-from deploy.teamfile import load_team
+from deploy.run.launcher import LaunchError, Launcher
+from deploy.team.teamfile import load_team
 
 from .tablet_session import team_with_tablet
 
@@ -18,8 +18,8 @@ def test_a_tablet_team_on_the_lockstep_clock_is_refused_with_what_to_do(tmp_path
 
 
 def test_bad_tablet_params_name_the_member_and_the_fields(tmp_path):
-    from deploy.registry import peer_class
-    from protocols.peer import PeerSettings
+    from deploy.team.registry import peer_class
+    from protocols.session import PeerSettings
 
     settings = PeerSettings(name="participant", kind="tablet", team="demo", params={"colour": "x"})
     with pytest.raises(ValueError, match=r"participant.*params.* of a tablet are: .*\bhost, port\b.*skill_limit_s"):

@@ -1,5 +1,5 @@
 """With the team secured, a page logs in with the short-lived token of the URL the launcher prints
-(deploy.security.issue_token); without it, or with a forged one, the page and its socket are refused with
+(deploy.team.security.issue_token); without it, or with a forged one, the page and its socket are refused with
 the reason, and the token stays out of summary.json."""
 from __future__ import annotations
 

@@ -10,7 +10,7 @@ import fcl
 import pytest
 
 from protocols.messages import Envelope, SkillRequest, Tick
-from protocols.peer import PeerSettings
+from protocols.session import PeerSettings
 from protocols.events import (KitBuilt, KitFetched, SkillDone, StationEntered, StationLeft, StationQueued,
                               ZoneViolation)
 from world.fetchbuild.durations import plan_walk, robot_fetch_seconds, segment_clear, walking_seconds

@@ -246,7 +246,7 @@ def test_world_names_the_bodies_by_their_members(kitting_lab):
 
 def test_peer_needs_the_lab_and_publishes_the_events_as_they_are(kitting_lab_path):
     from protocols.messages import Envelope, SkillRequest, Tick
-    from protocols.peer import PeerSettings
+    from protocols.session import PeerSettings
     from world.kitting.peer import WorldPeer
 
     with pytest.raises(ValueError, match="missing required field `lab`"):

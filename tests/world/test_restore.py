@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sqlite3
 
-from deploy.recorder import open_db
+from deploy.record.recorder import open_db
 from world.kitting.restore import read_recording
 
 

@@ -22,7 +22,6 @@ from world.avatars import Avatar, Walk
 from world.fetchbuild.durations import human_route, path_length, plan_walk, segment_clear
 from world.fetchbuild.scene import Kit
 from world.geometry import Pose2, Vec2, yaw_quat
-from world.grasping import lift_path
 from world.robots.pr2 import PR2
 from world.skills import SkillError, SkillHandle
 
@@ -135,10 +134,7 @@ class HumanSkills:
     def _g_move_kit(self, h: SkillHandle, kit: Kit, end: sapien.Pose, seconds: float, phase: str) -> Iterator:
         """Move a kinematic kit from where it is to ``end`` over ``seconds``: up, across, down (hands)."""
         h.phase = phase
-        kit.body.set_kinematic(True)
-        for p in lift_path(kit.pose.p, end.p, 0.05, max(1, int(round(seconds / self.h)))):
-            kit.body.set_kinematic_target(sapien.Pose(list(p), list(end.q)))
-            yield
+        yield from self._g_hands(kit, end, seconds)
 
     def _g_take(self, h: SkillHandle, kit: Kit, state: str) -> Iterator:
         av = self.avatars[h.member]

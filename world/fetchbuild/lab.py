@@ -17,15 +17,12 @@ from typing import Annotated
 
 import msgspec
 
+from world.dispatch.lab import ArmParams, LabError, NonNegative, PartSpec, PersonParams, Positive, load_lab, named
 from world.geometry import Pose2, Vec2, Vec3
 
-Positive = Annotated[float, msgspec.Meta(gt=0.0)]
-NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
 KitId = Annotated[int, msgspec.Meta(ge=1)]
-
-
-class LabError(ValueError):
-    """A scenario that breaks the lab's rules; the message names the file and the field."""
+KitSpec = PartSpec
+__all__ = ["FetchBuildLab", "LabError", "load_fetchbuild_lab"]
 
 
 def _axes(yaw: float) -> tuple[Vec2, Vec2]:
@@ -66,11 +63,6 @@ class _Table(msgspec.Struct, frozen=True):
     def contains_xy(self, x: float, y: float, margin: float = 0.0) -> bool:
         return (abs(x - self.center[0]) <= self.size[0] / 2 + margin
                 and abs(y - self.center[1]) <= self.size[1] / 2 + margin)
-
-
-class KitSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    size: tuple[Positive, Positive, Positive]  # depth (away from the member), width, height
-    density: Positive
 
 
 class Separation(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -157,27 +149,15 @@ class BuildStation(_Table, frozen=True, forbid_unknown_fields=True):
         return (self.center[0] + dx, self.center[1] + dy, self.height + kit_height / 2)
 
 
-class RobotParams(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+class RobotParams(ArmParams, frozen=True, forbid_unknown_fields=True, kw_only=True):
     name: str
     home: Vec3  # x, y, yaw: every fetch starts and ends here
-    clearance: Positive
-    grasp_clearance: NonNegative
-    approach: Positive
-    place_drop: NonNegative
-    settle_s: NonNegative
 
     def home_pose(self) -> Pose2:
         return Pose2(*self.home)
 
 
-class HumanParams(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    speed: Positive
-    radius: Positive
-    height: Positive
-    clearance: Positive
-    take_s: NonNegative
-    put_s: NonNegative
-    carry_height: Positive
+class HumanParams(PersonParams, frozen=True, forbid_unknown_fields=True, kw_only=True):
     inspection_s: NonNegative
 
 
@@ -205,6 +185,10 @@ class FetchBuildLab(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
     # ---- lookups ------------------------------------------------------------------------------------------
     @property
+    def part(self) -> PartSpec:
+        return self.kit
+
+    @property
     def kits(self) -> tuple[int, ...]:
         return tuple(sorted(k for s in self.fetch_stations for k in s.kits))
 
@@ -215,22 +199,13 @@ class FetchBuildLab(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
         raise KeyError(f"no kit {kit!r} in lab {self.name!r} (kits {', '.join(map(str, self.kits))})")
 
     def fetch_station(self, name: str) -> FetchStation:
-        for s in self.fetch_stations:
-            if s.name == name:
-                return s
-        raise KeyError(f"no fetching station {name!r} in lab {self.name!r}")
+        return named(self.fetch_stations, name, "fetching station", self.name)
 
     def build_station(self, name: str) -> BuildStation:
-        for s in self.build_stations:
-            if s.name == name:
-                return s
-        raise KeyError(f"no build station {name!r} in lab {self.name!r}")
+        return named(self.build_stations, name, "build station", self.name)
 
     def human_spec(self, name: str) -> HumanSpec:
-        for h in self.humans:
-            if h.name == name:
-                return h
-        raise KeyError(f"no human {name!r} in lab {self.name!r}")
+        return named(self.humans, name, "human", self.name)
 
     def kit_home(self, kit: int) -> Vec3:
         """The kit's centre at its fetching station."""
@@ -348,16 +323,4 @@ class FetchBuildLab(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 def load_fetchbuild_lab(path: str | Path) -> FetchBuildLab:
     """Load and validate a fetch/build lab scenario (TOML). Errors name the file and the field."""
-    path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as e:
-        raise LabError(f"{path}: cannot read the lab scenario: {e.strerror}") from None
-    try:
-        lab = msgspec.toml.decode(data, type=FetchBuildLab)
-    except msgspec.DecodeError as e:  # ValidationError included: its message names the field ($.kit.size)
-        raise LabError(f"{path}: {e}") from None
-    try:
-        return lab.validate()
-    except LabError as e:
-        raise LabError(f"{path}: {e}") from None
+    return load_lab(path, FetchBuildLab)

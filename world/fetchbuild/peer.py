@@ -1,9 +1,7 @@
-"""The fetch/build world peer: the lab of 001 / 003 in SAPIEN physics as a member of the team.
-
-It steps physics with the clock, serves the bodies' skill interface (``skill/<member>``: the PR2 and the two
-humans' avatars), and publishes every physical fact (``world/event``) and the poses (``world/state``). A request
-is answered at once: accepted with the expected duration, or refused with the reason (``check_request``); an
-accepted skill starts at the first tick after the request, so a lockstep run does not depend on when it came.
+"""The fetch/build world peer: the lab of 001 / 003 in SAPIEN physics as a member of the team
+(``world.dispatch.peer``: it serves the bodies' skill interface, ``skill/<member>`` of the PR2 and the two humans'
+avatars, and publishes every physical fact and the poses). A request is answered at once: accepted with the
+expected duration, or refused with the reason (``check_request``).
 
 World events (``protocols.events``, published as the world reports them): ``SkillDone`` / ``SkillFailed``
 (subtask = "fetch3", the duration; the note says why it took longer than asked, the reason why it failed),
@@ -12,22 +10,17 @@ World events (``protocols.events``, published as the world reports them): ``Skil
 """
 from __future__ import annotations
 
-import math
-from pathlib import Path
 from typing import Mapping
 
 import msgspec
 
-from protocols.events import KitBuilt, KitFetched
-from protocols.messages import Envelope, Pose, SkillRequest, Tick, WorldState
+from protocols.messages import Envelope, SkillRequest
 
-from ..lab_peer import LabPeer
+from ..dispatch.peer import DispatchWorldPeer
 from .durations import parse_subtask
 from .lab import FetchBuildLab, load_fetchbuild_lab
-from .restore import read_recording
 
 SKILLS = ("fetch", "build")
-MOVES_KITS = (KitFetched, KitBuilt)  # a pose publication follows soon after these
 
 
 class FetchBuildWorldSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -84,24 +77,12 @@ def check_request(req: SkillRequest, lab: FetchBuildLab, *, robot: str, humans: 
     return ""
 
 
-class FetchBuildWorldPeer(LabPeer):
-    kind = "fetchbuild-world"
-    settings_type = FetchBuildWorldSettings
-    moves = MOVES_KITS
+class FetchBuildWorldPeer(DispatchWorldPeer):
+    kind, settings_type = "fetchbuild-world", FetchBuildWorldSettings
+    wing = ("fetch/build", load_fetchbuild_lab, "world.fetchbuild.world:FetchBuildWorld")
 
-    def setup(self) -> None:
-        from .world import FetchBuildWorld  # SAPIEN is imported by the world peer only
-
-        p = self.params
-        self.lab = load_fetchbuild_lab(p.lab)
-        self.world = FetchBuildWorld(self.lab, seed=self.settings.seed, robot=p.robot, humans=tuple(p.humans))
-        if self.settings.restarted and self.settings.recording and Path(self.settings.recording).exists():
-            rec = read_recording(self.settings.recording, p.robot, tuple(p.humans))  # a restart: the lab as recorded
-            self.world.restore(rec.t, rec.kits, rec.robot_base, rec.humans)
-            self.now = rec.t
-            self.log.warning("restarted: the lab rebuilt from %s at t=%.1f: %d kits fetched or built",
-                             self.settings.recording, rec.t, len(rec.kits))
-        self.serve_bodies(self.world.members())
+    def bodies(self) -> dict:
+        return {"robot": self.params.robot, "humans": tuple(self.params.humans)}
 
     # ---- requests ----------------------------------------------------------------------------------------------
     def _claims(self) -> tuple[dict[int, str], dict[str, str]]:
@@ -128,10 +109,6 @@ class FetchBuildWorldPeer(LabPeer):
             return least + self.lab.human.inspection_s
         return max(float(req.seconds), least)
 
-    def on_tick(self, tick: Tick) -> None:
-        self.start_due(tick)
-        self.step_and_publish(tick)
-
     def start(self, req: SkillRequest):
         kind, kit = parse_subtask(req.subtask)
         if kind == "fetch":
@@ -140,15 +117,3 @@ class FetchBuildWorldPeer(LabPeer):
             handle = self.world.build(req.member, kit, req.seconds, req.target, request=req.id)
         return None if handle.done else handle
 
-    # ---- poses -----------------------------------------------------------------------------------------------------
-    def _publish_state(self) -> None:
-        snap = self.world.poses()
-        x, y, yaw = snap.robot_base
-        poses = [Pose(self.params.robot, x, y, 0.0, yaw)]
-        poses += [Pose(n, hx, hy, 0.0, hh) for n, (hx, hy, hh) in snap.humans.items()]
-        for k, (kx, ky, kz, qw, _qx, _qy, qz) in snap.kits.items():
-            poses.append(Pose(f"kit{k}", kx, ky, kz, 2 * math.atan2(qz, qw)))
-        self.publish(self.keys.world_state, WorldState(poses=tuple(poses)))
-
-    def teardown(self) -> None:
-        self.log.info("fetch/build world: %.1f s simulated, %d zone violations", self.world.t, self.world.monitor.violations)

@@ -212,7 +212,7 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
                 avatar: tuple[float, float, float] | None = None) -> None:
         """Rebuild the state a recording gives (``world.kitting.restore``): the clock at ``t``, each block of
         ``on_spots`` (spot -> block id, or ``any:<colour>``) lying on its spot, the robot's base and the avatar where they were.
-        What was in hand or on the belt is not kept: it is back on its table (a departure, README "Faults")."""
+        What was in hand or on the belt is not kept: it is back on its table (a departure, docs/faults.md)."""
         import sapien
 
         size = self.lab.block_size

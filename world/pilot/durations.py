@@ -1,5 +1,5 @@
 """How long the pilot team's subtasks take, from the world's own motions and walks, without SAPIEN (for the launcher
-to give the planner and the members, ``deploy/resolve.py``).
+to give the planner and the members, ``deploy/team/resolve.py``).
 
 - a youBot's fetch of a bin: from its home to the shelf, to the bin's drop and home (``YouBotPlanner.fetch``); its
   build of a step: from its home (``YouBotPlanner.build``);

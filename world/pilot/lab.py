@@ -15,18 +15,13 @@ from typing import Annotated
 
 import msgspec
 
+from world.dispatch.lab import ArmParams, LabError, NonNegative, PartSpec, PersonParams, Positive, load_lab, named
 from world.geometry import Pose2, Vec2, Vec3
 from world.robots.youbot import YouBot
 
-Positive = Annotated[float, msgspec.Meta(gt=0.0)]
-NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
 KITS = (1, 2)
 STEPS = tuple(range(1, 8))  # seven steps a kit (004 IV.A)
 _SUBTASK = re.compile(r"^(fetch|build)([12])([1-7])$")
-
-
-class LabError(ValueError):
-    """A scenario that breaks the lab's rules; the message names the file and the field."""
 
 
 def parse_subtask(subtask) -> tuple[str, int, int]:
@@ -42,9 +37,8 @@ def bin_id(kit: int, step: int) -> int:
     return 10 * kit + step
 
 
-class BinSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    size: tuple[Positive, Positive, Positive]
-    density: Positive
+BinSpec = PartSpec
+__all__ = ["PilotLab", "LabError", "load_pilot_lab", "parse_subtask", "bin_id"]
 
 
 class Separation(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -78,27 +72,15 @@ class Drop(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     zone: Positive
 
 
-class RobotParams(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    clearance: Positive
-    grasp_clearance: NonNegative
-    approach: Positive
-    place_drop: NonNegative
-    settle_s: NonNegative
+class RobotParams(ArmParams, frozen=True, forbid_unknown_fields=True, kw_only=True):
     build_strokes: Annotated[int, msgspec.Meta(ge=1)]
     names: tuple[str, str]  # the fetcher, the builder (004: Kooka, Burra)
     homes: tuple[Vec3, Vec3]
 
 
-class HumanParams(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+class HumanParams(PersonParams, frozen=True, forbid_unknown_fields=True, kw_only=True):
     name: str
     start: Vec2
-    speed: Positive
-    radius: Positive
-    height: Positive
-    clearance: Positive
-    take_s: NonNegative
-    put_s: NonNegative
-    carry_height: Positive
 
 
 class PilotLab(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -117,6 +99,10 @@ class PilotLab(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
     # ---- bins -------------------------------------------------------------------------------------------------
     @property
+    def part(self) -> PartSpec:
+        return self.bin
+
+    @property
     def bins(self) -> tuple[int, ...]:
         return tuple(bin_id(k, s) for k in KITS for s in STEPS)
 
@@ -130,10 +116,7 @@ class PilotLab(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
         return next(b for b in self.benches if b.kit == kit)
 
     def bench_named(self, name: str) -> Bench:
-        for b in self.benches:
-            if b.name == name:
-                return b
-        raise KeyError(f"no bench {name!r} in lab {self.name!r}")
+        return named(self.benches, name, "bench", self.name)
 
     def drop_place(self, b: int) -> Vec3:
         """Where bin ``b`` goes at its kit's bench: the bench's outer end, odd steps north, even south."""
@@ -249,16 +232,4 @@ class PilotLab(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 def load_pilot_lab(path: str | Path) -> PilotLab:
     """Load and validate a pilot lab scenario (TOML). Errors name the file and the field."""
-    path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as e:
-        raise LabError(f"{path}: cannot read the lab scenario: {e.strerror}") from None
-    try:
-        lab = msgspec.toml.decode(data, type=PilotLab)
-    except msgspec.DecodeError as e:
-        raise LabError(f"{path}: {e}") from None
-    try:
-        return lab.validate()
-    except LabError as e:
-        raise LabError(f"{path}: {e}") from None
+    return load_lab(path, PilotLab)

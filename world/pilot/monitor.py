@@ -16,10 +16,10 @@ import fcl
 from protocols.events import StationEntered, StationLeft, ZoneViolation
 from world.geometry import qmul, qrot
 from world.pilot.lab import PilotLab
-from world.zones import _geometry, box_object
+from world.zones import SeparationLog, _geometry, box_object
 
 
-class PilotMonitor:
+class PilotMonitor(SeparationLog):
     def __init__(self, lab: PilotLab, robots: tuple[str, ...], humans: tuple[str, ...], spec, every: int = 10):
         self.zones = {n: box_object(lo, hi) for n, (lo, hi) in lab.zones().items()}
         self.robots, self.humans = tuple(robots), tuple(humans)
@@ -95,18 +95,11 @@ class PilotMonitor:
                     if (z, a, b) not in self._reported:
                         self._reported.add((z, a, b))
                         out.append(ZoneViolation(t=t, member=b, other=a, zone=z, depth=0.0))
-        self._reported = {k for k in self._reported if k[0] == "separation" or
-                          (k[0] in self.inside[k[1]] and k[0] in self.inside[k[2]])}
+        self._forget_left()
         for (a, b), sep in self.sep.items():
             if a not in objs or b not in objs:
                 continue
             d = min(self._signed(oa, ob) for oa in objs[a] for ob in objs[b])
-            self.min_distance[(a, b)] = min(self.min_distance[(a, b)], d)
-            key = ("separation", a, b)
-            if d < sep and key not in self._reported:
-                self._reported.add(key)
-                out.append(ZoneViolation(t=t, member=a, other=b, zone="separation", depth=sep - d))
-            elif d >= sep:
-                self._reported.discard(key)
+            self._separation(t, a, b, sep, d, out)
         self.violations += sum(isinstance(e, ZoneViolation) for e in out)
         return out

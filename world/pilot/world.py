@@ -1,9 +1,9 @@
 """The pilot lab in SAPIEN physics (004 section IV.A): a shelf of 14 part bins, two build benches, two youBots
 (Kooka the fetcher, Burra the builder of kit 2) and the human builder's avatar.
 
-``PilotWorld(lab, seed)`` builds the scene (CPU PhysX, collision shapes only) and runs skills over simulated time;
-``step(dt)`` advances physics in fixed substeps (250 Hz) and every running skill (a generator, one ``next`` a
-substep). Skills, one at a time per member:
+``PilotWorld(lab, seed)`` builds the scene (``world.dispatch.scene``: CPU PhysX, collision shapes only) and runs
+skills over simulated time (``world.dispatch.world.DispatchWorld``: fixed substeps, 250 Hz, every running skill a
+generator; ``cancel`` and the emergency stop as there). Skills, one at a time per member:
 
 - ``fetch(member, bin)``: claim the shelf (004 eqs. 6-7: one member at the shelf's front at a time; a member that
   finds it claimed waits where it is), go there along the lab's route, inspect, take the bin (a youBot's pad holds it
@@ -15,6 +15,8 @@ substep). Skills, one at a time per member:
 - ``halt(member)``: a member whose process died (004: "we simulate a failure of Kooka"): its skill ends failed,
   a bin it held is put back on the shelf and its body is wheeled out of the way to the lab's parking place (both
   moved kinematically, as the experimenter would: a simplification); it may drive back when asked again.
+- ``restore_from(recorded)``: a restarted world's lab as the recording has it (``world.dispatch.restore``): each
+  bin fetched at its drop, each bin used set aside, the youBots and the human where they stood.
 
 Events (``protocols.events``): ``SkillDone`` / ``SkillFailed`` (subtask "fetch13" / "build13"), ``KitFetched``
 (kit = the bin id), ``KitBuilt`` (kit = the bin id, station = the bench), ``StationEntered`` / ``StationLeft`` /
@@ -24,68 +26,36 @@ Events (``protocols.events``): ``SkillDone`` / ``SkillFailed`` (subtask "fetch13
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Iterator
 
-import numpy as np
 import sapien
 
 from protocols.events import KitBuilt, KitFetched, StationLeft, WorldEvent
-from world.avatars import Avatar, Walk
+from world.avatars import Walk
+from world.dispatch.restore import Recorded
+from world.dispatch.scene import Part, rests_at
+from world.dispatch.world import Bot, DispatchWorld
 from world.geometry import Pose2, pose7, yaw_quat
-from world.grasping import hold, let_go, lift_path, offset_in
-from world.motion import Segment
-from world.physics import physics_scene
+from world.grasping import let_go
 from world.pilot.lab import PilotLab, parse_subtask
 from world.pilot.monitor import PilotMonitor
 from world.pilot.motions import YouBotPlanner, phases_duration
 from world.robots.youbot import YouBot
-from world.skills import Running, RunsUntil, SkillError, SkillHandle
+from world.skills import SkillError, SkillHandle
 
-REST_TOL, PLACE_TOL = 0.01, 0.05
-
-
-@dataclass
-class Bin:
-    id: int
-    entity: object
-    body: object
-    state: str = "shelf"  # shelf | carried | dropped | used
-    reserved_by: str | None = None
-
-    @property
-    def pose(self):
-        return self.entity.pose
+Bin = Part  # a part bin (state: shelf | carried | dropped | used)
 
 
-@dataclass
-class Bot:
-    name: str
-    robot: object  # FetchRobot handle
-    pad: object
-    q: np.ndarray  # the commanded joint values
-    held: Bin | None = None
-    grip: object = None
-    parked: bool = False
-
-
-class PilotWorld(RunsUntil):
-    RUN_DT = 0.5
+class PilotWorld(DispatchWorld):
+    PART = "bin"
 
     def __init__(self, lab: PilotLab, seed: int = 0, rate_hz: float = 250.0,
                  robots: tuple[str, str] | None = None, human: str | None = None):
-        self.lab, self.seed = lab, seed
-        self.rate = float(rate_hz)
-        self.h = 1.0 / self.rate
-        self._rng = np.random.default_rng(seed)
+        super().__init__(lab, seed, rate_hz)
         self.robot_names = tuple(robots or lab.robot.names)
         self.human_name = human or lab.human.name
         if len({*self.robot_names, self.human_name}) != 3:
             raise ValueError(f"member names must be distinct, got {self.robot_names} and {self.human_name!r}")
-        self._steps, self._t_goal = 0, 0.0
-        self._events: list[WorldEvent] = []
-        self._ids = 0
-        self._runs: dict[str, Running] = {}
         self._shelf: str | None = None  # the member holding the shelf
         self._shelf_picked = False
         self.plan = YouBotPlanner(lab, rate=self.rate)
@@ -95,103 +65,42 @@ class PilotWorld(RunsUntil):
     # ---- the scene ---------------------------------------------------------------------------------------------
     def _build_scene(self) -> None:
         lab = self.lab
-        self.scene, self.material = physics_scene(self.h)
-        for name, c, s, height in lab.tables():
-            b = self.scene.create_actor_builder()
-            b.add_box_collision(half_size=[s[0] / 2, s[1] / 2, height / 2], material=self.material)
-            b.set_physx_body_type("static")
-            b.set_initial_pose(sapien.Pose([c[0], c[1], height / 2]))
-            b.build(name)
-        self.bins: dict[int, Bin] = {}
-        half = [v / 2 for v in lab.bin.size]
+        self._new_scene()
+        self.bins: dict[int, Bin] = self.parts
         for k in lab.bins:
-            x, y, z = lab.bin_home(k)
-            jx, jy = self._rng.uniform(-0.002, 0.002, 2)  # the seed jitters where the bins lie
-            b = self.scene.create_actor_builder()
-            b.add_box_collision(half_size=half, material=self.material, density=lab.bin.density)
-            b.set_physx_body_type("dynamic")
-            b.set_initial_pose(sapien.Pose([x + jx, y + jy, z], yaw_quat(math.pi / 2 + float(self._rng.uniform(-0.02, 0.02)))))
-            ent = b.build(f"bin{k}")
-            self.bins[k] = Bin(k, ent, ent.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent))
-        self.bots: dict[str, Bot] = {}
+            ent, body = self._add_part(f"bin{k}", lab.bin_home(k), math.pi / 2)
+            self.bins[k] = Bin(k, ent, body, "shelf")
         for name, home in zip(self.robot_names, lab.robot.homes):
             r = YouBot.build(self.scene, name=name)
             q = self.plan.ready_q(Pose2(*home))
             r.set_qpos(q)
             self.bots[name] = Bot(name, r, r.links[YouBot.tcp_link], q)
-        hp = lab.human
-        self.avatar = Avatar(self.human_name, tuple(hp.start), hp.speed, heading=math.pi / 2)
-        b = self.scene.create_actor_builder()
-        b.add_capsule_collision(sapien.Pose([0, 0, hp.height / 2], [math.sqrt(0.5), 0, -math.sqrt(0.5), 0]),
-                                radius=hp.radius, half_length=max(hp.height / 2 - hp.radius, 0.01))
-        b.set_physx_body_type("kinematic")
-        b.set_initial_pose(sapien.Pose([hp.start[0], hp.start[1], 0.0], yaw_quat(math.pi / 2)))
-        self.avatar.body = b.build(f"avatar_{self.human_name}").find_component_by_type(
-            sapien.physx.PhysxRigidDynamicComponent)
-        self._carried: Bin | None = None  # the bin in the human's hands
+        self.avatars[self.human_name] = self._add_avatar(self.human_name, lab.human.start, math.pi / 2)
 
-    def members(self) -> tuple[str, ...]:
-        return (*self.robot_names, self.human_name)
+    @property
+    def avatar(self):
+        return self.avatars[self.human_name]
 
     def bin_state(self) -> dict[int, str]:
         return {k: b.state for k, b in self.bins.items()}
 
-    def running(self, member: str) -> SkillHandle | None:
-        run = self._runs.get(member)
-        return run.handle if run else None
+    # ---- each substep (``DispatchWorld._substep``) -------------------------------------------------------------
+    def _watch(self) -> list[WorldEvent]:
+        return self.monitor.step(self.t, self._all_link_poses, self._held_poses, {self.human_name: self.avatar.xy})
 
-    # ---- time ----------------------------------------------------------------------------------------------------
-    @property
-    def t(self) -> float:
-        return self._steps * self.h
+    def _heard(self, e: WorldEvent) -> None:
+        if isinstance(e, StationLeft) and e.station == "shelf" and e.member == self._shelf and self._shelf_picked:
+            self._shelf = None  # the shelf is free once its holder has left its zone with the bin
 
-    def step(self, dt: float) -> None:
-        if not (dt >= 0 and math.isfinite(dt)):
-            raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
-        self._t_goal += dt
-        for _ in range(int(math.floor((self._t_goal - self.t) * self.rate + 1e-6))):
-            self._substep()
-
-    def _substep(self) -> None:
-        t_next = self.t + self.h
-        for member in list(self._runs):
-            run = self._runs[member]
-            try:
-                next(run.gen)
-            except StopIteration:
-                self._end(member, True)
-            except SkillError as e:
-                self._end(member, False, str(e))
-        self.avatar.update(t_next)
-        if self._carried is not None:
-            self._carried.body.set_kinematic_target(self._hand_pose())
-        self.scene.step()
-        self._steps += 1
-        events = self.monitor.step(self.t, self._link_poses, self._held_poses, {self.human_name: self.avatar.xy})
-        for e in events:
-            if isinstance(e, StationLeft) and e.station == "shelf" and e.member == self._shelf and self._shelf_picked:
-                self._shelf = None  # the shelf is free once its holder has left its zone with the bin
-        self._events.extend(events)
-
-    def _link_poses(self) -> dict:
-        return {n: {name: (l.entity_pose.p, l.entity_pose.q) for name, l, _ in b.robot.shaped_links()}
-                for n, b in self.bots.items()}
+    def _all_link_poses(self) -> dict:
+        return {n: self._link_poses(b) for n, b in self.bots.items()}
 
     def _held_poses(self) -> dict:
         return {n: ((b.held.pose.p, b.held.pose.q) if b.held is not None else None) for n, b in self.bots.items()}
 
-    def events(self) -> list[WorldEvent]:
-        out, self._events = self._events, []
-        return out
-
-    def _end(self, member: str, ok: bool, reason: str = "") -> None:
-        h = self._runs.pop(member).handle
+    def _free(self, member: str) -> None:
         if self._shelf == member and not self._shelf_picked:
             self._shelf = None
-        for b in self.bins.values():
-            if b.reserved_by == member:
-                b.reserved_by = None
-        self._events.append(h.finish(self.t, ok, reason))
 
     # ---- expected durations --------------------------------------------------------------------------------------
     def expected_seconds(self, member: str, subtask: str, seconds: float | None) -> float:
@@ -216,28 +125,17 @@ class PilotWorld(RunsUntil):
         return sum(math.dist(p, q) for p, q in zip(pts, pts[1:])) / hp.speed + 1.0
 
     # ---- skills (public) -----------------------------------------------------------------------------------------
-    def fetch(self, member: str, b: int, seconds: float | None = None) -> SkillHandle:
+    def fetch(self, member: str, b: int, seconds: float | None = None, request: int | None = None) -> SkillHandle:
         gen = self._g_robot_fetch if member in self.bots else self._g_human_fetch
-        return self._start(member, "fetch", b, seconds, gen)
+        return self._start(member, "fetch", b, seconds, gen, request)
 
-    def build(self, member: str, b: int, seconds: float | None = None) -> SkillHandle:
+    def build(self, member: str, b: int, seconds: float | None = None, request: int | None = None) -> SkillHandle:
         gen = self._g_robot_build if member in self.bots else self._g_human_build
-        return self._start(member, "build", b, seconds, gen)
+        return self._start(member, "build", b, seconds, gen, request)
 
-    def refusal(self, member: str, skill: str, b: int, seconds: float | None) -> str:
-        """Why the world cannot start this skill now ("" when it can)."""
-        if member not in self.members():
-            return f"no member {member!r} in this world (members: {', '.join(self.members())})"
-        if member in self._runs:
-            r = self._runs[member].handle
-            return f"{member} is busy with {r.subtask}"
-        if b not in self.bins:
-            return f"no bin {b!r} (bins {', '.join(map(str, self.bins))})"
-        if seconds is not None and not (math.isfinite(seconds) and seconds >= 0):
-            return f"seconds must be finite and >= 0, got {seconds!r}"
-        bn = self.bins[b]
-        if bn.reserved_by is not None:
-            return f"bin {b} is being moved by {bn.reserved_by}"
+    def lab_refusal(self, member: str, skill: str, bn: Bin, seconds: float | None) -> str:
+        """004's rules: a bin is fetched from the shelf to a free drop place, built once it lies there."""
+        b = bn.id
         if skill == "fetch" and bn.state != "shelf":
             return f"bin {b} is not on the shelf (it is {bn.state})"
         if skill == "fetch" and self._drop_taken(b):
@@ -251,21 +149,13 @@ class PilotWorld(RunsUntil):
     def _drop_taken(self, b: int) -> bool:
         return any(o.state == "dropped" and o.id // 10 == b // 10 and o.id % 2 == b % 2 for o in self.bins.values())
 
-    def _start(self, member, skill, b, seconds, gen_fn) -> SkillHandle:
-        self._ids += 1
-        h = SkillHandle(self._ids, skill, member, self.t, {"bin": int(b)}, subtask=f"{skill}{int(b)}",
-                        requested_s=None if seconds is None else float(seconds))
-        problem = self.refusal(member, skill, b, seconds)
-        if problem:
-            self._events.append(h.finish(self.t, False, problem))
-            return h
-        if member in self.bots and self.bots[member].parked:
-            self.bots[member].parked = False
-            self.monitor.active.add(member)
-        self.bins[b].reserved_by = member
-        h.expected_s = self.expected_seconds(member, h.subtask, seconds)
-        self._runs[member] = Running(h, gen_fn(h, self.bins[b]))
-        return h
+    def _starting(self, h: SkillHandle, seconds) -> None:
+        bot = self.bots.get(h.member)
+        if bot is not None and bot.parked:
+            bot.parked = False
+            self.monitor.active.add(h.member)
+        super()._starting(h, seconds)
+        h.expected_s = self.expected_seconds(h.member, h.subtask, seconds)
 
     def halt(self, member: str, why: str) -> None:
         """The member's process died: stop its body (see the module doc)."""
@@ -290,44 +180,46 @@ class PilotWorld(RunsUntil):
         bot.parked = True
         self.monitor.active.discard(member)
 
+    def restore_from(self, rec: Recorded) -> None:
+        """Rebuild the lab a recording gives (see the module doc): the clock at its last tick; each bin fetched at
+        its drop, each bin built set aside at its bench's inner end; the youBots and the human where they stood. A
+        bin in hand when the world died lies on the shelf (a departure)."""
+        for k, (state, _by, _station) in rec.parts.items():
+            bn = self.bins.get(k)
+            if bn is None:
+                continue
+            used = state == "built"
+            pose = sapien.Pose(list(self.lab.empties_place(k) if used else self.lab.drop_place(k)),
+                               yaw_quat(0.0 if used else math.pi / 2))
+            if used:  # set aside by hand: kinematic, as ``_set_aside`` leaves it
+                bn.body.set_kinematic(True)
+                bn.body.set_kinematic_target(pose)
+            bn.entity.set_pose(pose)
+            if not used:
+                bn.body.set_linear_velocity([0.0, 0.0, 0.0])
+                bn.body.set_angular_velocity([0.0, 0.0, 0.0])
+            bn.state, bn.reserved_by = "used" if used else "dropped", None
+        for name, (x, y, yaw) in rec.bodies.items():
+            bot = self.bots.get(name)
+            if bot is not None:
+                bot.q = self.plan.ready_q(Pose2(x, y, yaw))
+                bot.robot.set_qpos(bot.q)
+            elif name == self.human_name:
+                av = self.avatar
+                av.xy, av.heading, av.walk = (x, y), yaw, None
+                av.body.set_kinematic_target(sapien.Pose([x, y, 0.0], yaw_quat(yaw)))
+        self._steps = int(round(rec.t * self.rate))
+        self._t_goal = self.t
+
     # ---- robots --------------------------------------------------------------------------------------------------
-    def _follow(self, h: SkillHandle, bot: Bot, seg: Segment) -> Iterator:
-        h.phase = seg.name
-        for k in range(1, seg.steps + 1):
-            bot.robot.set_targets(seg.q[k], seg.qd[k], seg.indices)
-            h.elapsed_s = self.t - h.t_start
-            yield
-        if seg.indices:
-            bot.robot.set_targets(seg.goal, np.zeros(len(seg.goal)), seg.indices)
-        bot.q = np.array(seg.goal)
-        if seg.action == "attach":
-            self._attach(bot, h.args["bin"])
-        elif seg.action == "release" and bot.held is not None:
-            let_go(bot.grip)
-            bot.held = bot.grip = None
-
-    def _run(self, h, bot, segs) -> Iterator:
-        for seg in segs:
-            yield from self._follow(h, bot, seg)
-
-    def _attach(self, bot: Bot, b: int) -> None:
-        bn = self.bins[b]
-        rel = offset_in(bot.pad, bn.entity)
-        want = -(self.lab.bin.size[2] / 2 + self.lab.robot.grasp_clearance)
-        miss = math.hypot(rel.p[0], rel.p[1], rel.p[2] - want)
-        if miss > 0.02:
-            raise SkillError(f"the pad missed bin {b} by {miss:.3f} m")
-        bot.grip, bot.held = hold(self.scene, bot.pad, bn.entity, bn.body, rel), bn
-        bn.state = "carried"
-
     def _g_shelf(self, h: SkillHandle) -> Iterator:
         h.phase = "wait_shelf"
         while self._shelf is not None and self._shelf != h.member:
             yield
         self._shelf, self._shelf_picked = h.member, False
 
-    def _g_robot_fetch(self, h: SkillHandle, bn: Bin) -> Iterator:
-        bot, plan, lab = self.bots[h.member], self.plan, self.lab
+    def _g_robot_fetch(self, h: SkillHandle, b: int) -> Iterator:
+        bot, plan, lab, bn = self.bots[h.member], self.plan, self.lab, self.bins[b]
         yield from self._g_shelf(h)
         yield from self._run(h, bot, plan.drive(bot.q, lab.robot_shelf_stand(bn.id), "to_shelf"))
         yield from self._follow(h, bot, plan.hold(bot.q, lab.shelf.inspection_s, "inspect"))
@@ -345,15 +237,15 @@ class PilotWorld(RunsUntil):
     def _home(self, member: str) -> Pose2:
         return self.lab.robot_home(self.robot_names.index(member))
 
-    def _g_robot_build(self, h: SkillHandle, bn: Bin) -> Iterator:
-        bot, plan, kit = self.bots[h.member], self.plan, bn.id // 10
+    def _g_robot_build(self, h: SkillHandle, b: int) -> Iterator:
+        bot, plan, kit, bn = self.bots[h.member], self.plan, b // 10, self.bins[b]
         yield from self._run(h, bot, plan.drive(bot.q, self.lab.robot_build_stand(kit), "to_bench"))
         yield from self._run(h, bot, plan.build_strokes(bot.q, kit))
         yield from self._set_aside(h, bn)
 
     # ---- the human ---------------------------------------------------------------------------------------------
-    def _hand_pose(self) -> sapien.Pose:
-        hp, av = self.lab.human, self.avatar
+    def _hand_pose(self, av) -> sapien.Pose:
+        hp = self.lab.human
         r = hp.radius + 0.15
         return sapien.Pose([av.xy[0] + r * math.cos(av.heading), av.xy[1] + r * math.sin(av.heading),
                             hp.carry_height], yaw_quat(av.heading))
@@ -375,15 +267,8 @@ class PilotWorld(RunsUntil):
         while self.t < end - 1e-9:
             yield
 
-    def _g_hands(self, bn: Bin, end, seconds: float) -> Iterator:
-        bn.body.set_kinematic(True)
-        q = list(end.q)
-        for p in lift_path(bn.pose.p, end.p, 0.05, max(1, int(round(seconds / self.h)))):
-            bn.body.set_kinematic_target(sapien.Pose(list(p), q))
-            yield
-
-    def _g_human_fetch(self, h: SkillHandle, bn: Bin) -> Iterator:
-        lab, hp = self.lab, self.lab.human
+    def _g_human_fetch(self, h: SkillHandle, b: int) -> Iterator:
+        lab, hp, bn = self.lab, self.lab.human, self.bins[b]
         extra = max(0.0, (h.requested_s or 0.0) - self._human_least("fetch", bn.id))
         yield from self._g_shelf(h)
         yield from self._g_walk(h, lab.human_shelf_stand(bn.id), "to_shelf")
@@ -391,19 +276,19 @@ class PilotWorld(RunsUntil):
         h.phase = "inspect"
         yield from self._g_wait(lab.shelf.inspection_s + extra)
         h.phase = "take"
-        yield from self._g_hands(bn, self._hand_pose(), hp.take_s)
-        bn.state, self._carried, self._shelf_picked = "carried", bn, True
+        yield from self._g_hands(bn, self._hand_pose(self.avatar), hp.take_s)
+        bn.state, self.avatar.carrying, self._shelf_picked = "carried", bn, True
         kit = bn.id // 10
         yield from self._g_walk(h, lab.human_drop_stand(kit), "to_bench")
         place = lab.drop_place(bn.id)
         self.avatar.face(place[:2])
-        self._carried = None
+        self.avatar.carrying = None
         h.phase = "put"
         yield from self._g_hands(bn, sapien.Pose(list(place), yaw_quat(math.pi / 2)), hp.put_s)
         self._dropped(h, bn, place, kinematic=True)
 
-    def _g_human_build(self, h: SkillHandle, bn: Bin) -> Iterator:
-        kit = bn.id // 10
+    def _g_human_build(self, h: SkillHandle, b: int) -> Iterator:
+        kit, bn = b // 10, self.bins[b]
         t0 = self.t
         yield from self._g_walk(h, self.lab.human_build_stand(kit), "to_bench")
         self.avatar.face(self.lab.bench(kit).center)
@@ -414,7 +299,7 @@ class PilotWorld(RunsUntil):
     # ---- bins ------------------------------------------------------------------------------------------------------
     def _dropped(self, h: SkillHandle, bn: Bin, place, kinematic: bool = False) -> None:
         p = bn.pose.p
-        if not kinematic and (math.hypot(p[0] - place[0], p[1] - place[1]) > PLACE_TOL or abs(p[2] - place[2]) > REST_TOL):
+        if not kinematic and not rests_at(bn, place):
             raise SkillError(f"bin {bn.id} came to rest at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}), not at its drop "
                              f"({place[0]:.3f}, {place[1]:.3f}, {place[2]:.3f})")
         bn.state, bn.reserved_by = "dropped", None
@@ -431,3 +316,9 @@ class PilotWorld(RunsUntil):
         return {"robots": {n: [float(v) for v in b.robot.qpos()[:3]] for n, b in self.bots.items()},
                 "human": [float(self.avatar.xy[0]), float(self.avatar.xy[1]), float(self.avatar.heading)],
                 "bins": {k: pose7(b.pose) for k, b in self.bins.items()}}
+
+    def published_poses(self):
+        snap = self.poses()
+        bodies = [(n, x, y, yaw) for n, (x, y, yaw) in snap["robots"].items()]
+        bodies.append((self.human_name, *snap["human"]))
+        return bodies, snap["bins"]

@@ -2,7 +2,7 @@
 
 Zenoh's callback thread only queues the raw samples (``hear``, ``hear_token``); they are decoded when a
 page asks (``snapshot``), so a live view nobody looks at costs the team one append per message. A message's
-lag is the clock's time when it was heard minus the time it is stamped with (as deploy/lag.py measures it
+lag is the clock's time when it was heard minus the time it is stamped with (as deploy/record/lag.py measures it
 from a recording; a stamp ahead of the clock counts as 0)."""
 from __future__ import annotations
 

@@ -16,8 +16,8 @@ from starlette.staticfiles import StaticFiles
 
 from protocols.keys import TeamKeys
 
-from ... import palette
-from ..serve import PageServer
+from deploy.reports import palette
+from deploy.web.serve import PageServer
 from .state import LiveState
 
 STATIC = Path(__file__).parent / "static"

@@ -1,0 +1,131 @@
+"""The recorder peer: every message on the team's keys into ``DIR/session.sqlite``.
+
+Schema (what users analyse, e.g. ``pd.read_sql("select * from messages", con)``):
+
+``messages``: one row per message received, in arrival order
+    id       INTEGER  arrival order
+    time     REAL     simulation seconds (the envelope's time; the recorder's clock for bad payloads)
+    wall     REAL     wall-clock seconds (Unix time) at arrival
+    key      TEXT     the Zenoh key expression
+    sender   TEXT     the envelope's sender ('' if the payload did not decode)
+    seq      INTEGER  the sender's sequence number (-1 if it did not decode)
+    kind     TEXT     the body's kind (select_task, task_board, tick, ...), 'invalid' for a payload
+                      that did not decode, 'member_up' / 'member_down' for liveliness changes,
+                      'dropped' for a message refused by the second-line checks (docs/security.md)
+    body     TEXT     the decoded body as JSON (for 'invalid': the decode error; for 'dropped':
+                      {by, reason, kind, team[, more]}: who refused it, why, what it claimed to be,
+                      and how many drops before it the peer left unreported: at most 50 a second)
+    payload  BLOB     the bytes as they were on the wire (what ``mixteam replay`` publishes;
+                      NULL for 'dropped': a forged message is never replayed)
+  A 'dropped' row's key, sender and seq are the refused message's key and its claimed sender and seq;
+  the recorder writes one for what it refused itself, and one for each report a peer (or the
+  launcher) put on ``audit/<peer>``.
+  indexes on time and on kind. ``ORDER BY time, sender, seq`` is the canonical order of a
+  lockstep run (arrival order between senders within one tick is not deterministic).
+
+``peers``: one row per process the launcher started
+    name, kind, pid, started (Unix time), ended (Unix time), exit_code,
+    instance (0, or n for the n-th restart of a member)
+"""
+from __future__ import annotations
+
+import sqlite3
+import time
+from pathlib import Path
+
+import msgspec
+
+from protocols import codec
+from protocols.messages import Tick
+from protocols.peer import Peer
+from protocols.security import Dropped, decode_dropped
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS messages (
+    id INTEGER PRIMARY KEY, time REAL NOT NULL, wall REAL NOT NULL, key TEXT NOT NULL,
+    sender TEXT NOT NULL, seq INTEGER NOT NULL, kind TEXT NOT NULL, body TEXT NOT NULL, payload BLOB
+);
+CREATE INDEX IF NOT EXISTS messages_time ON messages(time);
+CREATE INDEX IF NOT EXISTS messages_kind ON messages(kind);
+CREATE TABLE IF NOT EXISTS peers (
+    name TEXT NOT NULL, kind TEXT NOT NULL, pid INTEGER, started REAL, ended REAL, exit_code INTEGER,
+    instance INTEGER NOT NULL DEFAULT 0
+);
+"""
+
+
+def open_db(path: str | Path) -> sqlite3.Connection:
+    con = sqlite3.connect(str(path))
+    con.execute("PRAGMA journal_mode=WAL")
+    con.executescript(SCHEMA)
+    return con
+
+
+class RecorderSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    path: str = "session.sqlite"
+    commit_every: float = 0.2  # wall seconds between commits
+
+
+class Recorder(Peer):
+    kind = "recorder"
+    settings_type = RecorderSettings
+    drain_on_stop = 0.5
+
+    def setup(self) -> None:
+        self.db = open_db(self.params.path)
+        self._rows: list[tuple] = []
+        self._last_commit = time.monotonic()
+        self._audit_prefix = self.keys.audit("x")[:-1]
+        self.subscribe(self.keys.everything, self._record, raw=True)
+        self.watch_members()
+
+    def _dropped_row(self, d: Dropped) -> tuple:
+        body = msgspec.json.encode({"by": d.by, "reason": d.reason, "kind": d.kind, "team": d.team,
+                                    **({"more": d.more} if d.more else {})}).decode()
+        return (self.now, d.wall or time.time(), d.key, d.sender, d.seq, "dropped", body, None)
+
+    def _record(self, key: str, payload: bytes) -> None:
+        if key.startswith(self._audit_prefix):  # a peer's report of what it refused
+            d = decode_dropped(payload)
+            reporter = key[len(self._audit_prefix):]
+            if d is not None and d.by == reporter:
+                self._rows.append(self._dropped_row(d))
+            else:
+                self._rows.append(self._dropped_row(Dropped(by=self.name, key=key, sender=reporter,
+                                                            reason="a malformed or forged audit report")))
+            return
+        env = codec.decode(payload)
+        if isinstance(env, codec.DecodeError):
+            row = (self.now, time.time(), key, "", -1, "invalid", msgspec.json.encode(env).decode(), payload)
+        elif (why := self.guard.check(key, env, "record")) is not None:
+            self.dropped += 1
+            row = self._dropped_row(self.guard.dropped(self.name, key, env, why))
+        else:
+            if isinstance(env.body, Tick):
+                self.now = env.body.time
+            row = (env.time, time.time(), key, env.sender, env.seq, env.kind,
+                   msgspec.json.encode(env.body).decode(), payload)
+        self._rows.append(row)
+        if time.monotonic() - self._last_commit >= self.params.commit_every:
+            self.flush()
+
+    def on_idle(self) -> None:
+        self.flush()  # no backlog: make what came durable now (batches form only under load)
+
+    def on_member(self, member: str, alive: bool) -> None:
+        self._rows.append((self.now, time.time(), self.keys.alive(member), member, -1,
+                           "member_up" if alive else "member_down", "{}", None))
+        self.flush()  # membership changes are rare and matter: keep them on disk at once
+
+    def flush(self) -> None:
+        if self._rows:
+            self.db.executemany(
+                "INSERT INTO messages(time, wall, key, sender, seq, kind, body, payload) VALUES (?,?,?,?,?,?,?,?)",
+                self._rows)
+            self.db.commit()
+            self._rows.clear()
+        self._last_commit = time.monotonic()
+
+    def teardown(self) -> None:
+        self.flush()
+        self.db.close()

@@ -1,0 +1,1 @@
+"""Studies: many sessions over a design, each study kind's analysis, findings and figures, sweeps and the cluster."""
