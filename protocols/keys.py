@@ -86,6 +86,16 @@ class TeamKeys:
         return f"{self.prefix}/world/event"
 
     @property
+    def view_model(self) -> str:
+        """The lab's bodies and zones for a 3D viewer (``protocols.view``)."""
+        return f"{self.prefix}/view/model"
+
+    @property
+    def view_frames(self) -> str:
+        """The bodies' poses sampled within each tick, for a 3D viewer."""
+        return f"{self.prefix}/view/frames"
+
+    @property
     def clock(self) -> str:
         return f"{self.prefix}/clock/tick"
 
@@ -142,6 +152,10 @@ KEY_TABLE: list[tuple[str, str, str, str]] = [
      "the world events, one kind each: skill_done / skill_failed (a skill's end), zone_violation, block_picked, "
      "block_placed, block_stored, block_on_conveyor, block_delivered, light_changed (kitting), station_entered, "
      "station_left, station_queued, kit_fetched, kit_built (fetch/build)"),
+    ("view/model", "world", "3D viewers, recorder",
+     "ViewModel: every body's collision shapes, the robots' joints, the separation zones (once, and with each keyframe)"),
+    ("view/frames", "world", "3D viewers, recorder",
+     "ViewFrames: the poses sampled within a tick (moved bodies, joint values, zone states, the light, paths ahead)"),
     ("skill/<member>", "the member (query)", "world, or a real robot's driver (queryable)",
      "SkillRequest (pick_and_place, return_block, place, remove, navigate; fetch, build) with the member's request id, "
      "answered by a SkillReply; its end comes as skill_done or skill_failed on world/event naming that id; "
@@ -199,6 +213,8 @@ KEY_RULES: tuple[KeyRule, ...] = (
     KeyRule("belief", frozenset({"planner"}), EVERYONE),
     KeyRule("world/state", frozenset({"world"}), EVERYONE),
     KeyRule("world/event", frozenset({"world"}), EVERYONE),
+    KeyRule("view/model", frozenset({"world"}), EVERYONE),
+    KeyRule("view/frames", frozenset({"world"}), EVERYONE),
     KeyRule("skill/<member>", frozenset({"member"}), frozenset({"world"}), message="query", own=True),
     KeyRule("clock/tick", frozenset({"clock", "world"}), EVERYONE),  # the world owns time once it runs
     KeyRule("clock/ack/<member>", frozenset({"member", "planner", "world"}), frozenset({"clock", "recorder"}), own=True),

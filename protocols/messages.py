@@ -17,6 +17,7 @@ from .subtask import TaskBoard
 
 from .base import Name, Seconds, Share, SubtaskRef, _Body
 from .events import WORLD_EVENT_TYPES, WorldEvent
+from .view import ViewFrames, ViewModel
 
 SCHEMA_VERSION = 1
 
@@ -303,6 +304,7 @@ Body = (
     SelectTask | AssignTask | ReturnBlock | PerformAssigned | CancelAssignment | RejectAssignment
     | TaskBoard | Command | Rejection | Dispatch | AckStart | AckFinish | Schedule | Belief
     | Tick | TickAck | SessionEnd | Fault | EmergencyStop | Probe | SkillRequest | SkillCancel | SkillReply | WorldEvent | WorldState
+    | ViewModel | ViewFrames
     | AllocationRequest | AllocationChoice | SagatFreeze | SagatAnswer
 )
 BODY_TYPES: tuple[type, ...] = Body.__args__  # type: ignore[attr-defined]
@@ -328,7 +330,7 @@ __all__ = [
     "SCHEMA_VERSION", "Envelope", "Body", "BODY_TYPES", "KINDS", "Command", "Rejection", "Dispatch",
     "AckStart", "AckFinish", "ScheduledSubtask", "Schedule", "Belief", "Tick", "TickAck", "SessionEnd",
     "Fault", "EmergencyStop", "Probe", "Sent", "SkillRequest", "SkillCancel", "SkillReply", "WorldEvent", "WORLD_EVENT_TYPES",
-    "WorldState", "Pose", "TaskBoard", "TeamAction", "Role", "ClockMode",
+    "WorldState", "Pose", "ViewModel", "ViewFrames", "TaskBoard", "TeamAction", "Role", "ClockMode",
     "AuthorityMode", "AUTHORITY_MODES", "AllocationRequest", "AllocationChoice", "AllocationItem", "MemberDurations", "SagatFreeze", "SagatAnswer",
     "SagatResponse",
 ]

@@ -1,6 +1,6 @@
 """What both world peers do: serve the skill interface of the bodies they simulate, step the physics to each
-tick's time, publish every event it produced (as it is: the worlds name their bodies by member), and the poses
-soon after anything moved.
+tick's time, publish every event it produced (as it is: the worlds name their bodies by member), the poses
+soon after anything moved, and what a 3D viewer draws (``protocols.view``: the model, the frames of each tick).
 
 The skill interface (``skill/<member>``): a SkillRequest is answered at once (accepted, or why not) and starts
 at the first tick after it, so a lockstep run does not depend on when it arrived; its end, a SkillDone or
@@ -15,6 +15,7 @@ from typing import ClassVar
 from protocols.events import SkillDone, SkillFailed, ZoneViolation
 from protocols.messages import EmergencyStop, Envelope, SkillCancel, SkillReply, SkillRequest, Tick
 from protocols.peer import Peer
+from protocols.view import ViewFrames
 
 ENDED_KEPT = 64  # per member: the ends of its last requests, for cancels that come after the end
 
@@ -109,6 +110,16 @@ class LabPeer(Peer):
         if tick.time >= self.next_state or moved:
             self._publish_state()
             self.next_state = tick.time + self.params.state_every
+        self._publish_view()
+
+    def _publish_view(self) -> None:
+        """The 3D view (``protocols.view``): the model when due, and the frames sampled during this tick."""
+        model = self.world.view_model()
+        if model is not None:
+            self.publish(self.keys.view_model, model)
+        frames = self.world.view_frames()
+        if frames:
+            self.publish(self.keys.view_frames, ViewFrames(frames=tuple(frames)))
 
     def _publish_end(self, event) -> None:
         """Publish a world event; a skill's end is also kept for cancels that come after it."""

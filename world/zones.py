@@ -143,6 +143,14 @@ class ZoneMonitor:
     def _update_inside(self, member: str, names: set[str]) -> None:
         self._inside = {k for k in self._inside if k[0] != member} | {(member, n) for n in names}
 
+    def inside(self) -> dict[str, tuple[str, ...]]:
+        """Zone -> the parts inside it that must keep out ("<member>:<part>"), as the last queries found them."""
+        out: dict[str, list[str]] = {"human_area": [], "robot_area": []}
+        for role, part in sorted(self._inside):
+            zone, member = ("human_area", self.robot) if role == "robot" else ("robot_area", self.human)
+            out[zone].append(f"{member}:{part}")
+        return {z: tuple(v) for z, v in out.items()}
+
     def invalidate(self) -> None:
         """Force exact queries at the next step (after a teleport)."""
         self._robot_due = self._avatar_due = 0.0
@@ -162,6 +170,10 @@ class SeparationLog:
             out.append(ZoneViolation(t=t, member=a, other=b, zone="separation", depth=sep - d))
         elif d >= sep:
             self._reported.discard(key)
+
+    def violated_zones(self) -> set[str]:
+        """The zones whose violation is being reported now (two members where one may be)."""
+        return {k[0] for k in self._reported if k[0] != "separation"}
 
     def _forget_left(self) -> None:
         """A zone's violation is over once one of its two members has left it."""

@@ -42,6 +42,7 @@ class DispatchWorldPeer(LabPeer):
             self.now = rec.t
             self.log.warning("restarted: the lab rebuilt from %s at t=%.1f: %d %ss fetched or built",
                              s.recording, rec.t, len(rec.parts), self.world.PART)
+        self.world.enable_view(self.params.view_every)
         self.serve_bodies(self.world.members())
 
     def bodies(self) -> dict:

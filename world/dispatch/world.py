@@ -25,9 +25,11 @@ import numpy as np
 import sapien
 
 from protocols.events import WorldEvent
+from protocols.view import ViewPath, ViewZone, ZoneState
 from world.estop import Brake
 from world.grasping import hold, let_go, lift_path, offset_in
 from world.motion import Segment
+from world.view import ViewedWorld, segment_ahead, walk_ahead
 from world.skills import Running, RunsUntil, SkillError, SkillHandle
 
 from .scene import DispatchScene, Part
@@ -45,9 +47,10 @@ class Bot:
     grip: object = None
     parked: bool = False  # wheeled out of the way (a member whose process died)
     driving: bool = False  # its base is following a segment
+    segment: tuple | None = None  # (the segment it follows, when it started)
 
 
-class DispatchWorld(DispatchScene, RunsUntil):
+class DispatchWorld(DispatchScene, ViewedWorld, RunsUntil):
     """The world base: time, skills, cancel, the emergency stop, the robots' segment tracking."""
 
     RUN_DT = 0.5
@@ -92,6 +95,7 @@ class DispatchWorld(DispatchScene, RunsUntil):
         self._move_people(t_next)
         self.scene.step()
         self._steps += 1
+        self._view_step()
         events = self._watch()
         for e in events:
             self._heard(e)
@@ -124,6 +128,37 @@ class DispatchWorld(DispatchScene, RunsUntil):
     def events(self) -> list[WorldEvent]:
         out, self._events = self._events, []
         return out
+
+    # ---- the 3D view (world.view) ---------------------------------------------------------------------------------
+    def _view_member(self, name: str) -> str:
+        for member, bot in self.bots.items():
+            if bot.robot.articulation.name == name:
+                return member
+        return name[len("avatar_"):] if name.startswith("avatar_") and name[len("avatar_"):] in self.avatars else ""
+
+    def _view_zones(self) -> tuple[ViewZone, ...]:
+        return tuple(ViewZone(name=n, lo=tuple(map(float, lo)), hi=tuple(map(float, hi)), kind="zone")
+                     for n, (lo, hi) in self.lab.zones().items())
+
+    def _view_zone_states(self) -> tuple[ZoneState, ...]:
+        mon = self.monitor
+        violated = mon.violated_zones()
+        return tuple(ZoneState(name=z, occupants=tuple(m for m in mon.members if z in mon.inside[m]),
+                               violated=z in violated) for z in self.lab.zones())
+
+    def _view_paths(self) -> tuple[ViewPath, ...]:
+        out = []
+        for member, bot in self.bots.items():
+            if bot.segment is not None:
+                seg, t0 = bot.segment
+                pts = segment_ahead(seg, round((self.t - t0) * self.rate))
+                if pts:
+                    out.append(ViewPath(member=member, points=pts))
+        for member, av in self.avatars.items():
+            pts = walk_ahead(av.walk, self.t)
+            if pts:
+                out.append(ViewPath(member=member, points=pts))
+        return tuple(out)
 
     # ---- members -------------------------------------------------------------------------------------------------
     def members(self) -> tuple[str, ...]:
@@ -191,10 +226,12 @@ class DispatchWorld(DispatchScene, RunsUntil):
         h.phase = seg.name
         idx = seg.indices
         bot.driving = any(i in idx for i in (0, 1, 2))
+        bot.segment = (seg, self.t)  # for the path ahead (world.view)
         for k in range(1, seg.steps + 1):
             bot.robot.set_targets(seg.q[k], seg.qd[k], idx)
             h.elapsed_s = self.t - h.t_start
             yield
+        bot.segment = None
         if idx:
             bot.robot.set_targets(seg.goal, np.zeros(len(seg.goal)), idx)
         bot.q = np.array(seg.goal)

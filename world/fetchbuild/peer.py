@@ -28,6 +28,7 @@ class FetchBuildWorldSettings(msgspec.Struct, frozen=True, forbid_unknown_fields
     robot: str = "robot"  # the member whose body is the simulated PR2
     humans: tuple[str, ...] = ("subject", "assistant")  # the members whose bodies are the avatars (the lab's order)
     state_every: float = 1.0  # simulated seconds between pose publications
+    view_every: float = 0.2  # simulated seconds between the 3D view's frames (world.view; 0: none)
 
 
 def check_request(req: SkillRequest, lab: FetchBuildLab, *, robot: str, humans: tuple[str, ...],

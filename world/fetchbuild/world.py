@@ -42,6 +42,8 @@ class FetchBuildWorld(FetchBuildScene, PR2Skills, HumanSkills, DispatchWorld):
 
     PART = "kit"
 
+    VIEW_LAB = "fetchbuild"
+
     def __init__(self, lab: FetchBuildLab, seed: int = 0, rate_hz: float = 250.0,
                  robot: str | None = None, humans: tuple[str, ...] | None = None):
         super().__init__(lab, seed, rate_hz)

@@ -28,6 +28,7 @@ class WorldSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     robot: str = "fetch"  # the member whose body is the simulated Fetch
     human: str = "participant"  # the member whose body is the avatar
     state_every: float = 1.0  # simulated seconds between pose publications
+    view_every: float = 0.2  # simulated seconds between the 3D view's frames (world.view; 0: none)
 
 
 class WorldPeer(LabPeer):
@@ -47,6 +48,7 @@ class WorldPeer(LabPeer):
             self.now = rec.t
             self.log.warning("restarted: the lab rebuilt from %s at t=%.1f: %d blocks on the spots",
                              self.settings.recording, rec.t, len(rec.on_spots))
+        self.world.enable_view(p.view_every)
         self.serve_bodies(self.bodies)
 
     def check(self, env: Envelope, req: SkillRequest) -> str:

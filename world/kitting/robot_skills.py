@@ -60,9 +60,11 @@ class RobotSkills:
         h.phase = seg.name
         idx = seg.indices
         set_targets = self.robot.set_targets
+        self._segment = (seg, self.t)  # for the path ahead (world.view)
         for k in range(1, seg.steps + 1):
             set_targets(seg.q[k], seg.qd[k], idx)
             yield
+        self._segment = None
         if idx:
             set_targets(seg.goal, np.zeros(len(seg.goal)), idx)
         self._q_cmd = np.array(seg.goal)

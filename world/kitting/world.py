@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from protocols.events import WorldEvent
+from protocols.view import ViewPath, ViewZone, ZoneState
 from world.estop import Brake
 from world.geometry import Pose2, yaw_quat
 from world.kitting.human_skills import HumanSkills
@@ -36,12 +37,13 @@ from world.kitting.motions import MotionPlanner
 from world.kitting.robot_skills import RobotSkills
 from world.kitting.scene import Block, KittingScene
 from world.skills import Running, RunsUntil, SkillError, SkillHandle
+from world.view import ViewedWorld, segment_ahead, walk_ahead
 from world.zones import ZoneMonitor
 
 ROLES = ("robot", "human")
 
 
-class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
+class KittingWorld(KittingScene, RobotSkills, HumanSkills, ViewedWorld, RunsUntil):
     """The lab in physics with its skills. ``robot`` / ``human``: the members whose bodies are the Fetch and the
     avatar (the names on the events)."""
 
@@ -73,6 +75,36 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
         self._next_delivery_check = 0.0
         self._stopped_mid_motion = False  # a skill was cancelled or failed mid-motion: recover the arm first
         self._brake: Brake | None = None  # the emergency stop is engaged: the robot is held (world.estop)
+        self._segment = None  # (the Ruckig segment the robot follows, when it started)
+
+    # ---- the 3D view (world.view) ---------------------------------------------------------------------------
+    VIEW_LAB = "kitting"
+
+    def _view_member(self, name: str) -> str:
+        return {"fetch": self.robot_name, "human_avatar": self.human_name}.get(name, "")
+
+    def _view_zones(self) -> tuple[ViewZone, ...]:
+        z = self.lab.zones
+        return (ViewZone("human_area", tuple(z.human_area_min), tuple(z.human_area_max), kind="human_area"),
+                ViewZone("robot_area", tuple(z.robot_area_min), tuple(z.robot_area_max), kind="robot_area"))
+
+    def _view_zone_states(self) -> tuple[ZoneState, ...]:
+        return tuple(ZoneState(name=z, occupants=parts, violated=bool(parts)) for z, parts in self.zones.inside().items())
+
+    def _view_light(self) -> bool | None:
+        return self._light
+
+    def _view_paths(self) -> tuple[ViewPath, ...]:
+        out = []
+        if self._segment is not None:
+            seg, t0 = self._segment
+            pts = segment_ahead(seg, round((self.t - t0) * self.rate))
+            if pts:
+                out.append(ViewPath(member=self.robot_name, points=pts))
+        pts = walk_ahead(self.avatar.walk, self.t)
+        if pts:
+            out.append(ViewPath(member=self.human_name, points=pts))
+        return tuple(out)
 
     # ---- time ---------------------------------------------------------------------------------------------
     @property
@@ -110,6 +142,7 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, RunsUntil):
         self._belt_body.set_kinematic_target(self._belt_next)
         self.scene.step()
         self._steps += 1
+        self._view_step()
         t = self.t
         held = self._held
         self._events.extend(self.zones.step(

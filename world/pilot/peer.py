@@ -22,6 +22,7 @@ class PilotWorldSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True
     robots: tuple[str, str] = ("kooka", "burra")  # the members whose bodies are the youBots (the lab's order)
     human: str = "human"
     state_every: float = 1.0
+    view_every: float = 0.2  # simulated seconds between the 3D view's frames (world.view; 0: none)
 
 
 class PilotWorldPeer(DispatchWorldPeer):

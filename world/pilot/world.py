@@ -49,6 +49,8 @@ Bin = Part  # a part bin (state: shelf | carried | dropped | used)
 class PilotWorld(DispatchWorld):
     PART = "bin"
 
+    VIEW_LAB = "pilot"
+
     def __init__(self, lab: PilotLab, seed: int = 0, rate_hz: float = 250.0,
                  robots: tuple[str, str] | None = None, human: str | None = None):
         super().__init__(lab, seed, rate_hz)
