@@ -8,6 +8,7 @@ from protocols.messages import (
     AllocationChoice, AllocationItem, AllocationRequest, MemberDurations, SagatAnswer, SagatFreeze, SagatResponse,
 )
 from protocols import events as E
+from protocols import view as V
 from protocols.subtask import TaskBoard, start
 
 PATTERN = ("pink", "orange", "green", "blue", "green") * 4
@@ -56,6 +57,15 @@ def sample_bodies() -> list:
         E.KitFetched(member="robot", kit=3),
         E.KitBuilt(member="subject", kit=3, station="build_station_1"),
         WorldState(poses=(Pose("fetch", 1.0, 2.0, 0.0, 1.57),), light=True),
+        V.ViewModel(lab="kitting", bodies=(V.ViewBody("fetch/base_link", "fetch"),),
+                    shapes=(V.ViewShape("fetch/base_link", "cylinder", (0.28, 0.2), (0, 0, 0.2, 1, 0, 0, 0), "#9aa3ad"),),
+                    robots=(V.ViewRobot("fetch", "fetch", ("base_x",)),),
+                    zones=(V.ViewZone("human_area", (-4.5, 0.3, 0.0), (4.5, 4.0, 2.5), "human_area"),)),
+        V.ViewFrames(frames=(V.ViewFrame(t=0.2, poses=(V.BodyPose("fetch/base_link", (1, 2, 0, 1, 0, 0, 0)),),
+                                         joints=(V.ViewJoints("fetch", (1.0,)),),
+                                         zones=(V.ZoneState("human_area", ("fetch:base_link",), True),),
+                                         light=True, paths=(V.ViewPath("fetch", ((1, 2, 0), (2, 2, 0))),),
+                                         key=True),)),
         AllocationRequest(member="subject", mode="manual", members=("subject", "robot", "assistant"),
                           items=(AllocationItem(subtask="fetch1", kind="fetch",
                                                 durations=(MemberDurations("subject", 70.0),

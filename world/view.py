@@ -76,7 +76,8 @@ class ViewSampler:
     """The model of a scene and its frames; ``every`` simulated seconds between frames (0: never)."""
 
     def __init__(self, scene: sapien.Scene, lab: str, every: float = 0.2, key_every: float = 5.0,
-                 model_every: float = 30.0, member_of: Callable[[str], str] = lambda name: "", zones: tuple[ViewZone, ...] = ()):
+                 model_every: float = 30.0, member_of: Callable[[str], str] = lambda name: "",
+                 zones: tuple[ViewZone, ...] = ()):
         if not (every >= 0 and math.isfinite(every)) or not (key_every > 0 and math.isfinite(key_every)):
             raise ValueError(f"view_every must be >= 0 and key_every > 0, got {every!r}, {key_every!r}")
         self.lab, self.every, self.key_every, self.model_every = lab, float(every), float(key_every), float(model_every)
@@ -122,6 +123,7 @@ class ViewSampler:
 
     def model(self, t: float) -> ViewModel:
         self.model_due = False
+        self._next_model = t + self.model_every
         return ViewModel(lab=self.lab, t=t, bodies=tuple(self.bodies), shapes=tuple(self.shapes),
                          robots=tuple(r for r, _, _ in self._robots), zones=self._zones)
 
@@ -206,6 +208,9 @@ class ViewedWorld:
     view: ViewSampler | None = None
 
     def enable_view(self, every: float = 0.2, key_every: float = 5.0) -> None:
+        """Sample the view every ``every`` simulated seconds (0: no view)."""
+        if not (every >= 0 and math.isfinite(every)):
+            raise ValueError(f"view_every must be a number of seconds >= 0 (0: no 3D view), got {every!r}")
         self.view = ViewSampler(self.scene, self.VIEW_LAB, every, key_every, member_of=self._view_member,
                                 zones=self._view_zones()) if every > 0 else None
 

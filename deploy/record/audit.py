@@ -83,8 +83,8 @@ def _rows(db: Path) -> list[Row]:
         raise AuditError(f"{db}: no recording here (give the run folder of `mixteam run`, or its session.sqlite)")
     try:
         con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
-        rows = con.execute("SELECT id, time, wall, key, sender, seq, kind, body FROM messages "
-                           "WHERE kind NOT IN ('tick', 'tick_ack', 'world_state') ORDER BY id").fetchall()
+        rows = con.execute("SELECT id, time, wall, key, sender, seq, kind, body FROM messages WHERE kind NOT IN "
+                           "('tick', 'tick_ack', 'world_state', 'view_model', 'view_frames') ORDER BY id").fetchall()
         con.close()
     except sqlite3.Error as e:
         raise AuditError(f"{db}: not a mixteam recording: {e}") from None

@@ -311,6 +311,21 @@ def test_an_overrun_triggers_a_reschedule_and_the_team_still_finishes():
     assert {r["subtask"] for r in end.details["executed"]} == {t.id for t in BASE.subtasks}
 
 
+def test_an_overrunning_subtask_keeps_its_expected_end_until_it_runs_past_that_too():
+    """Past its upper bound a member is expected to need overrun_margin of it more; the planner reschedules
+    again only once the member runs past that end, not at every tick while it works on."""
+    loop = make_loop()
+    first = next(t.id for t in BASE.subtasks if t.kind == "build")
+    sc = Script(loop, factor={first: 2.5})
+    end = sc.run()
+    late = [r for r in end.details["reschedules"] if r["subtask"] == first and "upper bound" in r["reason"]]
+    member = next(r["member"] for r in end.details["executed"] if r["subtask"] == first)
+    ub = BASE.subtasks[[t.id for t in BASE.subtasks].index(first)].durations[member].ub
+    gaps = [b["at"] - a["at"] for a, b in zip(late, late[1:])]
+    assert len(late) >= 2, late  # 2.5 x expected runs past the bound and past the first expected end
+    assert all(g >= loop.session.settings.overrun_margin * ub - 1.0 for g in gaps), gaps  # one tick is 1 s
+
+
 def test_a_failure_is_done_again():
     loop = make_loop()
     sc = Script(loop)

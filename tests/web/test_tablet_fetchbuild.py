@@ -19,13 +19,16 @@ def now(page) -> float:
     return float(page.get_attribute("#clock", "data-time") or 0)
 
 
-def allocate(page) -> dict[str, str]:
-    """Least-loaded by expected time, as a person might do it by feel."""
+def allocate(page, takes: dict[str, float] | None = None) -> dict[str, str]:
+    """Least-loaded by expected time, as a person might do it by feel; ``takes`` gets the subject's own
+    expected time of each subtask (from its training round: what the page shows for it)."""
     rows = page.eval_on_selector_all("#alloc-table button[data-subtask][data-member]",
                                      "bs => bs.map(b => [b.dataset.subtask, b.dataset.member, parseFloat(b.textContent)])")
     options: dict[str, dict[str, float]] = {}
     for sid, member, secs in rows:
         options.setdefault(sid, {})[member] = secs
+        if takes is not None and member == "subject":
+            takes[sid] = secs
     load: dict[str, float] = {}
     choice = {}
     for sid, durs in options.items():
@@ -61,18 +64,21 @@ def press(page, sid: str, act: str, done: set[str]) -> None:
         pass
 
 
-def work(page, t: float, started: set[str], finished: set[str] | None = None) -> None:
-    """One look at the page as the person: say a started subtask is finished once its scheduled end has come
-    (``finished`` None: the world says so, not the person), else start a dispatched one whose window has
+def work(page, t: float, started: set[str], finished: set[str] | None = None,
+         takes: dict[str, float] | None = None, began: dict[str, float] | None = None) -> None:
+    """One look at the page as the person: say a started subtask is finished once the work is done (it takes
+    the person ``takes[sid]`` from when they started it: not the schedule's end, which a reschedule moves;
+    ``finished`` None: the world says so, not the person), else start a dispatched one whose window has
     opened, one subtask at a time as the page shows it (not as we tapped)."""
     states = dispatch(page)
     busy = "started" in states.values()
     for sid, state in states.items():
-        start, end = window(page, sid)
-        if state == "started" and finished is not None and t >= end:
-            press(page, sid, "finish", finished)
-            return
-        if state == "dispatched" and t >= start and not busy:
+        if state == "started" and finished is not None:
+            if t >= began.setdefault(sid, t) + takes[sid]:
+                press(page, sid, "finish", finished)
+                return
+            continue
+        if state == "dispatched" and t >= window(page, sid)[0] and not busy:
             press(page, sid, "start", started)
             return
 
@@ -102,7 +108,8 @@ def test_the_page_allocates_in_manual_mode_and_does_its_subtasks(tmp_path, page)
         page.wait_for_function("document.querySelector('#fb-log').textContent.includes('every subtask needs a member')")
 
         asked = float(page.get_attribute("#decision", "data-decision"))
-        choice = allocate(page)
+        takes: dict[str, float] = {}
+        choice = allocate(page, takes)
         page.wait_for_timeout(1500)  # the person takes a moment over it: decision time passes
         page.click("#send-allocation")
         page.wait_for_selector("#allocation[hidden]", state="attached", timeout=60_000)
@@ -110,6 +117,7 @@ def test_the_page_allocates_in_manual_mode_and_does_its_subtasks(tmp_path, page)
         assert mine, choice
 
         started, finished, answered, shot = set(), set(), False, None
+        began: dict[str, float] = {}  # subtask -> when the page first showed it started
         deadline = time.monotonic() + 500
         while page.get_attribute("#status", "data-status") != "ended" and time.monotonic() < deadline:
             t = now(page)
@@ -120,7 +128,7 @@ def test_the_page_allocates_in_manual_mode_and_does_its_subtasks(tmp_path, page)
                     box.check()
                 page.click("#send-sagat")
                 answered = True
-            work(page, t, started, finished)
+            work(page, t, started, finished, takes, began)
             page.wait_for_timeout(200)
         seen = what_the_page_showed(page)
         assert page.get_attribute("#status", "data-status") == "ended", seen
