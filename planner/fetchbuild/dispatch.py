@@ -40,7 +40,7 @@ class Execution:
         self.started: dict[str, tuple[str, float]] = {}  # subtask -> (member, start)
         self.finished: dict[str, float] = {}
         self.dispatched: dict[str, Dispatch] = {}
-        self.overran: dict[str, float] = {}  # subtask -> when it passed its upper bound
+        self.overran: dict[str, float] = {}  # subtask past its upper bound -> when it is now expected to end
         self.failures: list[dict] = []
         self.reschedules: list[dict] = []
         self.schedules: list[dict] = []
@@ -92,20 +92,25 @@ class Execution:
                             + (f" (upper bound {ub:g} s)" if dur > ub + 1e-9 else ", outside its window"), sid)
 
     def check_overruns(self) -> None:
-        """Reschedule for every member now past the upper bound of what it is doing."""
+        """Reschedule for every member now past the upper bound of what it is doing, or past the end expected
+        of it since it overran: a started subtask's end moves only when the member runs past it (not at every
+        tick of an overrun, which would push it later and later while the member works on)."""
+        s = self.s
         for sid, (m, s0) in list(self.started.items()):
-            ub = self.current.subtasks[self._index(sid)].durations[m].ub if sid not in self.finished else math.inf
-            if sid not in self.finished and self.s.now - s0 > ub + 1e-9:
+            if sid in self.finished:
+                continue
+            ub = self.current.subtasks[self._index(sid)].durations[m].ub
+            due = self.overran.get(sid, s0 + ub)
+            if s.now > due + 1e-9:
                 first = sid not in self.overran
-                self.overran.setdefault(sid, self.s.now)
+                self.overran[sid] = s.now + s.settings.overrun_margin * s.subs[sid].durations[m].ub
                 self.reschedule(f"{m} ran past the upper bound of {sid} ({ub:g} s)" + ("" if first else " again"), sid)
 
     # --- the flexible schedule --------------------------------------------------------------------------
     def _expected_finish(self) -> dict[str, float]:
         """When each running subtask that overran is now expected to end."""
-        s = self.s
-        return {sid: s.now + s.settings.overrun_margin * s.subs[sid].durations[self.started[sid][0]].ub
-                for sid in self.overran if sid not in self.finished and sid in self.started}
+        return {sid: max(end, self.s.now) for sid, end in self.overran.items()
+                if sid not in self.finished and sid in self.started}
 
     def rebuild(self) -> bool:
         """The dispatcher's network from what has happened: done work as it was, the rest at its upper

@@ -311,19 +311,27 @@ def test_an_overrun_triggers_a_reschedule_and_the_team_still_finishes():
     assert {r["subtask"] for r in end.details["executed"]} == {t.id for t in BASE.subtasks}
 
 
-def test_an_overrunning_subtask_keeps_its_expected_end_until_it_runs_past_that_too():
-    """Past its upper bound a member is expected to need overrun_margin of it more; the planner reschedules
-    again only once the member runs past that end, not at every tick while it works on."""
+def test_an_overrunning_subtask_keeps_its_expected_end_through_other_reschedules():
+    """Past its upper bound a member is expected to need overrun_margin of it more: that end stays where it
+    is through the reschedules other members cause, and moves only when the member runs past it too (a
+    person on the tablet waiting for the shown end of their work saw it move at every reschedule)."""
     loop = make_loop()
-    first = next(t.id for t in BASE.subtasks if t.kind == "build")
-    sc = Script(loop, factor={first: 2.5})
+    builds = [t.id for t in BASE.subtasks if t.kind == "build"]
+    sc = Script(loop, factor={builds[0]: 3.0, **{b: 1.6 for b in builds[1:]}})
     end = sc.run()
-    late = [r for r in end.details["reschedules"] if r["subtask"] == first and "upper bound" in r["reason"]]
-    member = next(r["member"] for r in end.details["executed"] if r["subtask"] == first)
-    ub = BASE.subtasks[[t.id for t in BASE.subtasks].index(first)].durations[member].ub
-    gaps = [b["at"] - a["at"] for a, b in zip(late, late[1:])]
-    assert len(late) >= 2, late  # 2.5 x expected runs past the bound and past the first expected end
-    assert all(g >= loop.session.settings.overrun_margin * ub - 1.0 for g in gaps), gaps  # one tick is 1 s
+    resched = end.details["reschedules"]
+    schedules = sc.of(Schedule)[1:]  # the one made at each reschedule
+    assert len(schedules) == len(resched)
+    own = [r["at"] for r in resched if r["subtask"] == builds[0] and "upper bound" in r["reason"]]
+    assert len(own) >= 2, resched
+    during = [(r, sched) for r, sched in zip(resched, schedules) if own[0] <= r["at"]]
+    finish = [next(e.finish for e in sched.entries if e.subtask == builds[0]) for _, sched in during]
+    others = 0
+    for (r, _), before, after in zip(during[1:], finish, finish[1:]):
+        if r["subtask"] != builds[0] and r["at"] < before:  # another member's reschedule, before our end
+            others += 1
+            assert after == pytest.approx(before), (r, before, after)
+    assert others, "the scenario needs other members' reschedules during the overrun"
 
 
 def test_a_failure_is_done_again():
