@@ -167,8 +167,9 @@ def replay(rundir: Path, speed: float, connect, listen, live) -> None:
 @click.argument("rundir", type=click.Path(exists=True, file_okay=False, path_type=Path))
 def report(rundir: Path) -> None:
     """Draw the report of a run folder (report.html, report.pdf and the PNG figures: outcome, measures,
-    Gantt charts, board timeline, belief traces; fetch/build: 003/001's measures) or of a study folder
-    (report.html: findings, figures, design, parameters, links to each session's report)."""
+    Gantt charts, board timeline, belief traces; fetch/build: 003/001's measures; a session in physics
+    also gets session.mcap, as `mixteam export` writes it, linked from the page) or of a study folder
+    (report.html: findings, figures, design, parameters, links to each session's report, 3D view, MCAP)."""
     from deploy.studies.report import make_report
 
     try:
@@ -176,6 +177,25 @@ def report(rundir: Path) -> None:
             click.echo(f"wrote {path}")
     except (FileNotFoundError, ValueError) as e:
         raise click.ClickException(str(e)) from None
+
+
+@main.command()
+@click.argument("rundir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("--mcap", "mcap_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="The MCAP file to write (default: RUNDIR/session.mcap; replaced if it exists).")
+def export(rundir: Path, mcap_file: Path | None) -> None:
+    """Export the recording of RUNDIR as an MCAP file for Foxglove (File > Open local file): the lab in 3D
+    (/tf, /scene: bodies, zones by state, member labels), every message but the tick noise as /log, the
+    schedule, board and belief, the robots' joints and the light as JSON channels. Log times are simulated
+    seconds from the session's start (Foxglove shows them as January 1970)."""
+    from deploy.record.mcap_export import export_mcap
+
+    try:
+        res = export_mcap(rundir, mcap_file)
+    except FileNotFoundError as e:
+        raise click.ClickException(str(e)) from None
+    click.echo(f"wrote {res.path}: {sum(res.messages.values())} messages on {len(res.messages)} channels, "
+               f"{res.size / 1e6:.1f} MB in {res.seconds:.1f} s")
 
 
 @main.command()

@@ -1,6 +1,7 @@
 """``mixteam report RUN``: one page (report.html) with a session's outcome, its figures as a table a
 reader understands, the planned and actual schedules, and (kitting) the belief traces and the board
-timeline, or (fetch/build) the measures of 003 and 001; the same as report.pdf for a paper."""
+timeline, or (fetch/build) the measures of 003 and 001; the same as report.pdf for a paper. Links the
+session's 3D view (view3d.html) and MCAP file (session.mcap) where the run folder has them."""
 from __future__ import annotations
 
 from contextlib import nullcontext
@@ -162,6 +163,21 @@ def _pdf_cover(pdf, title: str, rows: list[tuple[str, object, str]]) -> None:
     plt.close(fig)
 
 
+def _view_links(rundir: Path) -> str:
+    """Links to the session's 3D view (view3d.html) and its MCAP file (session.mcap) where the run folder has
+    them ("" when it has neither: a session without physics), and how to open each."""
+    items = []
+    if (rundir / "view3d.html").exists():
+        items.append("<li><a href='view3d.html'>3D view</a> of the lab, replayable in the browser.</li>")
+    if (rundir / "session.mcap").exists():
+        items.append("<li><a href='session.mcap'>session.mcap</a>: the recording for Foxglove (the lab in 3D, "
+                     "the log, the schedule, board and belief); open in Foxglove (File &gt; Open local file).</li>")
+    if not items:
+        return ""
+    return ("<section id='view'><h2>3D view and MCAP</h2><ul>" + "".join(items) + "</ul><p>The live or replayed "
+            f"3D view: <code>mixteam replay {esc(rundir)} --view3d</code>.</p></section>")
+
+
 def make_run_report(rundir: str | Path, *, pdf: bool = True) -> list[Path]:
     """Write the run report of ``rundir``; ``pdf=False`` leaves out report.pdf (a study's many sessions)."""
     rec = load_run(rundir)
@@ -182,8 +198,10 @@ def make_run_report(rundir: str | Path, *, pdf: bool = True) -> list[Path]:
         else:
             figs = [F.fetchbuild_gantt(rec, rundir / "gantt.png", sink),
                     F.fetchbuild_measures(rec, rundir / "measures.png", sink)]
+    view = _view_links(rundir)
     body = ["<nav><a href='#outcome'>outcome</a><a href='#measures'>measures</a><a href='#figures'>figures</a>"
-            "<a href='#incidents'>incidents</a>" + ("<a href='report.pdf'>PDF</a>" if pdf else "") + "</nav>",
+            "<a href='#incidents'>incidents</a>" + ("<a href='#view'>3D view</a>" if view else "")
+            + ("<a href='report.pdf'>PDF</a>" if pdf else "") + "</nav>",
             "<section id='outcome'><h2>Outcome</h2>",
             table(["", ""], _outcome(rec), cls="outcome"), "</section><section id='team'><h2>Members</h2>",
             _members(rec), "</section>",
@@ -195,7 +213,8 @@ def make_run_report(rundir: str | Path, *, pdf: bool = True) -> list[Path]:
         body.append(_bars_table(fig))
         if fig.path.name == "board.png":
             body.append(_placements(rec))
-    body += ["</section><section id='incidents'><h2>Rejections, faults and drops</h2>", _incidents(rec), "</section>"]
+    body += ["</section><section id='incidents'><h2>Rejections, faults and drops</h2>", _incidents(rec), "</section>",
+             view]
     lede = esc(f"Recorded in {rundir}: {len(rec.members)} peers, {fmt(s.get('sim_duration'))} simulated seconds.")
     out = rundir / "report.html"
     out.write_text(page(title, lede, "".join(body)) if pdf else

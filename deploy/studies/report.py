@@ -1,7 +1,8 @@
 """``mixteam report STUDYDIR`` (and the end of every study): one page (report.html in the study folder)
 with the findings table, every figure with its caption and the paper figure it corresponds to, the
 design (participants, groups, orders, seeds), the parameters of the personas and the planner, and a
-link to each session's own report (drawn here when missing, without its PDF)."""
+link to each session's own report (drawn here when missing, without its PDF), 3D view and MCAP file
+(where the session's folder has them)."""
 from __future__ import annotations
 
 import json
@@ -169,9 +170,17 @@ def _sessions(folder: Path, summary: dict, draw: bool) -> str:
         link = Raw(f"<a href='{esc(rep.relative_to(folder))}'>{esc(d.name)}</a>") if rep.exists() else d.name
         f = s.get("figures") or {}
         key = "makespan" if "makespan" in f else "assembly_time"
-        rows.append((link, s.get("outcome", "?"), fmt(f.get(key)), fmt(s.get("realtime_factor"))))
-    return table(["session", "outcome", "makespan / assembly time (s)", "realtime factor"], rows, cls="sessions",
-                 num=[2, 3])
+        rows.append((link, s.get("outcome", "?"), fmt(f.get(key)), fmt(s.get("realtime_factor")),
+                     _view_links(folder, d)))
+    return table(["session", "outcome", "makespan / assembly time (s)", "realtime factor", "3D view, MCAP"], rows,
+                 cls="sessions", num=[2, 3])
+
+
+def _view_links(folder: Path, session: Path) -> Raw | str:
+    """A session's 3D view and MCAP file (Foxglove: File > Open local file), where its folder has them."""
+    links = [f"<a href='{esc((session / name).relative_to(folder))}'>{label}</a>"
+             for name, label in (("view3d.html", "3D view"), ("session.mcap", "MCAP")) if (session / name).exists()]
+    return Raw(", ".join(links)) if links else "—"
 
 
 def make_study_report(folder: str | Path, *, session_reports: bool = True) -> list[Path]:
@@ -214,9 +223,12 @@ def folder_kind(folder: str | Path) -> str:
 
 
 def make_report(folder: str | Path) -> list[Path]:
-    """``mixteam report DIR``: the report of a run folder (deploy/reports/run.py) or of a study folder."""
+    """``mixteam report DIR``: the report of a run folder (deploy/reports/run.py; with session.mcap written
+    first when the recording has view frames, so the report links it) or of a study folder."""
     if folder_kind(folder) == "run":
+        from deploy.record.mcap_export import export_if_viewed
         from deploy.reports.run import make_run_report
 
-        return make_run_report(folder)
+        mcap = export_if_viewed(folder)
+        return make_run_report(folder) + ([mcap] if mcap else [])
     return make_study_report(folder)
