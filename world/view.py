@@ -44,6 +44,8 @@ def color_of(name: str, static: bool) -> str:
             if w in base:
                 return COLORS[w]
         return COLORS["robot"]
+    if "avatar" in base:  # avatar_<member> (fetch/build, pilot) or human_avatar (kitting)
+        return COLORS["avatar"]
     return COLORS.get(word) or COLORS.get(base.rstrip("0123456789")) or (
         COLORS["table"] if "table" in base or base.endswith(("_near", "_far")) else
         STATIC_DEFAULT if static else MOVING_DEFAULT)
