@@ -43,8 +43,12 @@ def main() -> None:
 @click.option("--live", is_flag=False, flag_value="127.0.0.1:0", default=None, metavar="[HOST:PORT]",
               help="Serve the experimenter's read-only live view (board, schedule, belief, members' liveliness and "
                    "lag, rejections and faults) on HOST:PORT (alone: a free port on 127.0.0.1); wall clock only.")
+@click.option("--view3d", is_flag=False, flag_value="127.0.0.1:0", default=None, metavar="[HOST:PORT]",
+              help="Serve the live 3D view of the lab (bodies, zones, the warning light, paths ahead; it follows the "
+                   "session, scrub back with its slider) on HOST:PORT (alone: a free port on 127.0.0.1); wall clock "
+                   "only. `mixteam view3d RUN` writes it as one HTML file afterwards.")
 def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern, authority, preference,
-        quiet, live) -> None:
+        quiet, live, view3d) -> None:
     """Run a team session: every peer of TEAMFILE as its own process.
 
     Waits until every member's liveliness token is up, runs the clock until a peer
@@ -66,7 +70,8 @@ def run(teamfile: Path, seed, clock_mode, speed, max_time, out, persona, pattern
         clock = msgspec.structs.replace(clock, **changes) if changes else clock
         team = with_choices(team, persona=persona, pattern=pattern, authority=authority, preference=preference)
         out = out or Path("runs") / f"{team.team}-{time.strftime('%Y%m%d-%H%M%S')}"
-        result = Launcher(team, out, seed=seed, clock=clock, progress=not quiet, live=live).run()
+        result = Launcher(team, out, seed=seed, clock=clock, progress=not quiet, live=live,
+                          view3d=view3d).run()
     except (TeamFileError, LaunchError, ValueError) as e:
         raise click.ClickException(str(e)) from None
     click.echo(f"run folder: {out}")
@@ -151,16 +156,65 @@ def estop(target: str, release: bool, reason: str, team: str | None) -> None:
                                                  "when no --connect is given).")
 @click.option("--live", is_flag=False, flag_value="127.0.0.1:0", default=None, metavar="[HOST:PORT]",
               help="Serve the experimenter's live view of the replay on HOST:PORT (alone: a free port on 127.0.0.1).")
-def replay(rundir: Path, speed: float, connect, listen, live) -> None:
-    """Publish the recording of RUNDIR again, on the same keys, at any speed."""
+@click.option("--view3d", is_flag=False, flag_value="127.0.0.1:0", default=None, metavar="[HOST:PORT]",
+              help="Serve the recording's 3D view for scrubbing on HOST:PORT (alone: a free port on 127.0.0.1) until "
+                   "Ctrl-C. Alone it publishes nothing; with --live, --connect or --listen the recording is "
+                   "published as well.")
+def replay(rundir: Path, speed: float, connect, listen, live, view3d) -> None:
+    """Publish the recording of RUNDIR again, on the same keys, at any speed
+    (or, with --view3d alone, only show its 3D view)."""
     from deploy.record.replay import replay_run
 
+    server = None
     try:
-        n = replay_run(rundir, speed=speed, connect=tuple(connect), listen=tuple(listen), live=live,
-                       on_live=lambda url: click.echo(f"live view: {url}", err=True))
+        if view3d is not None:
+            from deploy.web.view3d import serve_recording
+
+            server = serve_recording(rundir, view3d)
+            click.echo(f"3D view: {server.url}", err=True)
+        if view3d is None or live is not None or connect or listen:
+            n = replay_run(rundir, speed=speed, connect=tuple(connect), listen=tuple(listen), live=live,
+                           on_live=lambda url: click.echo(f"live view: {url}", err=True))
+            click.echo(f"replayed {n} messages")
+        if server is not None:
+            _serve_until_interrupted(server)
     except (FileNotFoundError, ValueError) as e:
         raise click.ClickException(str(e)) from None
-    click.echo(f"replayed {n} messages")
+
+
+def _serve_until_interrupted(server) -> None:
+    import time
+
+    click.echo("serving the 3D view; Ctrl-C to stop", err=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.stop()
+
+
+@main.command()
+@click.argument("rundir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="The HTML file to write (default: RUNDIR/view3d.html).")
+def view3d(rundir: Path, out: Path | None) -> None:
+    """Write the 3D view of RUNDIR as one self-contained HTML file.
+
+    The page (our own WebGL2 renderer) and the whole recorded view are inlined: it opens
+    from file:// with no server and fetches nothing (a 900 s session is a few MB). Orbit with
+    the mouse, scrub with the slider, play at any speed. To serve it instead:
+    `mixteam replay RUNDIR --view3d`.
+    """
+    from deploy.web.view3d import Timeline, write_static_page
+
+    try:
+        timeline = Timeline.from_recording(rundir)
+        path = write_static_page(timeline, out or rundir / "view3d.html")
+    except (FileNotFoundError, ValueError) as e:
+        raise click.ClickException(str(e)) from None
+    click.echo(f"3D view: {path} ({len(timeline.frames)} frames, {timeline.duration:.0f} s)")
 
 
 @main.command()

@@ -46,9 +46,9 @@ def color_of(name: str, static: bool) -> str:
         return COLORS["robot"]
     if "avatar" in base:  # avatar_<member> (fetch/build, pilot) or human_avatar (kitting)
         return COLORS["avatar"]
-    return COLORS.get(word) or COLORS.get(base.rstrip("0123456789")) or (
-        COLORS["table"] if "table" in base or base.endswith(("_near", "_far")) else
-        STATIC_DEFAULT if static else MOVING_DEFAULT)
+    if "table" in base or base.endswith(("_near", "_far")):  # robot_near is a table, not the robot
+        return COLORS["table"]
+    return COLORS.get(word) or COLORS.get(base.rstrip("0123456789")) or (STATIC_DEFAULT if static else MOVING_DEFAULT)
 
 
 def view_pose(p: sapien.Pose) -> tuple[float, ...]:

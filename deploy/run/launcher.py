@@ -50,7 +50,8 @@ def _with_recorder(team: TeamFile) -> TeamFile:
 
 class Launcher:
     def __init__(self, team: TeamFile, out: Path, *, seed: int | None = None, clock: ClockSettings | None = None,
-                 console: Console | None = None, progress: bool = True, live: str | None = None):
+                 console: Console | None = None, progress: bool = True, live: str | None = None,
+                 view3d: str | None = None):
         self.team = _with_recorder(team)
         self.out = Path(out)
         self.seed = team.seed if seed is None else seed
@@ -60,6 +61,11 @@ class Launcher:
         self.live_address, self.live_view = live, None  # the experimenter's live view (deploy/web/live), HOST:PORT
         if live is not None and self.clock_settings.mode == "lockstep":
             raise LaunchError("the live view is for a team on the wall clock: run it with --clock realtime or fast")
+        self.view3d_address, self.view3d = view3d, None  # the live 3D view (deploy/web/view3d), HOST:PORT
+        if view3d is not None and self.clock_settings.mode == "lockstep":
+            raise LaunchError("the live 3D view is for a team on the wall clock (a lockstep run goes as fast as its "
+                              "peers can): run it with --clock realtime or fast, or scrub the recording with "
+                              "`mixteam replay RUN --view3d`")
         self.keys = TeamKeys(team.team)
         self.procs: dict[str, PeerProcess] = {}
         self.alive: set[str] = set()
@@ -308,6 +314,9 @@ class Launcher:
             from deploy.web.live import start_for_launcher
             self.live_view = start_for_launcher(session, self.team, self.clock_settings.mode, self.live_address,
                                                 self.out, self.console)
+        if self.view3d_address is not None:
+            from deploy.web.view3d import start_for_launcher as start_view3d
+            self.view3d = start_view3d(session, self.team.team, self.view3d_address, self.out, self.console)
         clock = None
         outcome, reason = "failed", ""
         sim_time = 0.0
@@ -362,6 +371,8 @@ class Launcher:
                 e.undeclare()
             if self.live_view is not None:
                 self.live_view.stop()
+            if self.view3d is not None:
+                self.view3d.stop()
             session.close()
         wall = time.time() - wall0
         summary = self._summary(outcome, reason, sim_time, wall, endpoint)
