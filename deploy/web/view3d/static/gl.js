@@ -60,6 +60,7 @@ const Mesh = {
     face([0, 0, 1], [hx, 0, 0], [0, hy, 0]); face([0, 0, -1], [hx, 0, 0], [0, hy, 0]);
     return out;
   },
+  quad() { return [-1, -1, 0, 0, 0, 1, 1, -1, 0, 0, 0, 1, 1, 1, 0, 0, 0, 1, -1, -1, 0, 0, 0, 1, 1, 1, 0, 0, 0, 1, -1, 1, 0, 0, 0, 1]; },
   // a solid of revolution about x: profile points [x, rho, nx, nrho]
   lathe(profile, seg = 20) {
     const out = [], at = (p, a) => [p[0], p[1] * Math.cos(a), p[1] * Math.sin(a), p[2], p[3] * Math.cos(a),
@@ -115,10 +116,11 @@ function hexColor(hex, alpha = 1) {
   return [(v >> 16 & 255) / 255, (v >> 8 & 255) / 255, (v & 255) / 255, alpha];
 }
 
-// The WebGL2 state: one program, vertex arrays per mesh, a scratch buffer for lines drawn once.
+// The WebGL2 state: one program, vertex arrays per mesh, a scratch buffer for lines drawn once. ``antialias``
+// costs a software renderer (Chromium without a GPU) several times the draw: the live page goes without it.
 class Renderer {
-  constructor(canvas) {
-    const gl = canvas.getContext("webgl2", { antialias: true, alpha: false });
+  constructor(canvas, antialias = true) {
+    const gl = canvas.getContext("webgl2", { antialias, alpha: false });
     if (!gl) throw new Error("this browser has no WebGL2");
     this.gl = gl;
     const sh = (type, src) => {

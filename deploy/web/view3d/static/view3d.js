@@ -6,12 +6,13 @@
 "use strict";
 
 const ZONE_COLORS = {  // [floor patch, walls] by state
-  free: [hexColor("#8fb8d8", 0.15), hexColor("#8fb8d8", 0.05)],
-  occupied: [hexColor("#f0a030", 0.45), hexColor("#f0a030", 0.16)],
-  violated: [hexColor("#e02828", 0.55), hexColor("#e02828", 0.28)] };
+  free: [hexColor("#8fb8d8", 0.24), hexColor("#8fb8d8", 0.05)],
+  occupied: [hexColor("#f0a030", 0.5), hexColor("#f0a030", 0.16)],
+  violated: [hexColor("#e02828", 0.6), hexColor("#e02828", 0.28)] };
 const PATH_COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf"];
 const GROUND = hexColor("#dedbd2"), GRID = hexColor("#c4c0b4"), SKY = [0.93, 0.94, 0.96, 1];
 const SPEEDS = [0.25, 0.5, 1, 2, 4, 10, 30];
+const POLL_MS = 500;  // the live page asks for new frames twice a second
 
 const S = {  // the view's state
   model: null, frames: [], times: [], tracks: new Map(), meshes: [], ended: false, live: false,
@@ -25,7 +26,7 @@ function setModel(m) {
   S.bodyIndex = new Map(m.bodies.map((b) => [b.name, b]));
   S.meshes = m.shapes.map((s) => ({ shape: s, mesh: R.mesh(Mesh.of(s.kind, s.size)), local: M4.pose(s.pose),
     color: hexColor(s.color) }));
-  S.unit = { box: R.mesh(Mesh.box(1, 1, 1)), sphere: R.mesh(Mesh.sphere(1)) };
+  S.unit = { box: R.mesh(Mesh.box(1, 1, 1)), sphere: R.mesh(Mesh.sphere(1)), quad: R.mesh(Mesh.quad()) };
   S.members = [...new Set(m.bodies.map((b) => b.member).filter((x) => x))];
   const light = m.shapes.filter((s) => s.body === "light");
   S.lightAt = light.length ? lightTop(light) : null;
@@ -48,7 +49,7 @@ function addFrames(list) {
       tr.t.push(f[0]); tr.from.push(prev); tr.p.push(pose);
     }
   }
-  S.dirty = true;
+  touch();
 }
 
 function upper(arr, t) {  // the first index whose time is > t
@@ -87,7 +88,7 @@ function fitCamera() {
   const size = Math.max(hi[0] - lo[0], hi[1] - lo[1], 2);
   S.cam.target = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.4];
   S.cam.dist = size * 1.05 + 1.5;
-  S.dirty = true;
+  touch();
 }
 
 function eye() {
@@ -115,12 +116,12 @@ function bindMouse(canvas) {
       c.yaw -= dx * 0.008;
       c.pitch = Math.min(1.55, Math.max(0.05, c.pitch + dy * 0.006));
     }
-    S.dirty = true;
+    touch();
   });
   canvas.addEventListener("wheel", (e) => {
     e.preventDefault();
     S.cam.dist = Math.min(200, Math.max(0.5, S.cam.dist * Math.exp(e.deltaY * 0.001)));
-    S.dirty = true;
+    touch();
   }, { passive: false });
 }
 
@@ -163,6 +164,8 @@ function draw() {
 
 function scale(x, y, z) { const m = M4.ident(); m[0] = x; m[5] = y; m[10] = z; return m; }
 
+// A zone: its floor patch and edges, and its walls when someone is inside (big translucent walls are most of a
+// software renderer's draw: free zones go without).
 function drawZones(f) {
   const states = new Map(f ? f[3].map((z) => [z[0], z]) : []);
   R.translucent(true);
@@ -170,17 +173,14 @@ function drawZones(f) {
     const st = states.get(z.name), state = st && st[2] ? "violated" : st && st[1].length ? "occupied" : "free";
     const c = z.lo.map((v, i) => (v + z.hi[i]) / 2), hs = z.lo.map((v, i) => Math.max((z.hi[i] - v) / 2, 0.005));
     const [floor, walls] = ZONE_COLORS[state];
-    R.draw(S.unit.box, M4.mul(M4.pose([c[0], c[1], z.lo[2] + 0.004, 1, 0, 0, 0]), scale(hs[0], hs[1], 0.002)), floor, false);
-    R.draw(S.unit.box, M4.mul(M4.pose([...c, 1, 0, 0, 0]), scale(...hs)), walls, false);
-  }
-  for (const z of S.model.zones) {
-    const [a, b] = [z.lo, z.hi], e = [];
-    const corners = [[a[0], a[1]], [b[0], a[1]], [b[0], b[1]], [a[0], b[1]]];
+    R.draw(S.unit.quad, M4.mul(M4.pose([c[0], c[1], z.lo[2] + 0.004, 1, 0, 0, 0]), scale(hs[0], hs[1], 1)), floor, false);
+    if (state !== "free") R.draw(S.unit.box, M4.mul(M4.pose([...c, 1, 0, 0, 0]), scale(...hs)), walls, false);
+    const [a, b] = [z.lo, z.hi], e = [], corners = [[a[0], a[1]], [b[0], a[1]], [b[0], b[1]], [a[0], b[1]]];
     for (let i = 0; i < 4; i++) {
       const p = corners[i], q = corners[(i + 1) % 4];
-      e.push(p[0], p[1], a[2] + 0.003, q[0], q[1], a[2] + 0.003, p[0], p[1], b[2], q[0], q[1], b[2], p[0], p[1], a[2], p[0], p[1], b[2]);
+      e.push(p[0], p[1], a[2] + 0.005, q[0], q[1], a[2] + 0.005, p[0], p[1], b[2], q[0], q[1], b[2], p[0], p[1], a[2], p[0], p[1], b[2]);
     }
-    R.lines(e, hexColor("#5a7fa0", 0.45));
+    R.lines(e, state === "free" ? hexColor("#5a7fa0", 0.45) : [...walls.slice(0, 3), 0.9]);
   }
   R.translucent(false);
 }
@@ -194,8 +194,10 @@ function toScreen(p) {  // world point -> CSS px in the page, or null behind the
 
 function labels(pose) {
   const ov = document.getElementById("overlay"), ctx = ov.getContext("2d"), dpr = window.devicePixelRatio || 1;
-  ov.width = Math.round(ov.clientWidth * dpr); ov.height = Math.round(ov.clientHeight * dpr);
+  const w = Math.round(ov.clientWidth * dpr), h = Math.round(ov.clientHeight * dpr);
+  if (ov.width !== w || ov.height !== h) { ov.width = w; ov.height = h; }
   ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.clearRect(0, 0, w, h);
   ctx.font = "13px system-ui, sans-serif"; ctx.textAlign = "center";
   const r = ov.getBoundingClientRect();
   for (const member of S.members) {
@@ -227,7 +229,7 @@ function showTime() {
 
 function seek(t) {
   S.t = Math.min(end(), Math.max(start(), t));
-  S.dirty = true;
+  touch();
   render();
 }
 
@@ -240,9 +242,15 @@ function render() {
   if (S.model && S.frames.length) window.view3d.ready = true;
 }
 
-let last = performance.now(), lastDraw = 0;
+// Drawing happens on demand (new frames, the mouse, the controls) and every animation frame while playing,
+// never while the view is still: a draw costs a software renderer (Chromium without a GPU) about 0.1 CPU s at
+// 1280x800, taken from the cores the team runs on. Following live, that is one draw a poll.
+let last = 0, lastDraw = 0, pending = false;
+function touch() { S.dirty = true; wake(); }
+function wake() { if (!pending) { pending = true; requestAnimationFrame(tick); } }
 function tick(now) {
-  const dt = (now - last) / 1000;
+  pending = false;
+  const dt = Math.min(0.25, Math.max(0, (now - last) / 1000));
   last = now;
   if (S.follow) { if (S.t !== end()) { S.t = end(); S.dirty = true; } }
   else if (S.playing) {
@@ -250,8 +258,8 @@ function tick(now) {
     if (S.t >= end() && S.ended) S.playing = false;
     S.dirty = true;
   }
-  if (S.dirty && now - lastDraw > 40) { lastDraw = now; render(); }  // at most 25 draws a second, none when still
-  requestAnimationFrame(tick);
+  if (S.dirty && now - lastDraw >= 40) { lastDraw = now; render(); }  // at most 25 draws a second
+  if (S.playing || S.dirty) wake();
 }
 
 function bindControls() {
@@ -261,30 +269,38 @@ function bindControls() {
   $("play").onclick = () => {
     S.follow = false;
     if (!S.playing && S.t >= end()) S.t = start();
-    S.playing = !S.playing; S.dirty = true;
+    S.playing = !S.playing; last = performance.now(); touch();
   };
   $("slider").oninput = (e) => { S.follow = false; S.playing = false; seek(+e.target.value); };
-  $("follow").onchange = (e) => { S.follow = e.target.checked; S.playing = false; S.dirty = true; };
+  $("follow").onchange = (e) => { S.follow = e.target.checked; S.playing = false; touch(); };
   $("reset").onclick = () => { if (S.model) fitCamera(); };
-  window.addEventListener("resize", () => { S.dirty = true; });
+  window.addEventListener("resize", () => { touch(); });
 }
 
 // ---- loading -------------------------------------------------------------------------------------------------------
 async function poll() {
   try {
+    const r = await (await fetch(`frames?since=${S.frames.length}`)).json();
+    if (!R) start3d(!r.live);
     if (!S.model) {
       const m = await (await fetch("model")).json();
       if (m) { setModel(m); $("lab").textContent = `${m.lab} lab`; }
     }
-    const r = await (await fetch(`frames?since=${S.frames.length}`)).json();
     if (r.count < S.frames.length) { S.frames = []; S.times = []; S.tracks = new Map(); }  // a restarted world
-    else addFrames(r.frames);
-    S.ended = r.ended;
+    else if (S.model) addFrames(r.frames);
+    S.ended = r.ended && !!S.model;
     if (r.live && !S.live) { S.live = true; S.follow = true; $("followbox").hidden = false; }
     if (S.ended && S.live && S.follow) { S.follow = false; }
   } catch (e) { /* the server went away (the run ended): keep what we have */ }
-  if (!S.ended) setTimeout(poll, 300);
-  S.dirty = true;
+  if (!S.ended) setTimeout(poll, POLL_MS);
+  touch();
+}
+
+function start3d(antialias) {
+  R = new Renderer($("scene"), antialias);
+  bindMouse($("scene"));
+  bindControls();
+  wake();
 }
 
 let R;
@@ -292,13 +308,9 @@ window.view3d = { ready: false, t: 0, bodies: 0, seek: (t) => { S.follow = false
   project: (name) => (S.model && S.bodyIndex.has(name) && S.vp ? toScreen(poseAt(name, S.t).slice(0, 3)) : null) };
 
 window.addEventListener("DOMContentLoaded", () => {
-  R = new Renderer($("scene"));
-  bindMouse($("scene"));
-  bindControls();
   const data = window.VIEW3D_DATA;
-  if (data) {
-    setModel(data.model); $("lab").textContent = `${data.model.lab} lab`;
-    addFrames(data.frames); S.ended = true; S.t = start();
-  } else poll();
-  requestAnimationFrame(tick);
+  if (!data) { poll(); return; }
+  start3d(true);
+  setModel(data.model); $("lab").textContent = `${data.model.lab} lab`;
+  addFrames(data.frames); S.ended = true; S.t = start();
 });
