@@ -55,6 +55,7 @@ nav:
       - On a Dask cluster: studies/cluster.md
       - Parameter sweeps: studies/sweeps.md
   - Reports and the live view: reports.md
+  - The 3D view: view3d.md
   - The scheduling engine: engine.md
   - The recording: recording.md
   - Layout: layout.md

@@ -166,3 +166,11 @@ def test_the_self_contained_page_opens_from_a_file(drive, page, tmp_path):
     there = _seek(page, far)
     png = page.screenshot(path=str(tmp_path / "file.png"))
     assert _robot_grey(_pixel(png, there)), f"no robot at {there}: see {tmp_path / 'file.png'}"
+
+
+def test_the_live_3d_view_needs_the_wall_clock(write_team, tmp_path):
+    from deploy.run.launcher import LaunchError
+    from tests.conftest import DEMO, run_team
+
+    with pytest.raises(LaunchError, match="wall clock"):
+        run_team(write_team(DEMO), tmp_path / "run", view3d="127.0.0.1:0")

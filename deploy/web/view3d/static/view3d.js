@@ -290,7 +290,7 @@ async function poll() {
     else if (S.model) addFrames(r.frames);
     S.ended = r.ended && !!S.model;
     if (r.live && !S.live) { S.live = true; S.follow = true; $("followbox").hidden = false; }
-    if (S.ended && S.live && S.follow) { S.follow = false; }
+    if (S.ended && S.live && S.follow) { S.follow = false; S.t = end(); }  // the session ended: show its end
   } catch (e) { /* the server went away (the run ended): keep what we have */ }
   if (!S.ended) setTimeout(poll, POLL_MS);
   touch();
