@@ -62,6 +62,9 @@ class Launcher:
         if live is not None and self.clock_settings.mode == "lockstep":
             raise LaunchError("the live view is for a team on the wall clock: run it with --clock realtime or fast")
         self.view3d_address, self.view3d = view3d, None  # the live 3D view (deploy/web/view3d), HOST:PORT
+        if view3d is not None:
+            from deploy.web.live import parse_address
+            parse_address(view3d, "--view3d")  # a ValueError now, not once the router is up
         if view3d is not None and self.clock_settings.mode == "lockstep":
             raise LaunchError("the live 3D view is for a team on the wall clock (a lockstep run goes as fast as its "
                               "peers can): run it with --clock realtime or fast, or scrub the recording with "

@@ -79,14 +79,14 @@ def test_the_json_endpoints(drive):
             assert b"view3d.js" in r.read()
     finally:
         server.stop()
-    assert _get_empty_model() is None
 
 
-def _get_empty_model():
+def test_no_model_until_the_world_publishes_one():
     server = PageServer(view3d_app(Timeline("x"), live=True))
     url = server.start()
     try:
-        return _get(url + "model")
+        assert _get(url + "model") is None
+        assert _get(url + "frames?since=0") == {"frames": [], "count": 0, "ended": False, "live": True}
     finally:
         server.stop()
 

@@ -43,11 +43,11 @@ def live_app(state: LiveState) -> Starlette:
                              Mount("/static", StaticFiles(directory=STATIC))])
 
 
-def parse_address(text: str) -> tuple[str, int]:
-    """``HOST:PORT`` (port 0: a free one) for ``--live``."""
+def parse_address(text: str, option: str = "--live") -> tuple[str, int]:
+    """``HOST:PORT`` (port 0: a free one) for ``--live`` (or ``option``)."""
     host, sep, port = text.rpartition(":")
     if not sep or not host or not port.isdigit():
-        raise ValueError(f"--live takes HOST:PORT (e.g. 127.0.0.1:8080, or 127.0.0.1:0 for a free port), got {text!r}")
+        raise ValueError(f"{option} takes HOST:PORT (e.g. 127.0.0.1:8080, or 127.0.0.1:0 for a free port), got {text!r}")
     return host.strip("[]"), int(port)
 
 

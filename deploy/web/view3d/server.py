@@ -56,7 +56,7 @@ def view3d_app(timeline: Timeline, *, live: bool) -> Starlette:
             since = max(0, int(request.query_params.get("since", "0")))
         except ValueError:
             since = 0
-        new = timeline.since(since)
+        new = timeline.since(since)  # count < since: the world restarted and went back, the page starts over
         return _json({"frames": new, "count": since + len(new) if new else len(timeline.frames),
                       "ended": timeline.ended, "live": live})
 
@@ -73,7 +73,7 @@ class View3D:
         self.timeline = Timeline(team)
         self._session = session
         self._subs: list = []
-        host, port = parse_address(address)
+        host, port = parse_address(address, "--view3d")
         self.server = PageServer(view3d_app(self.timeline, live=True), host, port)
         self.url = ""
 
@@ -100,7 +100,7 @@ def serve_recording(rundir: str | Path, address: str = "127.0.0.1:0") -> PageSer
     timeline = Timeline.from_recording(rundir)
     if timeline.model is None:
         raise ValueError(f"{rundir} has no 3D view recorded (a world peer publishes it: view_every > 0)")
-    host, port = parse_address(address)
+    host, port = parse_address(address, "--view3d")
     server = PageServer(view3d_app(timeline, live=False), host, port)
     server.start()
     return server
