@@ -91,7 +91,7 @@ def test_no_model_until_the_world_publishes_one():
         server.stop()
 
 
-def test_the_live_view_hears_the_world_on_zenoh():
+def test_the_live_view_hears_the_world_on_zenoh(page):
     endpoint = free_endpoint()
     keys = TeamKeys("t3d")
     model = ViewModel(lab="kitting", bodies=(ViewBody(name="cube", pose=(0, 0, 0.1, 1, 0, 0, 0)),),
@@ -116,6 +116,13 @@ def test_the_live_view_hears_the_world_on_zenoh():
             assert got["live"] and got["count"] == 2 and not got["ended"]
             assert got["frames"][0][1] == [["cube", [1, 2, 0.1, 1, 0, 0, 0]]]
             assert _get(url + "model")["shapes"][0]["color"] == "#ff0000"
+            _open(page, url)  # the page follows live: it shows the latest frame, and the next one when it comes
+            page.wait_for_function("() => window.view3d.t === 0.4", timeout=10_000)
+            later = ViewFrames(frames=(ViewFrame(t=0.6, poses=(BodyPose(name="cube", pose=(2, 2, 0.1, 1, 0, 0, 0)),)),))
+            world_side.put(keys.view_frames, codec.encode(Envelope(v=1, team="t3d", sender="world", seq=2, time=0.6,
+                                                                   body=later)))
+            page.wait_for_function("() => window.view3d.t === 0.6", timeout=10_000)
+            assert page.is_checked("#follow")
         finally:
             view.stop()
 
@@ -155,6 +162,18 @@ def test_the_page_draws_the_robot_where_the_frames_put_it(drive, page, tmp_path)
         assert math.dist(here, there) > 40, f"the robot did not move on screen ({here} -> {there}): see {shot1}"
         assert _robot_grey(_pixel(png1, there)), f"no robot at {there} at t={far}: see {shot1}"
         assert not _robot_grey(_pixel(png1, here)), f"the robot is still at its start at t={far}: see {shot1}"
+        page.mouse.move(500, 300)  # the orbit camera: a drag turns the view, the wheel zooms in
+        page.mouse.down()
+        page.mouse.move(600, 320, steps=5)
+        page.mouse.up()
+        turned = page.evaluate(f"() => window.view3d.project('{TORSO}')")
+        assert math.dist(turned, there) > 20
+        page.mouse.wheel(0, -400)
+        page.wait_for_timeout(100)
+        assert page.evaluate(f"() => window.view3d.project('{TORSO}')") != turned
+        _seek(page, t0)  # and play goes on in time
+        page.click("#play")
+        page.wait_for_function(f"() => window.view3d.t > {t0 + 0.3}", timeout=10_000)
     finally:
         server.stop()
 

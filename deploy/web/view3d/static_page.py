@@ -20,8 +20,9 @@ def static_page(timeline: Timeline) -> str:
         raise ValueError("the timeline has no model: nothing to draw (was the world's view_every 0?)")
     html = (STATIC / "index.html").read_text()
     data = msgspec.json.encode({"model": model_json(timeline.model), "frames": timeline.since(0)}).decode()
+    css = (STATIC / "view3d.css").read_text()
     swaps = {
-        '<link rel="stylesheet" href="static/view3d.css">': "<style>\n" + (STATIC / "view3d.css").read_text() + "</style>",
+        '<link rel="stylesheet" href="static/view3d.css">': "<style>\n" + css + "</style>",
         '<script src="static/gl.js"></script>': _inline_script((STATIC / "gl.js").read_text()),
         '<script src="static/view3d.js"></script>': _inline_script((STATIC / "view3d.js").read_text()),
         "<!--VIEW3D_DATA-->": "<script>window.VIEW3D_DATA = " + data.replace("</", "<\\/") + ";</script>",

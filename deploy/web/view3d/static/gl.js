@@ -60,7 +60,9 @@ const Mesh = {
     face([0, 0, 1], [hx, 0, 0], [0, hy, 0]); face([0, 0, -1], [hx, 0, 0], [0, hy, 0]);
     return out;
   },
-  quad() { return [-1, -1, 0, 0, 0, 1, 1, -1, 0, 0, 0, 1, 1, 1, 0, 0, 0, 1, -1, -1, 0, 0, 0, 1, 1, 1, 0, 0, 0, 1, -1, 1, 0, 0, 0, 1]; },
+  quad() {  // [-1, 1] squared in the xy plane, facing up
+    return [[-1, -1], [1, -1], [1, 1], [-1, -1], [1, 1], [-1, 1]].flatMap(([x, y]) => [x, y, 0, 0, 0, 1]);
+  },
   // a solid of revolution about x: profile points [x, rho, nx, nrho]
   lathe(profile, seg = 20) {
     const out = [], at = (p, a) => [p[0], p[1] * Math.cos(a), p[1] * Math.sin(a), p[2], p[3] * Math.cos(a),

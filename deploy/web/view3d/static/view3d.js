@@ -81,7 +81,9 @@ function frameAt(t) { const i = upper(S.times, t) - 1; return i >= 0 ? S.frames[
 // ---- camera ----------------------------------------------------------------------------------------------------
 function fitCamera() {
   let lo = [Infinity, Infinity], hi = [-Infinity, -Infinity];
-  const grow = (x, y) => { lo = [Math.min(lo[0], x), Math.min(lo[1], y)]; hi = [Math.max(hi[0], x), Math.max(hi[1], y)]; };
+  const grow = (x, y) => {
+    lo = [Math.min(lo[0], x), Math.min(lo[1], y)]; hi = [Math.max(hi[0], x), Math.max(hi[1], y)];
+  };
   for (const b of S.model.bodies) grow(b.pose[0], b.pose[1]);
   for (const z of S.model.zones) { grow(z.lo[0], z.lo[1]); grow(z.hi[0], z.hi[1]); }
   S.bounds = { lo: [lo[0] - 1.5, lo[1] - 1.5], hi: [hi[0] + 1.5, hi[1] + 1.5] };
@@ -149,18 +151,24 @@ function draw() {
   }
   const f = frameAt(t);
   if (f && f[5]) f[5].forEach(([member, pts]) => {
-    if (pts.length > 1) R.lines(pts.flat(), hexColor(PATH_COLORS[S.members.indexOf(member) % PATH_COLORS.length] || "#333333"), true);
+    if (pts.length > 1) R.lines(pts.flat(), hexColor(memberColor(member)), true);
   });
   if (f && S.lightAt && f[4] !== null) {
     const at = S.lightAt, m = M4.pose([...at, 1, 0, 0, 0]);
     R.draw(S.unit.sphere, M4.mul(m, scale(0.07, 0.07, 0.07)), f[4] ? hexColor("#ff3b1f") : hexColor("#4a4a4a"), !f[4]);
-    if (f[4]) { R.translucent(true); R.draw(S.unit.sphere, M4.mul(m, scale(0.2, 0.2, 0.2)), hexColor("#ff6a3d", 0.3), false); R.translucent(false); }
+    if (f[4]) {  // its glow
+      R.translucent(true);
+      R.draw(S.unit.sphere, M4.mul(m, scale(0.2, 0.2, 0.2)), hexColor("#ff6a3d", 0.3), false);
+      R.translucent(false);
+    }
   }
   drawZones(f);
   S.drawnBodies = drawn.size;
   S.poses = poses;
   labels(pose);
 }
+
+function memberColor(member) { return PATH_COLORS[Math.max(0, S.members.indexOf(member)) % PATH_COLORS.length]; }
 
 function scale(x, y, z) { const m = M4.ident(); m[0] = x; m[5] = y; m[10] = z; return m; }
 
@@ -173,12 +181,14 @@ function drawZones(f) {
     const st = states.get(z.name), state = st && st[2] ? "violated" : st && st[1].length ? "occupied" : "free";
     const c = z.lo.map((v, i) => (v + z.hi[i]) / 2), hs = z.lo.map((v, i) => Math.max((z.hi[i] - v) / 2, 0.005));
     const [floor, walls] = ZONE_COLORS[state];
-    R.draw(S.unit.quad, M4.mul(M4.pose([c[0], c[1], z.lo[2] + 0.004, 1, 0, 0, 0]), scale(hs[0], hs[1], 1)), floor, false);
+    const patch = M4.mul(M4.pose([c[0], c[1], z.lo[2] + 0.004, 1, 0, 0, 0]), scale(hs[0], hs[1], 1));
+    R.draw(S.unit.quad, patch, floor, false);
     if (state !== "free") R.draw(S.unit.box, M4.mul(M4.pose([...c, 1, 0, 0, 0]), scale(...hs)), walls, false);
     const [a, b] = [z.lo, z.hi], e = [], corners = [[a[0], a[1]], [b[0], a[1]], [b[0], b[1]], [a[0], b[1]]];
     for (let i = 0; i < 4; i++) {
       const p = corners[i], q = corners[(i + 1) % 4];
-      e.push(p[0], p[1], a[2] + 0.005, q[0], q[1], a[2] + 0.005, p[0], p[1], b[2], q[0], q[1], b[2], p[0], p[1], a[2], p[0], p[1], b[2]);
+      const lo = a[2] + 0.005;  // the floor edge, the top edge, the corner post
+      e.push(p[0], p[1], lo, q[0], q[1], lo, p[0], p[1], b[2], q[0], q[1], b[2], p[0], p[1], lo, p[0], p[1], b[2]);
     }
     R.lines(e, state === "free" ? hexColor("#5a7fa0", 0.45) : [...walls.slice(0, 3), 0.9]);
   }
@@ -210,7 +220,7 @@ function labels(pose) {
     if (!s) continue;
     const x = s[0] - r.left, y = s[1] - r.top, w = ctx.measureText(member).width + 10;
     ctx.fillStyle = "rgba(255,255,255,0.85)"; ctx.fillRect(x - w / 2, y - 15, w, 19);
-    ctx.fillStyle = PATH_COLORS[S.members.indexOf(member) % PATH_COLORS.length]; ctx.fillText(member, x, y);
+    ctx.fillStyle = memberColor(member); ctx.fillText(member, x, y);
   }
 }
 
