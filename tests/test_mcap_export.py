@@ -117,14 +117,16 @@ def test_the_log_holds_every_message_but_the_tick_noise(run, exported):
 
 
 def test_the_run_report_links_the_mcap_file_and_the_3d_view(run):
-    (run / "session.mcap").unlink(missing_ok=True)
-    make_report(run)  # writes session.mcap: the recording has view frames
+    for name in ("session.mcap", "view3d.html"):
+        (run / name).unlink(missing_ok=True)
+    written = make_report(run)  # writes both first: the recording has view frames
     html = (run / "report.html").read_text()
-    assert (run / "session.mcap").exists() and "href='session.mcap'" in html and "File &gt; Open local file" in html
-    assert "view3d.html" not in html  # not drawn here: no link to a missing page
-    (run / "view3d.html").write_text("<html></html>")
+    assert {run / "session.mcap", run / "view3d.html"} <= set(written)
+    assert "href='session.mcap'" in html and "File &gt; Open local file" in html and "href='view3d.html'" in html
+    assert "window.VIEW3D_DATA = {" in (run / "view3d.html").read_text()  # the page with its data inlined
+    (run / "view3d.html").unlink()
     make_run_report(run, pdf=False)
-    assert "href='view3d.html'" in (run / "report.html").read_text()
+    assert "view3d.html" not in (run / "report.html").read_text()  # no link to a missing page
 
 
 def test_the_study_report_links_what_each_session_folder_has(tmp_path):

@@ -275,14 +275,3 @@ def export_mcap(rundir: str | Path, out: str | Path | None = None) -> ExportResu
     with foxglove.open_mcap(out, allow_overwrite=True, context=ctx):
         counts = ev.write()
     return ExportResult(str(out), counts, time.perf_counter() - start, out.stat().st_size)
-
-
-def export_if_viewed(rundir: str | Path) -> Path | None:
-    """RUN/session.mcap when the recording has view frames (a session in physics), else None (nothing written)."""
-    db = Path(rundir) / "session.sqlite"
-    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
-    try:
-        viewed = con.execute("SELECT 1 FROM messages WHERE kind = 'view_frames' LIMIT 1").fetchone() is not None
-    finally:
-        con.close()
-    return Path(export_mcap(rundir).path) if viewed else None

@@ -155,6 +155,7 @@ def _planner_params(team: str) -> dict:
 
 
 def _sessions(folder: Path, summary: dict, draw: bool) -> str:
+    from deploy.record.views import write_views
     from deploy.reports.run import make_run_report
 
     rows = []
@@ -162,6 +163,7 @@ def _sessions(folder: Path, summary: dict, draw: bool) -> str:
         rep = d / "report.html"
         if draw and not rep.exists():
             try:
+                write_views(d, missing_only=True)  # its 3D view and MCAP file, which its report links
                 make_run_report(d, pdf=False)
             except (ValueError, OSError) as e:
                 rows.append((d.name, "", f"no report: {e}"))
@@ -184,7 +186,8 @@ def _view_links(folder: Path, session: Path) -> Raw | str:
 
 
 def make_study_report(folder: str | Path, *, session_reports: bool = True) -> list[Path]:
-    """Write ``folder/report.html``; ``session_reports``: draw each session's report that is missing."""
+    """Write ``folder/report.html``; ``session_reports``: draw each session's report that is missing (with its
+    3D view and MCAP file when the session ran in physics)."""
     folder = Path(folder)
     summary, design = _load(folder)
     kind = kind_of(summary)
@@ -223,12 +226,12 @@ def folder_kind(folder: str | Path) -> str:
 
 
 def make_report(folder: str | Path) -> list[Path]:
-    """``mixteam report DIR``: the report of a run folder (deploy/reports/run.py; with session.mcap written
-    first when the recording has view frames, so the report links it) or of a study folder."""
+    """``mixteam report DIR``: the report of a run folder (deploy/reports/run.py; with its 3D view and MCAP file
+    written first when the recording has view frames, so the report links them) or of a study folder."""
     if folder_kind(folder) == "run":
-        from deploy.record.mcap_export import export_if_viewed
+        from deploy.record.views import write_views
         from deploy.reports.run import make_run_report
 
-        mcap = export_if_viewed(folder)
-        return make_run_report(folder) + ([mcap] if mcap else [])
+        views = write_views(folder)  # before the report, which links them
+        return make_run_report(folder) + views
     return make_study_report(folder)
