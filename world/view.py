@@ -52,10 +52,15 @@ def color_of(name: str, static: bool) -> str:
 
 
 def view_pose(p: sapien.Pose) -> tuple[float, ...]:
-    x, y, z = p.p
-    qw, qx, qy, qz = p.q
-    return (round(float(x), 5), round(float(y), 5), round(float(z), 5),
-            round(float(qw), 5), round(float(qx), 5), round(float(qy), 5), round(float(qz), 5))
+    """[x, y, z, qw, qx, qy, qz] as Python floats (PhysX's single precision; no rounding: it cost 7 us a pose)."""
+    return (*p.p.tolist(), *p.q.tolist())
+
+
+def _moved(p: tuple[float, ...], last: tuple[float, ...]) -> bool:
+    for a, b in zip(p, last):
+        if a - b > MOVED or b - a > MOVED:
+            return True
+    return False
 
 
 def _shape(body: str, s, color: str) -> ViewShape | None:
@@ -161,7 +166,7 @@ class ViewSampler:
 
     def _add(self, out: list, name: str, p: tuple[float, ...], key: bool) -> None:
         last = self._last.get(name)
-        if key or last is None or max(abs(a - b) for a, b in zip(p, last)) > MOVED:
+        if key or last is None or _moved(p, last):
             self._last[name] = p
             out.append(BodyPose(name=name, pose=p))
 
