@@ -21,7 +21,7 @@ from .clock import PacedClock
 from .inbox import Inbox
 from .keys import TeamKeys
 from .messages import Body, Envelope, Rejection, Sent, Tick, TickAck
-from .security import Guard, encode_dropped
+from .security import Guard, RateLimit, encode_dropped
 from .session import PeerSettings, open_session
 
 log = logging.getLogger("mixteam.peer")
@@ -35,6 +35,10 @@ AUDIT_RATE = 50  # drop reports a peer publishes per second at most
 _STOP = object()
 _OWN_TICK = ("own_tick",)  # the clock this peer owns is due
 FUTURE_TICKS = 2  # a message stamped more than this many ticks ahead of our clock waits for the clock
+FAR_TICKS, FAR_S = 20, 30.0  # one stamped further ahead than both is refused, not held (a forgery)
+MSG_RATE, MSG_BURST = 5000.0, 5000.0  # messages a second per sender and key that a peer takes (wall clock)
+INVALID_RATE = 20.0  # malformed payloads a second per key that a peer answers (the rest: logged, counted)
+PRETICK_MAX = 100_000  # lockstep: messages kept to be judged at the first tick
 PAST_S = 5.0  # one stamped this far behind our clock is logged (and handled, in order)
 # What the inbox holds, each a tuple tagged with one of these (Zenoh's callbacks put them there):
 _MSG, _CLOCK, _QUERY, _MEMBER = "msg", "clock", "query", "member"
@@ -94,7 +98,11 @@ class Peer:
         self.clock = PacedClock(settings.own_clock) if settings.own_clock else None
         self._dt = settings.own_clock.dt if settings.own_clock else 0.1  # the last tick's dt
         self._future: list[tuple[float, str, int, Callable, Envelope]] = []  # stamped ahead of our clock
-        self.stamps = {"future": 0, "past": 0}  # messages held for the clock, and logged as late
+        # messages held for the clock, logged as late, and malformed ones left unanswered (beyond INVALID_RATE)
+        self.stamps = {"future": 0, "past": 0, "invalid_unanswered": 0}
+        self._limit = RateLimit(MSG_RATE, MSG_BURST)
+        self._pretick: list[tuple] = []  # lockstep: (handler, key, envelope, channel) that came before any tick
+        self._invalid_limit = RateLimit(INVALID_RATE, INVALID_RATE)
         self._ticked = False  # no clock heard yet: nothing to hold a message for
 
     # --- for subclasses ---------------------------------------------------------
@@ -260,11 +268,28 @@ class Peer:
             return
         env = codec.decode(payload)
         if isinstance(env, codec.DecodeError):
-            self.on_invalid(key, env, payload)
+            if self._invalid_limit.allow(key):
+                self.on_invalid(key, env, payload)
+            else:
+                self.stamps["invalid_unanswered"] += 1  # a flood of garbage must not become a flood of rejections
             return
-        if (why := self.guard.check(key, env, channel)) is not None:
+        if self.settings.lockstep and not self._ticked:  # judged at the first tick, once we know the time
+            if (why := self.guard.check(key, env, channel, take=False)) is not None:
+                self._drop(key, env, why)
+            elif len(self._pretick) >= PRETICK_MAX:
+                self._drop(key, env, f"no clock yet: more than {PRETICK_MAX} messages before the first tick")
+            else:
+                self._pretick.append((handler, key, env, channel))
+            return
+        self._admit(handler, key, env, channel)
+
+    def _admit(self, handler: Callable, key: str, env: Envelope, channel: int) -> None:
+        """A decoded message judged whole (the guard, its stamp, its sender's rate) before anything of it is
+        taken: only then does its sender's replay window move."""
+        if (why := self.guard.check(key, env, channel, take=False) or self._implausible(key, env)) is not None:
             self._drop(key, env, why)
             return
+        self.guard.take(key, env, channel)
         if self.settings.lockstep:
             self._held.append((handler, env))  # acted on at the next tick boundary
         elif self._ticked and env.time > self.now + FUTURE_TICKS * self._dt:
@@ -282,6 +307,19 @@ class Peer:
                     self.log.warning("%s #%d from %s is stamped t=%.2f, %.1f s behind our clock (%d so far)",
                                      env.kind, env.seq, env.sender, env.time, self.now - env.time, self.stamps["past"])
             handler(env)
+
+    def _far(self) -> float:
+        """How far ahead of our clock a stamp may be (beyond: refused)."""
+        return max(FAR_S, FAR_TICKS * self._dt)
+
+    def _implausible(self, key: str, env: Envelope) -> str | None:
+        """Why a message that passed the guard is still refused: stamped far ahead of our clock, or more of
+        them from its sender on this key than ``MSG_RATE`` a second (dropped and counted, never queued)."""
+        if self._ticked and env.time > self.now + self._far():
+            return f"far-future stamp: t={env.time:.2f}, more than {self._far():g} s ahead of our clock t={self.now:.2f}"
+        if not self._limit.allow((env.sender, key)):
+            return f"rate: more than {MSG_RATE:g} messages a second from {env.sender!r} on this key"
+        return None
 
     def _dispatch(self, item: tuple) -> None:
         """Handle one inbox item on the loop thread."""
@@ -384,6 +422,9 @@ class Peer:
     def _advance(self, tick: Tick) -> None:
         """Our clock reads the tick's time; what was stamped ahead of it and is now due is handled, in order."""
         self.now, self._dt, self._ticked = tick.time, tick.dt, True
+        pretick, self._pretick = self._pretick, []
+        for item in pretick:  # what came before the first tick, judged now that we know the time
+            self._admit(*item)
         while self._future and self._future[0][0] <= self.now + 1e-9:
             *_, handler, held_env = self._future.pop(0)
             handler(held_env)

@@ -47,9 +47,51 @@ def decode_dropped(data: bytes) -> Dropped | None:
         return None
 
 
+# A sender numbers its messages from instance << 32 (protocols.peer: ``restarted`` << 32), one counter over all
+# its keys. A forged envelope with a huge number would move the sender's replay window past every real message
+# to come: a number beyond these steps from the last one taken is implausible and refused.
+SEQ_STEP = 1 << 24  # within one instance: more messages than any session sends
+INSTANCE_STEP = 16  # restarts between two messages a peer hears from one sender
+
+
+def plausible_seq(seq: int, last: int) -> bool:
+    """Whether ``seq`` can follow ``last`` (-1: none yet) from one honest sender."""
+    inst, n = seq >> 32, seq & 0xFFFFFFFF
+    last_inst, last_n = (last >> 32, last & 0xFFFFFFFF) if last >= 0 else (0, -1)
+    if inst > last_inst + INSTANCE_STEP:
+        return False
+    return n - last_n <= SEQ_STEP if inst == last_inst else n <= SEQ_STEP
+
+
+class RateLimit:
+    """At most ``rate`` a second per key of ``allow`` (a token bucket of ``burst``, on the wall clock): what
+    comes faster is refused (the caller drops and counts it), never queued."""
+
+    def __init__(self, rate: float, burst: float):
+        self.rate, self.burst = float(rate), float(burst)
+        self._buckets: dict[object, list[float]] = {}
+        self.refused = 0
+
+    def allow(self, key: object) -> bool:
+        now = time.monotonic()
+        b = self._buckets.get(key)
+        if b is None:
+            self._buckets[key] = [self.burst - 1.0, now]
+            return True
+        b[0] = min(self.burst, b[0] + (now - b[1]) * self.rate)
+        b[1] = now
+        if b[0] >= 1.0:
+            b[0] -= 1.0
+            return True
+        self.refused += 1
+        return False
+
+
 class Guard:
     """The checks a peer makes on every envelope before acting on it. ``check`` returns why a
-    message must be dropped, or None. Cheap: a key lookup, two comparisons and a dict update."""
+    message must be dropped, or None. Cheap: a key lookup, two comparisons and a dict update.
+    ``check(..., take=False)`` judges without moving the replay window; ``take`` moves it once the
+    message passed every other check too (a message is judged whole before it changes any state)."""
 
     def __init__(self, keys: TeamKeys, roster: Mapping[str, str] | None = None):
         self.keys = keys
@@ -65,7 +107,7 @@ class Guard:
             self._rules[key] = rule_for(self.keys, key)
         return self._rules[key]
 
-    def check(self, key: str, env: Envelope, channel: object = 0) -> str | None:
+    def check(self, key: str, env: Envelope, channel: object = 0, take: bool = True) -> str | None:
         """``channel``: one per subscription, so that two subscriptions that both match a key (each
         gets every message) do not take each other's copy for a replay."""
         if env.team != self.keys.team:
@@ -86,8 +128,18 @@ class Guard:
         last = self._last.get((channel, env.sender, key), -1)
         if env.seq <= last:
             return f"replay: seq {env.seq} from {env.sender!r} on this key after seq {last}"
-        self._last[(channel, env.sender, key)] = env.seq
+        if not plausible_seq(env.seq, last):
+            return (f"implausible seq: {env.seq} from {env.sender!r} after seq {last} (more than {SEQ_STEP} on, "
+                    f"or {INSTANCE_STEP} restarts)")
+        if take:
+            self._last[(channel, env.sender, key)] = env.seq
         return None
+
+    def take(self, key: str, env: Envelope, channel: object = 0) -> None:
+        """Move the sender's replay window on ``key`` to ``env`` (after ``check(..., take=False)``)."""
+        k = (channel, env.sender, key)
+        if env.seq > self._last.get(k, -1):
+            self._last[k] = env.seq
 
     def dropped(self, by: str, key: str, env: Envelope, reason: str) -> Dropped:
         return Dropped(by=by, key=key, sender=env.sender, team=env.team, seq=env.seq, kind=env.kind,

@@ -20,7 +20,7 @@ from protocols.keys import TeamKeys
 from protocols.messages import EmergencyStop, Fault, SessionEnd, Tick
 from protocols.peer import Peer, wait_for
 from protocols.session import PeerSettings, ZenohSettings, free_endpoint, open_session
-from protocols.security import Guard, access_control
+from protocols.security import SEQ_STEP, Guard, RateLimit, access_control
 
 from .conftest import DEMO, messages, run_team
 from .test_team import _canonical
@@ -320,6 +320,140 @@ def test_a_flood_of_forged_messages_leaves_the_session_as_it_was(tmp_path, write
     launcher = {json.loads(body)["reason"].split(":")[0] for _, _, _, _, body, _ in dropped
                 if json.loads(body)["by"] == "launcher"}
     assert {"unknown sender", "not allowed", "wrong team"} <= launcher
+
+
+def test_the_guard_judges_a_message_whole_before_it_moves_the_replay_window():
+    guard = Guard(K, {"participant": "member"})
+    key = K.action("participant")
+
+    def env(seq: int):
+        return codec.decode(_env("participant", seq, SelectTask(actor="human", subtask=1, color="pink")))
+
+    assert guard.check(key, env(1 << 40)).startswith("implausible seq")  # 256 restarts on: a forgery
+    assert guard.check(key, env(5), take=False) is None  # judged, not taken (another check may refuse it)
+    assert guard.check(key, env(3)) is None  # the window did not move
+    assert guard.check(key, env(3)).startswith("replay")
+    assert guard.check(key, env(4 + SEQ_STEP + 1)).startswith("implausible seq")
+    assert guard.check(key, env((1 << 32) + 7)) is None  # a restarted member numbers on from instance << 32
+    guard.take(key, env(2))  # taking an older one never moves the window back
+    assert guard.check(key, env((1 << 32) + 7)).startswith("replay")
+
+
+def test_a_rate_limit_refuses_what_comes_faster_and_queues_nothing():
+    limit = RateLimit(rate=100.0, burst=10.0)
+    start = time.monotonic()
+    taken = sum(limit.allow(("participant", "k")) for _ in range(1000))
+    elapsed = time.monotonic() - start
+    assert 10 <= taken <= 10 + 100.0 * elapsed + 1 and limit.refused == 1000 - taken
+    assert limit.allow(("fetch", "k"))  # per sender and key
+
+
+class Clocked(Listener):
+    def on_tick(self, tick) -> None:
+        self.ticks = getattr(self, "ticks", 0) + 1
+
+
+def test_a_stamp_far_ahead_of_the_clock_is_refused_not_held(tmp_path):
+    """Wall clock: a message a little ahead of our clock (a sender whose tick came sooner) waits for the clock;
+    one stamped far ahead (FAR_S, FAR_TICKS) is refused at once, with its reason, and moves nothing."""
+    endpoint = free_endpoint()
+    with open_session(ZenohSettings(mode="router", listen=(endpoint,))) as router:
+        peer = Clocked(PeerSettings(name="planner", kind="listener", team=TEAM,
+                                    zenoh=ZenohSettings(mode="client", connect=(endpoint,)),
+                                    roster={"participant": "member", "clock": "clock", "planner": "planner"}))
+        thread = threading.Thread(target=peer.run)
+        thread.start()
+        try:
+            assert wait_for(lambda: peer._running, 10)
+            time.sleep(0.3)
+
+            def act(seq: int, t: float) -> bytes:
+                return codec.encode(codec.make(TEAM, "participant", seq, t, SelectTask(actor="human", subtask=1,
+                                                                                       color="pink")))
+
+            def tick(n: int, t: float) -> bytes:
+                return codec.encode(codec.make(TEAM, "clock", n, t, Tick(tick=n, time=t, dt=0.5, mode="fast")))
+
+            router.put(K.clock, tick(1, 10.0))
+            assert wait_for(lambda: getattr(peer, "ticks", 0) == 1, 5)
+            router.put(K.action("participant"), act(1, 10.5))  # now
+            router.put(K.action("participant"), act(2, 12.0))  # 4 ticks ahead: held for the clock
+            router.put(K.action("participant"), act(1 << 20, 1e6))  # far ahead: refused
+            router.put(K.action("participant"), act(3, 10.5))  # the far one moved no window: taken
+            assert wait_for(lambda: len(peer.taken) == 2 and peer.dropped == 1, 5)
+            assert [e.seq for e in peer.taken] == [1, 3] and peer.stamps["future"] == 1
+            router.put(K.clock, tick(2, 12.0))
+            assert wait_for(lambda: len(peer.taken) == 3, 5)
+            assert [e.seq for e in peer.taken] == [1, 3, 2]
+        finally:
+            peer.stop()
+            thread.join(15)
+    assert peer.exit_code == 0
+
+
+def test_far_future_stamps_and_huge_sequence_numbers_cannot_take_a_members_place(tmp_path, write_team):
+    """20 000 hostile messages into an open team while it runs: actions in the participant's name stamped far
+    in the future or numbered far beyond its own (which, taken, moved its replay window past every real action
+    to come, and the session stalled), oversized and malformed payloads, another team's and unknown senders'.
+    Each is refused whole (nothing of it changes a peer's state) and the session is the undisturbed one."""
+    endpoint = free_endpoint()
+    text = DEMO.replace('[[peers]]', f'[zenoh]\nrouter = "{endpoint}"\n\n[[peers]]', 1)
+    out = tmp_path / "run"
+    stop, sent = threading.Event(), [0]
+
+    def forge():
+        session = None
+        while session is None and not stop.is_set():
+            try:
+                session = open_session(ZenohSettings(mode="client", connect=(endpoint,)))
+            except Exception:  # noqa: BLE001 - the router is not up yet
+                time.sleep(0.05)
+        up: set[str] = set()
+        tokens = session.liveliness().declare_subscriber(K.all_alive, lambda s: up.add(str(s.key_expr)), history=True)
+        while len(up) < 4 and not stop.is_set():  # the team is running: every peer hears what comes now
+            time.sleep(0.01)
+        act = SelectTask(actor="human", subtask=1, color="pink")
+        big = b"\x93" + b"x" * 200_000
+        i = 0
+        while not stop.is_set() and sent[0] < 20_000:
+            batch = [
+                (K.action("participant"), codec.encode(codec.make(TEAM, "participant", i, 1e6 + i, act))),  # far ahead
+                (K.action("participant"), codec.encode(codec.make(TEAM, "participant", (1 << 40) + i, 0.5, act))),
+                (K.action("fetch"), codec.encode(codec.make(TEAM, "fetch", (1 << 50) + i, 0.5, act))),
+                (K.board, codec.encode(codec.make(TEAM, "planner", (1 << 45) + i, 1e9, Tick(tick=1, time=1.0, dt=0.5,
+                                                                                            mode="lockstep")))),
+                (K.session, _env("intruder", i, SessionEnd(reason="forged end"))),
+                (K.session, _env("planner", i, SessionEnd(reason="forged end"), team="other")),
+                (K.board, big if i % 50 == 0 else b"\x93garbage" * (i % 7)),
+                (K.world_event, b"\xc1" * (i % 13 + 1)),
+            ]
+            for key, payload in batch:
+                session.put(key, payload)
+            sent[0] += len(batch)
+            i += 1
+            if i % 25 == 0:
+                time.sleep(0.002)
+        stop.wait()
+        tokens.undeclare()
+        session.close()
+
+    forger = threading.Thread(target=forge)
+    forger.start()
+    try:
+        result = run_team(write_team(text), out)
+    finally:
+        stop.set()
+        forger.join(30)
+    assert sent[0] >= 5_000, sent[0]  # a good part of the flood came while the team ran
+    assert result.outcome == "completed", result.reason
+    assert result.reason.startswith("planner:") and "forged" not in result.reason
+    honest = tmp_path / "honest"
+    run_team(write_team(DEMO, "honest.toml"), honest)
+    attacked = [r for r in _canonical(out) if r[3] not in ("dropped", "invalid")]
+    assert attacked == _canonical(honest)
+    reasons = {json.loads(body)["reason"].split(":")[0] for *_, body, _ in messages(out, "kind = 'dropped'")
+               if json.loads(body)["by"] == "planner"}
+    assert {"far-future stamp", "implausible seq"} <= reasons, reasons
 
 
 def test_secure_session_has_the_same_lockstep_record(tmp_path, write_team):

@@ -37,7 +37,7 @@ import msgspec
 
 from protocols import codec
 from protocols.messages import Tick
-from protocols.peer import Peer
+from protocols.peer import FAR_S, FAR_TICKS, Peer
 from protocols.security import Dropped, decode_dropped
 
 SCHEMA = """
@@ -76,6 +76,8 @@ class Recorder(Peer):
         self._rows: list[tuple] = []
         self._last_commit = time.monotonic()
         self._audit_prefix = self.keys.audit("x")[:-1]
+        self._dt: float | None = None  # the clock's tick length, once a tick came
+        self._early: list[tuple] = []  # (key, envelope, payload) that came before the first tick
         self.subscribe(self.keys.everything, self._record, raw=True)
         self.watch_members()
 
@@ -96,18 +98,34 @@ class Recorder(Peer):
             return
         env = codec.decode(payload)
         if isinstance(env, codec.DecodeError):
-            row = (self.now, time.time(), key, "", -1, "invalid", msgspec.json.encode(env).decode(), payload)
-        elif (why := self.guard.check(key, env, "record")) is not None:
-            self.dropped += 1
-            row = self._dropped_row(self.guard.dropped(self.name, key, env, why))
+            self._rows.append((self.now, time.time(), key, "", -1, "invalid", msgspec.json.encode(env).decode(),
+                               payload))
+        elif self._dt is None and not isinstance(env.body, Tick):
+            self._early.append((key, env, payload))  # judged at the first tick, once we know the time
         else:
-            if isinstance(env.body, Tick):
-                self.now = env.body.time
-            row = (env.time, time.time(), key, env.sender, env.seq, env.kind,
-                   msgspec.json.encode(env.body).decode(), payload)
-        self._rows.append(row)
+            if isinstance(env.body, Tick) and self.guard.check(key, env, "record", take=False) is None:
+                self.now, first, self._dt = env.body.time, self._dt is None, env.body.dt
+                if first:
+                    early, self._early = self._early, []
+                    for item in early:
+                        self._rows.append(self._judged(*item))
+            self._rows.append(self._judged(key, env, payload))
         if time.monotonic() - self._last_commit >= self.params.commit_every:
             self.flush()
+
+    def _judged(self, key: str, env, payload: bytes) -> tuple:
+        """The row of a decoded message: as it came, or 'dropped' with the reason (the guard's, or a stamp far
+        ahead of the clock: a forgery; judged whole, so a refused message moves no sender's replay window)."""
+        why = self.guard.check(key, env, "record", take=False)
+        far = max(FAR_S, FAR_TICKS * (self._dt or 0.0))
+        if why is None and self._dt is not None and env.time > self.now + far:
+            why = f"far-future stamp: t={env.time:.2f}, more than {far:g} s ahead of the clock t={self.now:.2f}"
+        if why is not None:
+            self.dropped += 1
+            return self._dropped_row(self.guard.dropped(self.name, key, env, why))
+        self.guard.take(key, env, "record")
+        return (env.time, time.time(), key, env.sender, env.seq, env.kind, msgspec.json.encode(env.body).decode(),
+                payload)
 
     def on_idle(self) -> None:
         self.flush()  # no backlog: make what came durable now (batches form only under load)
@@ -127,5 +145,8 @@ class Recorder(Peer):
         self._last_commit = time.monotonic()
 
     def teardown(self) -> None:
+        for item in self._early:  # no tick ever came (a team without a clock): recorded as they came
+            self._rows.append(self._judged(*item))
+        self._early = []
         self.flush()
         self.db.close()
