@@ -55,9 +55,12 @@ INSTANCE_STEP = 16  # restarts between two messages a peer hears from one sender
 
 
 def plausible_seq(seq: int, last: int) -> bool:
-    """Whether ``seq`` can follow ``last`` (-1: none yet) from one honest sender."""
+    """Whether ``seq`` can follow ``last`` (-1: none yet) from one honest sender. The first number heard from a
+    sender on a key is bounded by its instance only (a tool that numbers by the clock starts anywhere)."""
     inst, n = seq >> 32, seq & 0xFFFFFFFF
-    last_inst, last_n = (last >> 32, last & 0xFFFFFFFF) if last >= 0 else (0, -1)
+    if last < 0:
+        return inst <= INSTANCE_STEP
+    last_inst, last_n = last >> 32, last & 0xFFFFFFFF
     if inst > last_inst + INSTANCE_STEP:
         return False
     return n - last_n <= SEQ_STEP if inst == last_inst else n <= SEQ_STEP

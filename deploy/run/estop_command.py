@@ -73,8 +73,9 @@ def send_estop(target: str, *, engaged: bool = True, reason: str = "", team: str
         while now[0] == 0.0 and time.monotonic() < end:
             time.sleep(0.02)
         sub.undeclare()
-        env = codec.make(team_name, EXPERIMENTER, int(time.time() * 1000), now[0],  # seq: grows across invocations
-                         EmergencyStop(engaged=engaged, reason=reason))
+        # seq: grows across invocations as the team's clock does (centiseconds of it: a plausible number for the
+        # peers' replay check, protocols.security.plausible_seq, for 46 simulated hours)
+        env = codec.make(team_name, EXPERIMENTER, int(now[0] * 100), now[0], EmergencyStop(engaged=engaged, reason=reason))
         pub = session.declare_publisher(keys.estop, congestion_control=zenoh.CongestionControl.BLOCK)
         pub.put(codec.encode(env))
         pub.undeclare()
