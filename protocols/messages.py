@@ -200,18 +200,24 @@ class AllocationChoice(_Body, frozen=True, tag="allocation_choice"):
 
 
 SagatQuestion = Literal[1, 5, 9, 13, 17]
+# The subjective statements of 001 Table 1, each paired with the objective question before it (2-4 with 1, ...),
+# answered on a five-point Likert format (001 section 3.1.3): 1 strongly disagree ... 5 strongly agree.
+SagatStatement = Literal[2, 3, 4, 6, 7, 8, 10, 11, 12, 14, 15, 16, 18, 19, 20]
+LIKERT_STATEMENTS: tuple[int, ...] = (2, 3, 4, 6, 7, 8, 10, 11, 12, 14, 15, 16, 18, 19, 20)
 
 
 class SagatFreeze(_Body, frozen=True, tag="sagat_freeze"):
-    """SAGAT (001 section 3.1.3): the session is frozen at ``at`` and the participant answers the
-    objective questions of Table 1 about the team's state at that time: 1 current task, 5 last
-    completed task, 9 completed tasks, 13 future tasks, 17 who would do the remaining tasks if the
-    robot were no longer available. Sent on ``command/<participant>``."""
+    """SAGAT (001 section 3.1.3): the session is frozen at ``at``, the participant's displays of the team's
+    state are blanked, and the participant answers Table 1 about the team's state at that time: the objective
+    ``questions`` (1 current task, 5 last completed task, 9 completed tasks, 13 future tasks, 17 who would do
+    the remaining tasks if the robot were no longer available) and the Likert ``statements`` paired with them
+    (2-4, 6-8, 10-12, 14-16, 18-20). Sent on ``command/<participant>``."""
 
     member: Name
     at: Seconds
     questions: tuple[SagatQuestion, ...] = (1, 5, 9, 13, 17)
     members: tuple[Name, ...] = ()
+    statements: tuple[SagatStatement, ...] = (2, 3, 4, 6, 7, 8, 10, 11, 12, 14, 15, 16, 18, 19, 20)
 
 
 class SagatResponse(msgspec.Struct, frozen=True):
@@ -222,12 +228,23 @@ class SagatResponse(msgspec.Struct, frozen=True):
     tasks: tuple[str, ...] = ()
 
 
+class SagatRating(msgspec.Struct, frozen=True):
+    """The participant's rating of one Likert statement of 001 Table 1: ``value`` 1 strongly disagree,
+    2 weakly disagree, 3 neutral, 4 weakly agree, 5 strongly agree. Not part of the SA score (eqs. 1-2)."""
+
+    question: SagatStatement
+    value: Annotated[int, msgspec.Meta(ge=1, le=5)]
+
+
 class SagatAnswer(_Body, frozen=True, tag="sagat_answer"):
-    """The participant's answers to a SagatFreeze (on ``action/<participant>``)."""
+    """The participant's answers to a SagatFreeze (on ``action/<participant>``): the task sets of the
+    objective questions (``responses``) and the ratings of the Likert statements (``ratings``, one per
+    statement at most)."""
 
     member: Name
     at: Seconds
     responses: tuple[SagatResponse, ...] = ()
+    ratings: tuple[SagatRating, ...] = ()
 
 
 # --- time --------------------------------------------------------------------
@@ -332,5 +349,5 @@ __all__ = [
     "Fault", "EmergencyStop", "Probe", "Sent", "SkillRequest", "SkillCancel", "SkillReply", "WorldEvent", "WORLD_EVENT_TYPES",
     "WorldState", "Pose", "ViewModel", "ViewFrames", "TaskBoard", "TeamAction", "Role", "ClockMode",
     "AuthorityMode", "AUTHORITY_MODES", "AllocationRequest", "AllocationChoice", "AllocationItem", "MemberDurations", "SagatFreeze", "SagatAnswer",
-    "SagatResponse",
+    "SagatResponse", "SagatRating", "LIKERT_STATEMENTS",
 ]

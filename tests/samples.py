@@ -5,7 +5,7 @@ from protocols import actions as A
 from protocols.messages import (
     AckFinish, AckStart, Belief, Command, Dispatch, EmergencyStop, Fault, Pose, Probe, Rejection, Schedule,
     ScheduledSubtask, Sent, SessionEnd, SkillCancel, SkillReply, SkillRequest, Tick, TickAck, WorldState,
-    AllocationChoice, AllocationItem, AllocationRequest, MemberDurations, SagatAnswer, SagatFreeze, SagatResponse,
+    AllocationChoice, AllocationItem, AllocationRequest, MemberDurations, SagatAnswer, SagatFreeze, SagatRating, SagatResponse,
 )
 from protocols import events as E
 from protocols import view as V
@@ -74,5 +74,6 @@ def sample_bodies() -> list:
                          decision_seconds=108.0),
         SagatFreeze(member="subject", at=200.0, members=("subject", "robot", "assistant")),
         SagatAnswer(member="subject", at=200.0,
-                    responses=(SagatResponse(question=1, agent="robot", tasks=("fetch2",)),)),
+                    responses=(SagatResponse(question=1, agent="robot", tasks=("fetch2",)),),
+                    ratings=(SagatRating(question=2, value=4), SagatRating(question=20, value=1))),
     ]

@@ -1,7 +1,9 @@
 """The SAGAT probe of 001 section 3.1.3: at ``sagat_at`` seconds into execution the session is frozen for
 the participant (``SagatFreeze``), the truth of Table 1's objective questions is taken from what has
 happened and the schedule in force (question 17 from a schedule of the rest without the robot), and the
-participant's ``SagatAnswer`` is scored with eqs. 1-2 (``protocols.sagat``)."""
+participant's ``SagatAnswer`` is scored with eqs. 1-2 (``protocols.sagat``). The ratings of Table 1's Likert
+statements that come with the answer are stored next to the score, unscored: eqs. 1-2 are over the
+objective questions only."""
 from __future__ import annotations
 
 from typing import Any
@@ -13,6 +15,8 @@ from protocols.messages import Envelope, SagatAnswer, SagatFreeze
 from .dispatch import Execution
 from .settings import Session
 
+RATINGS_NOTE = ("Likert ratings of 001 Table 1's statements (1 strongly disagree, 2 weakly disagree, 3 neutral, "
+                "4 weakly agree, 5 strongly agree); not scored: the SA score is eqs. 1-2 over the objective questions")
 ANSWER_GRACE = 30.0  # simulated seconds the session end waits for the participant's answers
 
 
@@ -22,7 +26,7 @@ class SagatProbe:
         self.exe = execution
         self.at = session.settings.sagat_at  # s into execution; None: no probe
         self.sent = False
-        self.result: dict[str, Any] = {}  # at, truth; and once answered score, per_question, responses
+        self.result: dict[str, Any] = {}  # at, truth; and once answered score, per_question, responses, ratings
 
     def due(self) -> bool:
         return self.at is not None and not self.sent and self.s.now - self.exe.plan_t0 >= float(self.at)
@@ -56,6 +60,9 @@ class SagatProbe:
             return s.reject(env, "only the participant answers the SAGAT probe")
         if not self.result or "score" in self.result or abs(b.at - self.result["at"]) > 1e-6:
             return s.reject(env, "no SAGAT probe is open at that time")
+        rated = [r.question for r in b.ratings]
+        if len(rated) != len(set(rated)):
+            return s.reject(env, "each Likert statement of Table 1 is rated once")
         responses: dict[int, dict[str, set[str]]] = {}
         for r in b.responses:
             responses.setdefault(r.question, {}).setdefault(r.agent, set()).update(r.tasks)
@@ -67,8 +74,11 @@ class SagatProbe:
 
         self.result.update(score=score, per_question={str(q): v for q, v in per.items()},
                            truth={str(q): labelled(v) for q, v in truth.items()},
-                           responses={str(q): labelled(v) for q, v in responses.items()}, answered_at=env.time)
+                           responses={str(q): labelled(v) for q, v in responses.items()}, answered_at=env.time,
+                           # statement -> 1 strongly disagree ... 5 strongly agree; not in the SA score
+                           ratings={str(r.question): r.value for r in sorted(b.ratings, key=lambda r: r.question)},
+                           ratings_note=RATINGS_NOTE)
         s.log.info("SAGAT: SA score %d %s", score, per)
 
 
-__all__ = ["SagatProbe", "ANSWER_GRACE"]
+__all__ = ["SagatProbe", "ANSWER_GRACE", "RATINGS_NOTE"]

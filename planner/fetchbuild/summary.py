@@ -68,6 +68,7 @@ def session_end(s: Session, alloc: Allocation, exe: Execution, probe: SagatProbe
     figures.update({f"utilization_{m}": v for m, v in util.items()})
     sagat = probe.result
     if "score" in sagat:
+        # sa_score: eqs. 1-2 over the objective questions; sagat.ratings, the Likert statements' ratings, unscored
         details["sa_score"] = sagat["score"]
         details["sagat"] = sagat
         figures["sa_score"] = float(sagat["score"])

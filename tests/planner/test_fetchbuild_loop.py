@@ -13,7 +13,7 @@ from planner.fetchbuild.settings import FetchBuildPlannerSettings, Send
 from planner.silence import SILENCE_FACTOR
 from protocols.events import KitFetched, SkillDone, SkillFailed, ZoneViolation
 from protocols.messages import (AckFinish, AckStart, AllocationChoice, AllocationRequest, Dispatch, Envelope,
-                                Rejection, SagatAnswer, SagatFreeze, SagatResponse, Schedule, SessionEnd, Tick)
+                                Rejection, SagatAnswer, SagatFreeze, SagatRating, SagatResponse, Schedule, SessionEnd, Tick)
 from tests.conftest import REPO
 
 PROBLEM_FILE = str(REPO / "deploy" / "problems" / "fetchbuild.json")
@@ -373,6 +373,43 @@ def test_sagat_freezes_at_sagat_at_and_scores_the_answers():
     end = sc.run()
     assert end.details["sa_score"] == 0 == end.figures["sa_score"]
     assert len(sc.of(SagatFreeze)) == 1
+
+
+def test_sagat_stores_the_likert_ratings_and_the_sa_score_ignores_them():
+    """Table 1's Likert statements (2-4, 6-8, 10-12, 14-16, 18-20) come with the answer; the summary keeps
+    them next to the SA score, which stays eqs. 1-2 over the objective questions."""
+    scores = {}
+    for ratings in ((), tuple(SagatRating(question=q, value=1 + q % 5) for q in (2, 3, 4, 6, 7, 8, 10, 11, 12, 14, 15, 16, 18, 19, 20))):
+        loop = make_loop(sagat_at=120.0, prefetched=("1", "fetch5"))
+        sc = Script(loop)
+        while not sc.of(SagatFreeze):
+            sc.step()
+        fz = sc.of(SagatFreeze, "subject")[0]
+        assert fz.statements == (2, 3, 4, 6, 7, 8, 10, 11, 12, 14, 15, 16, 18, 19, 20)  # Table 1 whole
+        truth = loop.probe.result["truth"]
+        responses = tuple(SagatResponse(question=q, agent=a, tasks=tuple(sorted(ts))[:1])  # some wrong, some right
+                          for q, d in truth.items() for a, ts in d.items())
+        if ratings:  # a statement rated twice is refused, nothing stored
+            twice = ratings + (SagatRating(question=2, value=5),)
+            sc.act("subject", SagatAnswer(member="subject", at=fz.at, responses=responses, ratings=twice))
+            assert "rated once" in sc.of(Rejection)[-1].reason and "score" not in loop.probe.result
+        sc.act("subject", SagatAnswer(member="subject", at=fz.at, responses=responses, ratings=ratings))
+        end = sc.run()
+        sagat = end.details["sagat"]
+        assert sagat["ratings"] == {str(r.question): r.value for r in ratings}
+        assert "not scored" in sagat["ratings_note"]
+        scores[bool(ratings)] = (end.details["sa_score"], end.figures["sa_score"], sagat["per_question"])
+    assert scores[True] == scores[False]
+    assert sorted(sagat["ratings"], key=int)[:3] == ["2", "3", "4"] and sagat["ratings"]["20"] == 1
+
+
+def test_a_rating_out_of_the_likert_format_does_not_decode():
+    ok = msgspec.msgpack.encode(SagatRating(question=2, value=5))
+    assert msgspec.msgpack.decode(ok, type=SagatRating).value == 5
+    for bad in ({"question": 2, "value": 6}, {"question": 2, "value": 0}, {"question": 5, "value": 3},
+                {"question": 21, "value": 3}):
+        with pytest.raises(msgspec.ValidationError):
+            msgspec.msgpack.decode(msgspec.msgpack.encode(bad), type=SagatRating)
 
 
 def test_no_probe_without_sagat_at():

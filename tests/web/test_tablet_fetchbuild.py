@@ -2,7 +2,9 @@
 tablet page in a real browser, under manual authority (001 5.1, 003 III.A): the page shows every subtask
 with each member's expected time; the person first sends an allocation that leaves subtasks out (the page
 says why it was not sent), then allocates every subtask, starts each subtask dispatched to them when its
-window opens and says when it is finished, and answers the SAGAT probe when the session freezes."""
+window opens and says when it is finished, and answers the SAGAT probe when the session freezes: the
+schedule and its own subtasks are blanked (not on the page at all) and Table 1 is asked whole, its Likert
+statements rated."""
 from __future__ import annotations
 
 import json
@@ -11,6 +13,8 @@ import time
 
 import pytest
 from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+from protocols.sagat import LIKERT_STATEMENTS, TABLE_1
 
 from .tablet_session import TeamRun, team_with_tablet
 
@@ -117,6 +121,8 @@ def test_the_page_allocates_in_manual_mode_and_does_its_subtasks(tmp_path, page)
         assert mine, choice
 
         started, finished, answered, shot = set(), set(), False, None
+        shown: set[str] = set()  # subtask ids the page showed in its schedule and own subtasks before the freeze
+        ratings = {q: 1 + i % 5 for i, q in enumerate(LIKERT_STATEMENTS)}
         began: dict[str, float] = {}  # subtask -> when the page first showed it started
         deadline = time.monotonic() + 500
         while page.get_attribute("#status", "data-status") != "ended" and time.monotonic() < deadline:
@@ -124,10 +130,29 @@ def test_the_page_allocates_in_manual_mode_and_does_its_subtasks(tmp_path, page)
             if page.is_visible("#sagat") and not answered:  # the freeze: what is each member doing, what did they do
                 shot = out / "tablet-fetchbuild-sagat.png"
                 page.screenshot(path=str(shot), full_page=True)
+                # SAGAT blanks the displays: nothing of the schedule or of the person's subtasks is on the page
+                assert page.locator("#schedule tr, #dispatch tr").count() == 0
+                assert not page.is_visible("#schedule") and not page.is_visible("#dispatch")
+                text = page.inner_text("body") + page.evaluate("document.body.textContent")
+                leaked = [x for x in shown if x in text]
+                assert not leaked, f"{leaked} readable during the freeze"
+                # Table 1 whole: the Likert statements are asked, each on the five-point format
+                statements = page.eval_on_selector_all("#sagat .statement[data-statement]",
+                                                       "bs => bs.map(b => Number(b.dataset.statement))")
+                assert statements == list(LIKERT_STATEMENTS), statements
+                for q in statements:
+                    assert TABLE_1[q] in page.inner_text(f"#sagat .statement[data-statement='{q}']")
                 for box in page.query_selector_all("#sagat input[data-agent='subject']")[:3]:
                     box.check()
+                for q in statements:
+                    page.check(f"#sagat input[data-statement='{q}'][data-value='{ratings[q]}']")
                 page.click("#send-sagat")
+                page.wait_for_selector("#sagat", state="hidden", timeout=30_000)  # answered: the displays come back
+                assert page.locator("#schedule tr[data-scheduled]").count() > 0
                 answered = True
+            elif not answered:  # what the page shows of the schedule and the person's subtasks before the freeze
+                shown.update(page.eval_on_selector_all("#schedule tr[data-scheduled]", "rs => rs.map(r => r.dataset.scheduled)"))
+                shown.update(page.eval_on_selector_all("#dispatch tr[data-subtask]", "rs => rs.map(r => r.dataset.subtask)"))
             work(page, t, started, finished, takes, began)
             page.wait_for_timeout(200)
         seen = what_the_page_showed(page)
@@ -149,4 +174,7 @@ def test_the_page_allocates_in_manual_mode_and_does_its_subtasks(tmp_path, page)
     assert choices[0]["decision_seconds"] > asked  # counted from the request, on the session's clock
     done = {b["subtask"] for _, k, b in rows if k == "ack_finish" and b["ok"]}
     assert finished <= done
-    assert any(k == "sagat_answer" for _, k, _ in rows)
+    answers = [b for _, k, b in rows if k == "sagat_answer"]
+    assert len(answers) == 1 and {r["question"]: r["value"] for r in answers[0]["ratings"]} == ratings
+    assert shown, "the page showed no schedule before the freeze"
+    assert s["sagat"]["ratings"] == {str(q): v for q, v in ratings.items()}  # stored, next to the SA score

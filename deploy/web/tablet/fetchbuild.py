@@ -4,20 +4,22 @@ The allocation screen of manual and semi-autonomous authority: every subtask wit
 expected time, who does it (manual: the participant picks a member for every subtask; semi: the subtasks
 the participant does itself, the planner allocates the rest), and the decision time counted from the
 planner's request (simulated seconds, the clock's). The dispatch of each of the participant's subtasks
-(its start window; start, finished), and the SAGAT probe's questions (001 Table 1: 1, 5, 9, 13, 17) when
-the planner freezes the session."""
+(its start window; start, finished), and the SAGAT probe's questionnaire when the planner freezes the
+session: 001 Table 1 whole, its objective questions (1, 5, 9, 13, 17: a task set per member, on Table 2's
+task labels) and the Likert statements paired with them (2-4, 6-8, 10-12, 14-16, 18-20: each rated, on the
+five-point format of section 3.1.3). While frozen the view carries nothing of the team's state (no schedule,
+no dispatch, no allocation): SAGAT blanks the displays (001 section 3.1.3, after Endsley 1988)."""
 from __future__ import annotations
 
 from typing import Any
 
+from protocols import sagat as SA
 from protocols.messages import (AllocationChoice, AllocationRequest, Dispatch, SagatAnswer, SagatFreeze,
-                                SagatResponse, Schedule)
+                                SagatRating, SagatResponse, Schedule)
 
 from .kitting import FrameError
 
-QUESTIONS = {1: "What is each member doing now?", 5: "What did each member finish last?",
-             9: "Which tasks has each member finished?", 13: "Which tasks will each member do next?",
-             17: "If the robot were no longer available, who would do the remaining tasks?"}
+QUESTIONS = SA.TABLE_1  # 001 Table 1, the paper's words (protocols.sagat)
 
 
 class FetchBuildState:
@@ -89,8 +91,21 @@ class FetchBuildState:
                     or not isinstance(r.get("tasks", []), list):
                 raise FrameError(f"a response must be {{question: one of {list(f.questions)}, agent, tasks: [...]}}")
             out.append(SagatResponse(question=r["question"], agent=r["agent"], tasks=tuple(str(t) for t in r.get("tasks", []))))
+        raw = frame.get("ratings", [])
+        if not isinstance(raw, list):
+            raise FrameError("'ratings' must be a list of {question, value}")
+        ratings: dict[int, int] = {}
+        for r in raw:
+            if not isinstance(r, dict) or r.get("question") not in f.statements or type(r.get("value")) is not int \
+                    or not 1 <= r["value"] <= 5 or r["question"] in ratings:
+                raise FrameError(f"a rating must be {{question: one of {list(f.statements)}, value: 1-5}}, once each")
+            ratings[r["question"]] = r["value"]
+        missing = [q for q in f.statements if q not in ratings]  # the paper's participants rated every statement
+        if missing:
+            raise FrameError(f"rate every statement of Table 1: {', '.join(map(str, missing))} not rated")
         self.answered_freeze = f.at
-        return SagatAnswer(member=self.member, at=f.at, responses=tuple(out))
+        return SagatAnswer(member=self.member, at=f.at, responses=tuple(out),
+                           ratings=tuple(SagatRating(question=q, value=v) for q, v in sorted(ratings.items())))
 
     def work(self, frame: dict) -> tuple[str, str]:
         """``{"type": "start"|"finish", "subtask": "fetch3"}`` -> (what, subtask), checked against dispatch."""
@@ -117,8 +132,17 @@ class FetchBuildState:
         sagat = None
         if self.freeze is not None and self.answered_freeze != self.freeze.at:
             f = self.freeze
-            sagat = {"at": f.at, "members": list(f.members), "tasks": self.subtasks,
-                     "questions": [{"question": q, "text": QUESTIONS.get(q, "")} for q in f.questions]}
+            asked = set(f.questions) | set(f.statements)
+            sagat = {"at": f.at, "members": list(f.members),
+                     "tasks": [{"id": t, "label": SA.paper_label(t)} for t in self.subtasks],
+                     "questions": [{"question": q, "text": QUESTIONS.get(q, "")} for q in f.questions],
+                     "statements": [{"question": q, "text": QUESTIONS.get(q, "")} for q in f.statements],
+                     "sections": [{"title": title, "items": [n for n in items if n in asked]}
+                                  for title, items in SA.SECTIONS if any(n in asked for n in items)],
+                     "scale": list(SA.LIKERT_LABELS)}
+            # SAGAT blanks the displays: nothing of the team's state while frozen
+            return {"scenario": "fetchbuild", "time": round(now, 2), "member": self.member, "allocation": None,
+                    "dispatch": [], "sagat": sagat, "schedule": [], "world_body": self.world_body}
         sched = [] if self.schedule is None else [
             {"subtask": str(e.subtask), "member": e.member, "start": round(e.start, 1), "finish": round(e.finish, 1)}
             for e in sorted(self.schedule.entries, key=lambda e: e.start)]

@@ -38,6 +38,7 @@ let chosenColor = {};  // spot -> color the person picked for it
 let alloc = {};  // subtask -> member (the allocation being made)
 let allocKey = "";  // which request `alloc` belongs to
 const log = [];
+let frozen = false;  // a SAGAT probe is open: the displays of the team's state are blanked
 
 function setStatus(connection, text) {
   const s = $("#status");
@@ -56,6 +57,10 @@ function notice(text) {
 function addLog(text, cls) {
   log.unshift({ text, cls });
   log.length = Math.min(log.length, 30);
+  if (!frozen) showLog();
+}
+
+function showLog() {
   for (const id of ["#log", "#fb-log"]) {
     const ul = $(id);
     ul.replaceChildren(...log.map((m) => el("li", m.cls ? { class: m.cls } : {}, m.text)));
@@ -109,6 +114,7 @@ function onFrame(f) {
   } else if (f.type === "error" && f.fatal) {
     notice(f.reason);
   } else if (f.type === "error") {
+    if (frozen) $("#sagat-why").textContent = `Not sent: ${f.reason}`;
     addLog(`Not sent: ${f.reason}`, "rejected");
     $("#why").textContent = f.reason;
     $("#why").dataset.why = f.reason;
@@ -137,8 +143,118 @@ function render() {
   }
   $("#clock").textContent = `t = ${Math.round(v.time)} s`;
   $("#clock").dataset.time = v.time;
+  if (v.sagat) {  // SAGAT: nothing of the team's state is drawn while frozen, whatever the view carries
+    freeze(v.sagat);
+    return;
+  }
+  if (frozen) thaw();
   if (v.scenario === "kitting") renderKitting(v);
   else renderFetchBuild(v);
+}
+
+// --- the SAGAT probe (001 section 3.1.3, after Endsley 1988) -------------------------------------------
+// The experimenter blanks the displays and the person answers from memory: every display of the team's state
+// (board, robot's action, light, next actions, the allocation, own subtasks, schedule, messages) is hidden and
+// emptied, not covered, so none of it can be read on the page or in its text; the next view after the probe
+// draws them again from scratch.
+const STATE_DISPLAYS = ["#board", "#robot-action", "#next-robot", "#my-action", "#next-me", "#selected",
+  "#selected-state", "#colors", "#actions", "#why", "#log", "#alloc-mode", "#alloc-note", "#decision",
+  "#alloc-table", "#dispatch", "#schedule", "#fb-log"];
+
+function blank() {
+  for (const id of ["#kitting", "#fetchbuild", "#allocation"]) $(id).hidden = true;
+  for (const id of STATE_DISPLAYS) $(id).replaceChildren();
+  const light = $("#light");
+  light.dataset.light = "off";
+  light.title = "";
+  const ra = $("#robot-action");
+  ra.dataset.robotSpot = "";
+  ra.dataset.robotCode = "";
+  $("#selected").dataset.selected = "";
+  lastKitting = "";  // the board is drawn again after the probe
+}
+
+function freeze(sg) {
+  if (!frozen) { frozen = true; blank(); }
+  $("#sagat").hidden = false;
+  if ($("#sagat").dataset.at !== String(sg.at)) showQuestions(sg);
+}
+
+function thaw() {
+  frozen = false;
+  $("#sagat").hidden = true;
+  $("#sagat").dataset.at = "";
+  $("#sagat-questions").replaceChildren();
+  $("#sagat-why").textContent = "";
+  showLog();
+}
+
+function showQuestions(sg) {
+  $("#sagat").dataset.at = String(sg.at);
+  $("#sagat-why").textContent = "";
+  const objective = Object.fromEntries(sg.questions.map((q) => [q.question, q]));
+  const likert = Object.fromEntries((sg.statements || []).map((q) => [q.question, q]));
+  const taskBox = (q) => {
+    const box = el("div", { class: "question", "data-question": q.question });
+    box.append(el("h3", {}, `${q.question}. ${q.text}`));
+    for (const m of sg.members) {
+      const line = el("div", { class: "tasks", "data-agent": m });
+      line.append(el("strong", {}, m));
+      for (const t of sg.tasks) {  // Table 2's response form: the tasks by the paper's names
+        const lab = el("label");
+        lab.append(el("input", { type: "checkbox", "data-question": q.question, "data-agent": m, "data-task": t.id }),
+          document.createTextNode(t.label));
+        line.append(lab);
+      }
+      box.append(line);
+    }
+    return box;
+  };
+  const statementBox = (q) => {  // a Likert statement: one of five, required
+    const box = el("div", { class: "statement", "data-statement": q.question, role: "radiogroup",
+      "aria-required": "true", "aria-label": `${q.question}. ${q.text}` });
+    box.append(el("p", {}, `${q.question}. ${q.text}`));
+    const row = el("div", { class: "likert" });
+    sg.scale.forEach((label, i) => {
+      const lab = el("label");
+      lab.append(el("input", { type: "radio", name: `statement-${q.question}`, "data-statement": q.question,
+        "data-value": i + 1, value: i + 1 }), document.createTextNode(label));
+      row.append(lab);
+    });
+    box.append(row);
+    return box;
+  };
+  const parts = [];
+  for (const sec of sg.sections || [{ title: "", items: [...Object.keys(objective), ...Object.keys(likert)].map(Number) }]) {
+    if (sec.title) parts.push(el("h3", { class: "section-title" }, sec.title));
+    for (const n of sec.items) {
+      if (objective[n]) parts.push(taskBox(objective[n]));
+      else if (likert[n]) parts.push(statementBox(likert[n]));
+    }
+  }
+  $("#sagat-questions").replaceChildren(...parts);
+  $("#send-sagat").onclick = () => {
+    const responses = [];
+    for (const q of sg.questions) for (const m of sg.members) {
+      const tasks = [...document.querySelectorAll(`#sagat input[data-question="${q.question}"][data-agent="${m}"]:checked`)].map((i) => i.dataset.task);
+      responses.push({ question: q.question, agent: m, tasks });
+    }
+    const ratings = [];
+    const missing = [];
+    for (const q of sg.statements || []) {
+      const box = document.querySelector(`#sagat .statement[data-statement="${q.question}"]`);
+      const pick = box.querySelector("input:checked");
+      box.dataset.missing = pick ? "false" : "true";
+      if (pick) ratings.push({ question: q.question, value: Number(pick.dataset.value) });
+      else missing.push(q.question);
+    }
+    if (missing.length) {  // the paper's participants rated every statement
+      $("#sagat-why").textContent = `Rate every statement first: ${missing.join(", ")} not rated.`;
+      return;
+    }
+    $("#sagat-why").textContent = "";
+    if (send({ type: "sagat", responses, ratings })) addLog("Sent the answers");
+  };
 }
 
 // --- kitting (000 Fig. 7) ---------------------------------------------------------------------------
@@ -319,34 +435,6 @@ function renderFetchBuild(v) {
     tr.append(td);
     return tr;
   })]);
-  const sg = v.sagat;
-  $("#sagat").hidden = !sg;
-  if (sg && $("#sagat").dataset.at !== String(sg.at)) {
-    $("#sagat").dataset.at = String(sg.at);
-    $("#sagat-questions").replaceChildren(...sg.questions.map((q) => {
-      const box = el("div", { "data-question": q.question });
-      box.append(el("h3", {}, `${q.question}. ${q.text}`));
-      for (const m of sg.members) {
-        const line = el("div", { class: "tasks", "data-agent": m });
-        line.append(el("strong", {}, m));
-        for (const t of sg.tasks) {
-          const lab = el("label");
-          lab.append(el("input", { type: "checkbox", "data-question": q.question, "data-agent": m, "data-task": t }), document.createTextNode(t));
-          line.append(lab);
-        }
-        box.append(line);
-      }
-      return box;
-    }));
-    $("#send-sagat").onclick = () => {
-      const responses = [];
-      for (const q of sg.questions) for (const m of sg.members) {
-        const tasks = [...document.querySelectorAll(`input[data-question="${q.question}"][data-agent="${m}"]:checked`)].map((i) => i.dataset.task);
-        responses.push({ question: q.question, agent: m, tasks });
-      }
-      if (send({ type: "sagat", responses })) addLog("Sent the answers");
-    };
-  }
   const sh = el("tr");
   sh.append(...["subtask", "member", "start", "finish"].map((t) => el("th", {}, t)));
   patch($("#schedule"), [sh, ...v.schedule.map((e) => {
