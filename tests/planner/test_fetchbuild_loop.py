@@ -316,22 +316,30 @@ def test_an_overrunning_subtask_keeps_its_expected_end_through_other_reschedules
     is through the reschedules other members cause, and moves only when the member runs past it too (a
     person on the tablet waiting for the shown end of their work saw it move at every reschedule)."""
     loop = make_loop()
-    builds = [t.id for t in BASE.subtasks if t.kind == "build"]
-    sc = Script(loop, factor={builds[0]: 3.0, **{b: 1.6 for b in builds[1:]}})
-    end = sc.run()
-    resched = end.details["reschedules"]
-    schedules = sc.of(Schedule)[1:]  # the one made at each reschedule
-    assert len(schedules) == len(resched)
-    own = [r["at"] for r in resched if r["subtask"] == builds[0] and "upper bound" in r["reason"]]
-    assert len(own) >= 2, resched
-    during = [(r, sched) for r, sched in zip(resched, schedules) if own[0] <= r["at"]]
-    finish = [next(e.finish for e in sched.entries if e.subtask == builds[0]) for _, sched in during]
-    others = 0
-    for (r, _), before, after in zip(during[1:], finish, finish[1:]):
-        if r["subtask"] != builds[0] and r["at"] < before:  # another member's reschedule, before our end
-            others += 1
-            assert after == pytest.approx(before), (r, before, after)
-    assert others, "the scenario needs other members' reschedules during the overrun"
+    first = next(t.id for t in BASE.subtasks if t.kind == "build")
+    sc = Script(loop, factor={first: 3.0})
+    exe = loop.execution
+
+    def overruns() -> int:
+        return sum(r["subtask"] == first and "upper bound" in r["reason"] for r in exe.reschedules)
+
+    def shown_end() -> float:
+        return next(e.finish for e in sc.of(Schedule)[-1].entries if e.subtask == first)
+
+    while overruns() == 0 and sc.t < 3000:
+        sc.step()
+    assert overruns() == 1, "the scenario needs the subtask to run past its upper bound"
+    end = shown_end()
+    assert end > sc.t
+    for _ in range(3):  # another member's event makes the planner reschedule before that end
+        before = len(sc.of(Schedule))
+        exe.reschedule("another member's event (the test)", next(iter(set(exe.started) - {first}), first))
+        sc.step()  # its schedule goes out with the next tick's messages
+        assert len(sc.of(Schedule)) > before and sc.t < end
+        assert shown_end() == pytest.approx(end), (sc.t, end, shown_end())
+    while overruns() == 1 and sc.t < 3000:  # once the member runs past that end, it moves
+        sc.step()
+    assert overruns() == 2 and shown_end() > end
 
 
 def test_a_failure_is_done_again():
