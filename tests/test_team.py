@@ -290,3 +290,17 @@ def test_fault_plan_fail_task_the_robots_work_is_replanned(tmp_path, write_team)
               if not json.loads(r[4])["ok"]]
     assert len(failed) == 1 and failed[0]["detail"] == "injected failure"
     assert result.summary["all_placed_correctly"] is True  # the failed spot was planned again and done
+
+
+def test_every_peer_can_run_under_the_profiler(tmp_path, write_team, monkeypatch):
+    """MIXTEAM_PROFILE=DIR: each peer writes its cProfile when it ends (where a simulated second goes)."""
+    import pstats
+
+    monkeypatch.setenv("MIXTEAM_PROFILE", str(tmp_path / "prof"))
+    result = run_team(write_team(DEMO), tmp_path / "run")
+    assert result.outcome == "completed", result.reason
+    names = {p["name"] for p in result.summary["peers"]}
+    files = {f.name for f in (tmp_path / "prof").glob("*.prof")}
+    assert files == {f"{n}-0.prof" for n in names}
+    planner = pstats.Stats(str(tmp_path / "prof" / "planner-0.prof"))
+    assert any(name == "on_tick" for (_, _, name) in planner.stats)  # the peer's own loop was profiled
