@@ -232,10 +232,12 @@ def abort(board: TaskBoard, member: str) -> TaskBoard:
     return msgspec.structs.replace(board, busy=rest, version=board.version + 1)
 
 
-def release(board: TaskBoard, member: Role) -> TaskBoard:
+def release(board: TaskBoard, member: Role, keep_activity: bool = False) -> TaskBoard:
     """The member left the team: its action in progress is void and the subtasks
-    assigned to it go back to the initial state."""
-    board = abort(board, member)
+    assigned to it go back to the initial state. ``keep_activity``: its action in progress stays (its body
+    goes on with it without the member, in a world that will say how it ended)."""
+    if not keep_activity:
+        board = abort(board, member)
     mine = {S.ASSIGNED_HUMAN} if member == "human" else {S.ASSIGNED_ROBOT_CORRECT, S.ASSIGNED_ROBOT_INCORRECT}
     if not any(s in mine for s in board.states):
         return board

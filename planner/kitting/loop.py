@@ -107,9 +107,16 @@ class KittingLoop:
         self.needs_plan = True
         return None
 
-    def robot_gone(self) -> None:
+    def robot_gone(self, body_busy: bool = False) -> None:
+        """The robot's member is gone: its assignments go back to the board, and its action in progress too
+        unless ``body_busy`` (its body goes on with it in the world, which says how it ended: ``finished``)."""
         self.robot_available = False
-        self.board = st.release(self.board, "robot")
+        self.board = st.release(self.board, "robot", keep_activity=body_busy)
+        self.needs_plan = True
+
+    def robot_back(self) -> None:
+        """The robot's member is up again (restarted) and its body idle: Algorithm 1 plans with it again."""
+        self.robot_available = True
         self.needs_plan = True
 
     # --- line 6: the belief ------------------------------------------------------------------

@@ -15,7 +15,7 @@ import msgspec
 
 from protocols import actions as A
 from protocols import subtask as st
-from protocols.events import ZoneViolation
+from protocols.events import SkillDone, SkillEnd, ZoneViolation
 from protocols.kitting import KittingTiming
 from protocols.messages import (AckFinish, AckStart, Belief, Command, EmergencyStop, Envelope, Schedule, ScheduledSubtask, SessionEnd,
                                 Tick)
@@ -28,6 +28,9 @@ from .loop import KittingLoop
 from .physical import SpotWatch
 from .planner import PlannerParams
 from .recovery import rebuild
+
+
+BODY_WAIT_S = 120.0  # simulated s a restarted robot waits for the world to end its dead member's last skill
 
 
 class PlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -61,6 +64,9 @@ class PlannerPeer(Peer):
         self.spots = SpotWatch()  # what physics has on each spot: the word that counts
         self.subscribe(self.keys.estop, self.on_estop)
         self.estopped = False
+        self._world = False  # world events heard: the bodies are simulated (or driven) by a world
+        self._robot_back = False  # the robot's member is up again, waiting for its body to be idle
+        self._body_busy_since: float | None = None  # when the robot died with its body still at a skill
         self.watch_members()
         if self.settings.restarted and self.settings.recording and Path(self.settings.recording).exists():
             self._recover()
@@ -115,7 +121,19 @@ class PlannerPeer(Peer):
         self._publish_state()
 
     def on_world(self, env: Envelope) -> None:
+        self._world = True
         self.spots.hear(env.body)
+        if isinstance(env.body, SkillEnd) and env.body.member == self.params.robot and \
+                self._body_busy_since is not None:
+            self._body_busy_since = None  # the dead member's last skill is over: the body is idle
+            running = self.loop.board.activity_of("robot")
+            if running is not None:  # how it ended, by the world's word (Fig. 6)
+                ok = self.spots.settle(running, isinstance(env.body, SkillDone), self.params.robot, env.time)
+                self.loop.finished("robot", running.subtask, ok)
+                self._publish_state()
+                if not self.loop.robot_available:
+                    self._publish_human_schedule()
+            self._take_robot_back()
         if isinstance(env.body, ZoneViolation):
             self.zone_violations += 1
             v = env.body
@@ -137,14 +155,36 @@ class PlannerPeer(Peer):
             self.loop.needs_plan = True
 
     def on_member(self, member: str, alive: bool) -> None:
-        if self.roles.get(member) == "robot" and not alive and self.loop.robot_available:
+        if self.roles.get(member) != "robot":
+            return
+        if not alive and self.loop.robot_available:
             self.log.warning("the robot %s is gone; its work and assignments return to the board", member)
             running = self.loop.board.activity_of("robot")
             if self.spots.happened(running):  # its body finished it before it died: the world's word (Fig. 6)
                 self.loop.finished("robot", running.subtask, True)
-            self.loop.robot_gone()
+            # with a world, the body may still be at the skill the member asked for: that action stays the
+            # robot's until the world says how it ended, and the robot is given work again only then (or once
+            # BODY_WAIT_S passed without a word)
+            busy = running is not None and self._world and not self.spots.happened(running)
+            self._body_busy_since = self.now if busy else None
+            self.loop.robot_gone(body_busy=busy)
             self._publish_state()
             self._publish_human_schedule()
+        elif alive and not self.loop.robot_available:
+            self._robot_back = True
+            self._take_robot_back()
+
+    def _take_robot_back(self) -> None:
+        """A restarted robot member is given work again once its body is idle (the world ended its last skill)."""
+        if not self._robot_back or self.loop.robot_available:
+            return
+        since = self._body_busy_since
+        if since is not None and self.now - since < BODY_WAIT_S:
+            return
+        self._robot_back, self._body_busy_since = False, None
+        self.log.warning("the robot %s is back: Algorithm 1 plans with it again", self.params.robot)
+        self.loop.robot_back()
+        self._publish_state()
 
     # --- deciding --------------------------------------------------------------------------------
     def on_tick(self, tick: Tick) -> None:
@@ -161,6 +201,7 @@ class PlannerPeer(Peer):
             return
         if tick.tick == 0 or self.settings.restarted and self._belief_sent is None:
             self._publish_state()
+        self._take_robot_back()  # a body that never said its last skill ended is taken as idle after BODY_WAIT_S
         if self.estopped:
             return
         planned = self.loop.plan
@@ -190,7 +231,7 @@ class PlannerPeer(Peer):
         board, timing, t = self.loop.board, self.params.timing, self.now
         entries = []
         for s in range(1, board.size + 1):
-            if board.state(s) is st.SubtaskState.PLACED_CORRECT:
+            if board.state(s) is st.SubtaskState.PLACED_CORRECT or board.activity_on(s):
                 continue
             d = timing.human_duration(board.pattern[s - 1])
             entries.append(ScheduledSubtask(subtask=s, member=self.params.human, start=t, finish=t + d,
