@@ -74,6 +74,8 @@ def _apply(loop: KittingLoop, events: list, keys: TeamKeys, human: str, robot: s
         if key == "robot_gone":
             loop.robot_gone()
         elif isinstance(env.body, Command) and key == keys.command(robot):
+            if not loop.robot_available:  # the planner had taken a restarted robot back: it commanded it again
+                loop.robot_back()
             loop.apply_robot(env.body.action, time)
         elif isinstance(env.body, AckFinish):
             role = "human" if env.sender == human else "robot"
