@@ -17,6 +17,9 @@ from .settings import Session
 
 RATINGS_NOTE = ("Likert ratings of 001 Table 1's statements (1 strongly disagree, 2 weakly disagree, 3 neutral, "
                 "4 weakly agree, 5 strongly agree); not scored: the SA score is eqs. 1-2 over the objective questions")
+# An answer without ratings (a simulated participant: it has no model for the statements) leaves them empty,
+# marked so, never invented.
+NOT_RATED = "not simulated: no ratings of Table 1's statements came with the answer (a simulated participant has none)"
 ANSWER_GRACE = 30.0  # simulated seconds the session end waits for the participant's answers
 
 
@@ -77,8 +80,8 @@ class SagatProbe:
                            responses={str(q): labelled(v) for q, v in responses.items()}, answered_at=env.time,
                            # statement -> 1 strongly disagree ... 5 strongly agree; not in the SA score
                            ratings={str(r.question): r.value for r in sorted(b.ratings, key=lambda r: r.question)},
-                           ratings_note=RATINGS_NOTE)
+                           ratings_note=RATINGS_NOTE if b.ratings else NOT_RATED)
         s.log.info("SAGAT: SA score %d %s", score, per)
 
 
-__all__ = ["SagatProbe", "ANSWER_GRACE", "RATINGS_NOTE"]
+__all__ = ["SagatProbe", "ANSWER_GRACE", "RATINGS_NOTE", "NOT_RATED"]

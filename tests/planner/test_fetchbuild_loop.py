@@ -405,7 +405,8 @@ def test_sagat_stores_the_likert_ratings_and_the_sa_score_ignores_them():
         end = sc.run()
         sagat = end.details["sagat"]
         assert sagat["ratings"] == {str(r.question): r.value for r in ratings}
-        assert "not scored" in sagat["ratings_note"]
+        # rated: what the ratings are; not rated (a simulated participant): marked so, nothing invented
+        assert ("not scored" if ratings else "not simulated") in sagat["ratings_note"]
         scores[bool(ratings)] = (end.details["sa_score"], end.figures["sa_score"], sagat["per_question"])
     assert scores[True] == scores[False]
     assert sorted(sagat["ratings"], key=int)[:3] == ["2", "3", "4"] and sagat["ratings"]["20"] == 1
