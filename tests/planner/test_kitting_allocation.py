@@ -37,7 +37,10 @@ def test_allocation_matches_brute_force(seed):
     items = random_items(rng, rng.randint(1, 9))
     pf, pe = rng.random(), rng.random()
     hl, rl = rng.choice([0.0, 5.0]), rng.choice([0.0, 15.0])
-    res = solve_allocation(items, pf, pe, AllocationParams(), human_fixed_load=hl, robot_fixed_load=rl)
+    # the model's optimum, not the planner's real-time budget (0.05 s of wall time: on a busy machine HiGHS
+    # stops before it has proved the optimum, and the test would measure the machine)
+    params = AllocationParams(time_limit_s=30.0)
+    res = solve_allocation(items, pf, pe, params, human_fixed_load=hl, robot_fixed_load=rl)
     assert res.proven_optimal
     assert res.objective == pytest.approx(brute_force(items, pf, pe, AllocationParams(), hl, rl, []), abs=1e-6)
     u = [it.subtask for it in items if it.robot_can_start_now]
