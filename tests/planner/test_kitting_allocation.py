@@ -51,7 +51,7 @@ def test_allocation_matches_brute_force(seed):
 def test_exclusions_are_honoured_and_match_brute_force():
     rng = random.Random(7)
     items = random_items(rng, 6)
-    params = AllocationParams()
+    params = AllocationParams(time_limit_s=30.0)  # the optimum, not the real-time budget
     exclude = []
     for _ in range(4):
         res = solve_allocation(items, 0.6, 0.2, params, exclude=exclude)
