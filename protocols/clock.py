@@ -12,7 +12,7 @@ from typing import Callable
 import msgspec
 import zenoh
 
-from . import codec
+from . import codec, history
 from .keys import TeamKeys
 from .messages import ClockMode, Sent, Tick, TickAck
 
@@ -34,7 +34,7 @@ class ClockSource:
         self._acked: dict[str, int] = {}
         self._sent: list[Sent] = []  # published during the current tick, announced with the next
         self._cond = threading.Condition(threading.RLock())
-        self._pub = session.declare_publisher(keys.clock, congestion_control=zenoh.CongestionControl.BLOCK)
+        self._pub = history.publisher(session, keys.clock, congestion_control=zenoh.CongestionControl.BLOCK)
         self._acks = session.declare_subscriber(keys.all_tick_acks, self._on_ack) if mode == "lockstep" else None
         self._wall0: float | None = None
         self.alive: tuple[str, ...] | None = None  # said with each tick (Tick.alive): the owner sets it

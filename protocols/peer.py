@@ -16,12 +16,12 @@ from typing import Any, Callable, ClassVar
 import msgspec
 import zenoh
 
-from . import codec
+from . import codec, history
 from .clock import PacedClock
 from .inbox import Inbox
 from .keys import TeamKeys
 from .messages import Body, Envelope, Rejection, Sent, Tick, TickAck
-from .security import Guard, RateLimit, encode_dropped
+from .security import SIDE_SEQ, Guard, RateLimit, encode_dropped
 from .session import PeerSettings, open_session
 
 log = logging.getLogger("mixteam.peer")
@@ -29,6 +29,8 @@ log = logging.getLogger("mixteam.peer")
 
 # seconds (wall) during which a new publisher's puts go by the full key expression instead (see publish)
 FRESH_PUBLISHER_S = 1.0
+ASK_AGAIN_S = 2.0  # fetch_cached asks every cache once more after this long (measured: with the router's
+# access control on, a restarted recorder lost 15 messages published while its subscription's route was made)
 
 AUDIT_RATE = 50  # drop reports a peer publishes per second at most
 
@@ -75,10 +77,12 @@ class Peer:
         # A restarted member numbers on from far above its last life's numbers, so that the others'
         # replay check (a sender's seq must grow) takes it (the planner continues its own numbering).
         self._seq = settings.restarted << 32
-        # Answers to queries count on their own: a query arrives whenever its asker sends it, so an answer that
-        # took a publishing number would shift the numbers of what this peer publishes in the tick (a lockstep
-        # record would then depend on when the query came).
-        self._answer_seq = settings.restarted << 32
+        # What goes beside the publications (answers to queries, its own requests, pace acknowledgements) counts on
+        # its own, from the upper half of the instance's numbers: a query arrives whenever its asker sends it, so
+        # an answer that took a publishing number would shift the numbers of what this peer publishes in the tick
+        # (a lockstep record would then depend on when the query came); and the publications' numbers stay
+        # gapless, so that the audit can tell a message the recorder missed (deploy.record.audit).
+        self._answer_seq = (settings.restarted << 32) | SIDE_SEQ
         self.guard = Guard(self.keys, settings.roster)
         self.dropped = 0  # messages refused by the guard
         self._audit_window = (0.0, 0, 0)  # (window start, reports sent in it, drops not reported)
@@ -93,6 +97,7 @@ class Peer:
         self._entities: list[Any] = []
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._fresh: dict[str, float] = {}  # key -> until when its new publisher is bypassed (publish)
+        self._early_caches: dict[str, Any] = {}  # key -> the cache of what went out while its publisher was bypassed
         self._running = False
         self.exit_code = 0
         self.clock = PacedClock(settings.own_clock) if settings.own_clock else None
@@ -151,6 +156,45 @@ class Peer:
         self._inbox.route(key, lambda k, payload: (_MSG, handler, k, payload, raw, channel))
         self._patterns.append(zenoh.KeyExpr(key))
 
+    def fetch_cached(self, key: str, handler: Callable[[str, bytes], None], timeout: float = 10.0) -> None:
+        """Ask every publisher's cache (protocols.history) on ``key`` for what it holds, as soon as this peer hears
+        of the publisher (its liveliness token: the router then routes to its cache); each sample goes to
+        ``handler(key, payload)`` on the peer loop, as a raw subscription's would; the caller drops what it has
+        (the recorder). Not zenoh.ext's AdvancedSubscriber: its history lost a publisher's cached samples when
+        live ones came first (a restarted subscriber missed the outage of one publisher in three, or of all, in 5
+        tries of 6), and with its recovery on, a team's recorder lost 3 to 14 live messages a demo session
+        that the plain subscriber gets (0 in 3 runs)."""
+        inbox = self._inbox
+        asked: set[str] = set()
+
+        def on_reply(reply: zenoh.Reply) -> None:  # Zenoh's thread: hand off only
+            if reply.ok is not None:
+                inbox.put((_MSG, handler, history.published_key(str(reply.ok.key_expr)), reply.ok.payload.to_bytes(),
+                           True, None))
+
+        def ask(cached: str) -> None:
+            session = self.session
+            if session is not None and not session.is_closed():
+                session.get(history.adv(cached), _direct(on_reply), timeout=timeout,
+                            consolidation=zenoh.ConsolidationMode.NONE, accept_replies=zenoh.ReplyKeyExpr.ANY)
+
+        def on_publisher(sample: zenoh.Sample) -> None:  # Zenoh's thread: a query, then hand off only
+            cached = str(sample.key_expr).split("/@adv/", 1)[0]
+            if sample.kind == zenoh.SampleKind.PUT and cached not in asked:
+                asked.add(cached)
+                ask(cached)
+
+        def again() -> None:  # what was published between a cache's answer and our subscription's route
+            for cached in list(asked):
+                ask(cached)
+
+        for pattern in history.cache_tokens(key):
+            self._entities.append(self.session.liveliness().declare_subscriber(
+                pattern, _direct(on_publisher), history=True))
+        timer = threading.Timer(ASK_AGAIN_S, again)
+        timer.daemon = True
+        timer.start()
+
     def serve(self, key: str, handler: Callable[[Envelope], Body]) -> None:
         """Answer queries on ``key`` (a member's skill interface, say): ``handler(envelope)``
         runs on the peer loop and returns the reply body. A request that does not decode is
@@ -166,8 +210,8 @@ class Peer:
     def request(self, key: str, body: Body, timeout: float = 5.0) -> Envelope | None:
         """Query ``key`` and return the first valid reply, or None if none came (a queryable
         that dies mid-query returns no reply and no error: treat None as a failure)."""
-        env = codec.make(self.keys.team, self.name, self._seq, self.now, body)
-        self._seq += 1
+        env = codec.make(self.keys.team, self.name, self._answer_seq, self.now, body)
+        self._answer_seq += 1
         for reply in self.session.get(key, payload=codec.encode(env), timeout=timeout):
             if reply.ok is not None:
                 answer = codec.decode(reply.ok.payload.to_bytes())
@@ -211,23 +255,30 @@ class Peer:
     def publish(self, key: str, body: Body) -> Envelope:
         env = codec.make(self.keys.team, self.name, self._seq, self.now, body)
         self._seq += 1
-        pub = self._publishers.get(key)
-        if pub is None:
-            # Block rather than drop when a link is congested: a team's messages are its record
-            pub = self._publishers[key] = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
-            self._fresh[key] = time.monotonic() + FRESH_PUBLISHER_S
-        data = codec.encode(env)
-        if key in self._fresh and time.monotonic() < self._fresh[key]:
-            # a put on a publisher declared a moment before can be lost in the router ("Route data with unknown
-            # scope", eclipse-zenoh/zenoh#980: a kitting planner's session end, the first message on its key,
-            # never arrived): the full key expression instead, until the declaration has settled
-            self.session.put(key, data, congestion_control=zenoh.CongestionControl.BLOCK)
-        else:
-            self._fresh.pop(key, None)
-            pub.put(data)
+        self._put(key, codec.encode(env))
         if self.settings.lockstep:
             self._sent.append(Sent(self.name, key, env.seq))
         return env
+
+    def _put(self, key: str, data: bytes) -> None:
+        pub = self._publishers.get(key)
+        if pub is None:
+            # Block rather than drop when a link is congested: a team's messages are its record; and cached, for a
+            # recorder that comes back after a crash (protocols.history)
+            pub = self._publishers[key] = history.publisher(self.session, key,
+                                                            congestion_control=zenoh.CongestionControl.BLOCK)
+            self._fresh[key] = time.monotonic() + FRESH_PUBLISHER_S
+            self._early_caches[key] = history.early_publisher(self.session, key)
+        if key in self._fresh and time.monotonic() < self._fresh[key]:
+            # a put on a publisher declared a moment before can be lost in the router ("Route data with unknown
+            # scope", eclipse-zenoh/zenoh#980: a kitting planner's session end, the first message on its key,
+            # never arrived): the full key expression instead, until the declaration has settled; and into the
+            # key's early cache, which delivers to nobody, for a recorder that was down then (protocols.history)
+            self.session.put(key, data, congestion_control=zenoh.CongestionControl.BLOCK)
+            self._early_caches[key].put(data)
+        else:
+            self._fresh.pop(key, None)
+            pub.put(data)
 
     def _drop(self, key: str, env: Envelope, reason: str) -> None:
         """Refuse a message that the guard turned down: log it, and report it on ``audit/<me>`` for the
@@ -410,7 +461,7 @@ class Peer:
                 self._alive_seen = alive
         self.on_tick(tick)
         if not self.settings.lockstep and self.settings.pace_ack_every and tick.tick % self.settings.pace_ack_every == 0:
-            self.session.put(self.keys.tick_ack(self.name), codec.encode(codec.make(  # not numbered with our messages
+            self._put(self.keys.tick_ack(self.name), codec.encode(codec.make(  # not numbered with our messages
                 self.keys.team, self.name, self._answer_seq, self.now, TickAck(tick=tick.tick))))
             self._answer_seq += 1
         if self.settings.lockstep:
@@ -515,13 +566,14 @@ class Peer:
 
     def close(self) -> None:
         """Undeclare every entity, then close the session (an open callback subscriber hangs exit)."""
-        for entity in reversed(self._entities + list(self._publishers.values())):
+        for entity in reversed(self._entities + list(self._publishers.values()) + list(self._early_caches.values())):
             try:
                 entity.undeclare()
             except Exception:  # noqa: BLE001 - already gone with a dead session
                 pass
         self._entities.clear()
         self._publishers.clear()
+        self._early_caches.clear()
         self._fresh.clear()
         self._inbox.close()
         if self.session is not None and not self.session.is_closed():

@@ -13,6 +13,7 @@ from typing import Mapping
 
 import msgspec
 
+from . import history
 from .keys import KEY_RULES, PEERS, ROLES, KeyRule, TeamKeys, check_name, rule_for  # noqa: F401 - PEERS re-exported
 from .messages import Envelope
 
@@ -52,15 +53,18 @@ def decode_dropped(data: bytes) -> Dropped | None:
 # to come: a number beyond these steps from the last one taken is implausible and refused.
 SEQ_STEP = 1 << 24  # within one instance: more messages than any session sends
 INSTANCE_STEP = 16  # restarts between two messages a peer hears from one sender
+# What a peer sends beside its publications (answers, requests, pace acknowledgements) is numbered from
+# instance << 32 | SIDE_SEQ, so that its publications' numbers have no gaps (the audit checks them).
+SIDE_SEQ = 1 << 31
 
 
 def plausible_seq(seq: int, last: int) -> bool:
     """Whether ``seq`` can follow ``last`` (-1: none yet) from one honest sender. The first number heard from a
     sender on a key is bounded by its instance only (a tool that numbers by the clock starts anywhere)."""
-    inst, n = seq >> 32, seq & 0xFFFFFFFF
+    inst, n = seq >> 32, seq & (SIDE_SEQ - 1)
     if last < 0:
         return inst <= INSTANCE_STEP
-    last_inst, last_n = last >> 32, last & 0xFFFFFFFF
+    last_inst, last_n = last >> 32, last & (SIDE_SEQ - 1)
     if inst > last_inst + INSTANCE_STEP:
         return False
     return n - last_n <= SEQ_STEP if inst == last_inst else n <= SEQ_STEP
@@ -110,9 +114,12 @@ class Guard:
             self._rules[key] = rule_for(self.keys, key)
         return self._rules[key]
 
-    def check(self, key: str, env: Envelope, channel: object = 0, take: bool = True) -> str | None:
+    def check(self, key: str, env: Envelope, channel: object = 0, take: bool = True,
+              late_ok: bool = False) -> str | None:
         """``channel``: one per subscription, so that two subscriptions that both match a key (each
-        gets every message) do not take each other's copy for a replay."""
+        gets every message) do not take each other's copy for a replay. ``late_ok``: a number below the
+        highest taken is no replay by itself (the recorder, which hears a publisher's cache after a restart
+        and drops what it holds already); a number far above it still is implausible."""
         if env.team != self.keys.team:
             return f"wrong team: an envelope of team {env.team!r} on team {self.keys.team!r}'s key"
         found = self._rule(key)
@@ -130,11 +137,12 @@ class Guard:
         # Per sender and key: Zenoh keeps one publisher's order on a key, whatever the topology.
         last = self._last.get((channel, env.sender, key), -1)
         if env.seq <= last:
-            return f"replay: seq {env.seq} from {env.sender!r} on this key after seq {last}"
-        if not plausible_seq(env.seq, last):
+            if not late_ok:
+                return f"replay: seq {env.seq} from {env.sender!r} on this key after seq {last}"
+        elif not plausible_seq(env.seq, last):
             return (f"implausible seq: {env.seq} from {env.sender!r} after seq {last} (more than {SEQ_STEP} on, "
                     f"or {INSTANCE_STEP} restarts)")
-        if take:
+        if take and env.seq > last:
             self._last[(channel, env.sender, key)] = env.seq
         return None
 
@@ -179,6 +187,13 @@ def acl_rules_for(keys: TeamKeys, name: str, role: str) -> list[dict]:
         if rule.message == "put":
             if publishes:
                 add("ingress", "put", pub_key)
+                for cache in history.cache_tokens(pub_key):  # its caches, for a restarted recorder
+                    add("ingress", "liveliness_token", cache)
+                    add("ingress", "declare_queryable", cache)
+                    add("egress", "query", cache)
+                    add("ingress", "reply", cache)
+                for sample in history.cached_samples(pub_key):  # a cache answers with the samples' own keys
+                    add("ingress", "reply", sample)
             if listens:
                 add("ingress", "declare_subscriber", sub_key)
                 add("egress", "put", sub_key)
@@ -202,6 +217,15 @@ def acl_rules_for(keys: TeamKeys, name: str, role: str) -> list[dict]:
     add("ingress", "declare_subscriber", keys.everything)
     if role == "recorder":
         add("egress", "put", keys.everything)
+        for cache in history.cache_tokens(keys.everything):  # it asks every member's caches after a restart
+            add("ingress", "declare_liveliness_subscriber", cache)
+            add("ingress", "liveliness_query", cache)
+            add("egress", "liveliness_token", cache)
+            add("egress", "declare_queryable", cache)
+            add("ingress", "query", cache)
+            add("egress", "reply", cache)
+        for sample in history.cached_samples(keys.everything):
+            add("egress", "reply", sample)
     return [{"id": f"{name}/{flow}/{message}", "permission": "allow", "flows": [flow], "messages": [message],
              "key_exprs": sorted(ks)} for (flow, message), ks in sorted(allow.items())]
 

@@ -19,6 +19,9 @@ checks, for the scenario of the run (kitting, fetch/build or the pilot team of 0
   ``skill_failed``; a member's own failures while it is down are part of its going down) is followed by a new
   ``schedule`` on the wire; the wall time from each failure to that
   schedule is reported.
+- ``record complete``: each member's publication numbers run without a hole (deploy.record.gaps): nothing a
+  member published is missing from the recording, whoever died (a restarted recorder takes what it missed
+  from the members' caches); each gap is reported with its sender, numbers, times and keys.
 
 ``audit(path)`` returns an ``AuditReport``; the command prints its table and exits 1 on a violation.
 """
@@ -33,7 +36,9 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-CHECKS = ("completed once", "acted once", "board = world", "failure -> schedule")
+from deploy.record.gaps import record_gaps
+
+CHECKS = ("completed once", "acted once", "board = world", "failure -> schedule", "record complete")
 
 
 @dataclass
@@ -51,6 +56,7 @@ class AuditReport:
     lost: list[str] = field(default_factory=list)
     duplicated: list[str] = field(default_factory=list)
     failure_to_schedule_s: list[float] = field(default_factory=list)  # wall seconds, one per failure
+    gaps: list[str] = field(default_factory=list)  # messages missing from the record (deploy.record.gaps)
 
     @property
     def ok(self) -> bool:
@@ -59,6 +65,7 @@ class AuditReport:
     def as_dict(self) -> dict:
         return {"run": self.run, "scenario": self.scenario, "ok": self.ok, "lost": self.lost,
                 "duplicated": self.duplicated, "failure_to_schedule_s": self.failure_to_schedule_s,
+                "gaps": self.gaps,
                 "checks": [{"check": c.name, "ok": c.ok, "detail": c.detail} for c in self.checks]}
 
 
@@ -324,7 +331,22 @@ def audit(run: str | Path) -> AuditReport:
         _audit_kitting(rows, rep, _last_world_spots(db))
     else:
         _audit_dispatch(rows, rep)
+    rep.checks.append(_complete(db, rep))
     return rep
+
+
+def _complete(db: Path, rep: AuditReport) -> Check:
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    try:
+        gaps = record_gaps(con)
+    finally:
+        con.close()
+    rep.gaps = [str(g) for g in gaps]
+    if not gaps:
+        return Check(CHECKS[4], True, "0 gaps: every member's publication numbers run without a hole")
+    missing = sum(g.last - g.first + 1 for g in gaps)
+    return Check(CHECKS[4], False, f"{len(gaps)} gaps, {missing} messages missing: " + "; ".join(rep.gaps[:5])
+                 + (f"; and {len(gaps) - 5} more" if len(gaps) > 5 else ""))
 
 
 def print_report(rep: AuditReport, console: Console | None = None) -> None:

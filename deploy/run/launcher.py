@@ -40,12 +40,15 @@ START_TIMEOUT = 30.0
 # tokens per key: a new instance's token declared while the old one is still up brings no PUT (and the old one's
 # going no DELETE), so the launcher would take the new instance as listening before it is, and its tick be lost.
 TOKEN_GONE_TIMEOUT = 15.0
+RECORDER_CATCH_UP_S = 2.0  # a restarted recorder's time to fetch the members' caches before the session ends
 
 
 def _with_recorder(team: TeamFile) -> TeamFile:
     if any(p.kind == "recorder" for p in team.peers):
         return team
-    return msgspec.structs.replace(team, peers=(PeerEntry(name="recorder", kind="recorder", lockstep=False),) + team.peers)
+    # restarted when it dies: what was published meanwhile comes from the members' caches (protocols.history)
+    recorder = PeerEntry(name="recorder", kind="recorder", lockstep=False, restart="on-failure")
+    return msgspec.structs.replace(team, peers=(recorder,) + team.peers)
 
 
 class Launcher:
@@ -270,8 +273,26 @@ class Launcher:
             except ProcessLookupError:
                 pass
 
+    def _recorder_back(self) -> None:
+        """A recorder that is coming back after a crash gets the members' caches before they stop: the session
+        ends once it is up again and has been for RECORDER_CATCH_UP_S (at most START_TIMEOUT)."""
+        def back() -> bool:
+            with self._lock:
+                alive = set(self.alive)
+            return all(pp.entry.name not in self._to_restart and pp.entry.name in alive and pp.exit_code is None
+                       and time.time() - pp.started >= RECORDER_CATCH_UP_S
+                       for pp in self.procs.values() if pp.entry.kind == "recorder" and pp.instance > 0)
+        if not self.endpoint or back():
+            return
+        self.console.print("waiting for the restarted recorder to take what the members cache")
+        end = time.monotonic() + START_TIMEOUT
+        while not back() and time.monotonic() < end:
+            self._poll()
+            time.sleep(0.05)
+
     def _stop_all(self) -> None:
         """SIGTERM every peer (the recorder last, so it sees the others go), SIGKILL after a grace period."""
+        self._recorder_back()
         self.endpoint = ""  # no restarts from here on
         order = [pp for pp in self.procs.values() if pp.entry.kind != "recorder"]
         last = [pp for pp in self.procs.values() if pp.entry.kind == "recorder"]

@@ -98,9 +98,10 @@ class TeamFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
         dup = {n for n in names if names.count(n) > 1}
         if dup:
             raise ValueError(f"peer names must be unique; repeated: {', '.join(sorted(dup))}")
+        known = names if any(p.kind == "recorder" for p in self.peers) else names + ["recorder"]  # the launcher's
         for f in self.faults:
-            if f.member not in names:
-                raise ValueError(f"fault for unknown member {f.member!r} (members: {', '.join(names)})")
+            if f.member not in known:
+                raise ValueError(f"fault for unknown member {f.member!r} (members: {', '.join(known)})")
 
     def peer(self, name: str) -> PeerEntry:
         return next(p for p in self.peers if p.name == name)
