@@ -279,10 +279,14 @@ class Launcher:
         def back() -> bool:
             with self._lock:
                 alive = set(self.alive)
-            return all(pp.entry.name not in self._to_restart and pp.entry.name in alive and pp.exit_code is None
+            return all(pp.entry.name not in self._to_restart and pp.entry.name in alive
                        and time.time() - pp.started >= RECORDER_CATCH_UP_S
-                       for pp in self.procs.values() if pp.entry.kind == "recorder" and pp.instance > 0)
-        if not self.endpoint or back():
+                       for pp in self.procs.values() if pp.entry.kind == "recorder"
+                       and (pp.entry.name in self._to_restart or (pp.instance > 0 and pp.exit_code is None)))
+        if not self.endpoint:
+            return
+        self._poll()  # a recorder that died a moment ago: its restart is due now
+        if back():
             return
         self.console.print("waiting for the restarted recorder to take what the members cache")
         end = time.monotonic() + START_TIMEOUT
