@@ -237,11 +237,32 @@ def report(rundir: Path) -> None:
 @click.argument("rundir", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.option("--mcap", "mcap_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="The MCAP file to write (default: RUNDIR/session.mcap; replaced if it exists).")
-def export(rundir: Path, mcap_file: Path | None) -> None:
+@click.option("--format", "table_format", type=click.Choice(["csv", "parquet"]), default=None,
+              help="A lab study folder (mixteam console): write its tidy tables in this format to DIR/export/.")
+def export(rundir: Path, mcap_file: Path | None, table_format: str | None) -> None:
     """Export the recording of RUNDIR as an MCAP file for Foxglove (File > Open local file): the lab in 3D
     (/tf, /scene: bodies, zones by state, member labels), every message but the tick noise as /log, the
     schedule, board and belief, the robots' joints and the light as JSON channels. Log times are simulated
-    seconds from the session's start (Foxglove shows them as January 1970)."""
+    seconds from the session's start (Foxglove shows them as January 1970).
+
+    Given a lab study folder (one `mixteam console` made), write its tidy tables instead (participants,
+    sessions, questionnaire items and scales, SAGAT answers and SA scores) to DIR/export/ (--format csv, the
+    default, or parquet)."""
+    from deploy.studies.lab import STUDY_FILE
+
+    if (rundir / STUDY_FILE).exists() and mcap_file is None:
+        from deploy.studies.lab_export import export as export_tables
+
+        try:
+            paths = export_tables(rundir, table_format or "csv")
+        except ValueError as e:
+            raise click.ClickException(str(e)) from None
+        for path in paths:
+            click.echo(f"wrote {path}")
+        return
+    if table_format is not None:
+        raise click.ClickException(f"{rundir} is not a lab study folder (no {STUDY_FILE}): --format is for those; "
+                                   "a run folder exports as MCAP")
     from deploy.record.mcap_export import export_mcap
 
     try:
