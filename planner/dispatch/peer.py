@@ -8,15 +8,21 @@ commands (AllocationRequest, Dispatch, SagatFreeze, Rejection) on ``command/<mem
 running skills are held in the world).
 
 A lab's planner gives ``make_loop(params)``: its loop (with ``members``, ``on_action``, ``on_world``,
-``on_member``, ``on_tick``, each returning the ``Send`` list to publish), from its resolved parameters.
+``on_member``, ``on_tick``, each returning the ``Send`` list to publish; ``recorded_dispatch`` and ``resume`` for a
+restart), from its resolved parameters. Restarted (``restart = "on-failure"``), the planner rebuilds its loop from
+the team's recording (``planner.dispatch.recovery``) before it handles anything live, and skips what it replayed.
 """
 from __future__ import annotations
+
+from pathlib import Path
 
 import msgspec
 
 from planner.engine import LOCKSTEP_ITERATIONS
 from protocols.messages import EmergencyStop, Envelope, Tick
 from protocols.peer import Peer
+
+from .recovery import rebuild
 
 
 class DispatchPlanner(Peer):
@@ -31,6 +37,21 @@ class DispatchPlanner(Peer):
         self.subscribe(self.keys.estop, self.on_estop)
         self.estopped = False
         self.watch_members()  # a member whose liveliness token goes is gone for the loop
+        self._replayed: set[tuple[str, int]] = set()
+        self._replayed_until = -1.0
+        if self.settings.restarted and self.settings.recording and Path(self.settings.recording).exists():
+            self._recover()
+
+    def _recover(self) -> None:
+        """Subscribed first: what comes meanwhile waits in the inbox, and what the replay handled is skipped."""
+        r = rebuild(self.loop, self.settings.recording, self.keys, self.name)
+        self._replayed, self._replayed_until = r.seen, r.last_time
+        self.now = max(self.now, r.last_time)
+        self.log.warning("recovered from %s: %d ticks and %d messages replayed, schedule %s the last one published%s",
+                         self.settings.recording, r.ticks, r.replayed, "matches" if r.matches else "DIFFERS from",
+                         f"; sending {len(r.resend)}: the schedule in force, and what it decided that the recording lacks"
+                         if r.resend else "")
+        self._send(r.resend)
 
     def resolved_params(self):
         """The parameters with what the scenario gives filled in."""
@@ -40,10 +61,12 @@ class DispatchPlanner(Peer):
         raise NotImplementedError
 
     def on_action(self, env: Envelope) -> None:
-        self._send(self.loop.on_action(env, self.now))
+        if (env.sender, env.seq) not in self._replayed:  # else handled from the recording already
+            self._send(self.loop.on_action(env, self.now))
 
     def on_world(self, env: Envelope) -> None:
-        self._send(self.loop.on_world(env, self.now))
+        if (env.sender, env.seq) not in self._replayed:
+            self._send(self.loop.on_world(env, self.now))
 
     def on_member(self, member: str, alive: bool) -> None:
         self.loop.on_member(member, alive)
@@ -56,7 +79,7 @@ class DispatchPlanner(Peer):
                              env.sender)
 
     def on_tick(self, tick: Tick) -> None:
-        if not self.estopped:
+        if not self.estopped and tick.time > self._replayed_until:
             self._send(self.loop.on_tick(tick, self.now))
 
     def _send(self, out) -> None:

@@ -19,7 +19,7 @@ import logging
 
 from planner.engine import Problem
 from protocols.events import WORLD_EVENT_TYPES, ZoneViolation
-from protocols.messages import AckFinish, AckStart, AllocationChoice, Envelope, SagatAnswer, Tick
+from protocols.messages import AckFinish, AckStart, AllocationChoice, Dispatch, Envelope, SagatAnswer, Tick
 
 from .allocation import Allocation
 from .dispatch import Execution
@@ -99,6 +99,19 @@ class FetchBuildLoop:
     def on_member(self, member: str, alive: bool) -> None:
         """A member's liveliness token appeared or disappeared; acted on at the next tick."""
         self.liveness.hear(member, alive)
+
+    # --- a restart (planner.dispatch.recovery) -----------------------------------------------------------------
+    def recorded_dispatch(self, d: Dispatch) -> None:
+        """What the dead planner told a member, from the recording: it stands unless since overtaken."""
+        exe = self.execution
+        if d.subtask not in exe.started and d.subtask not in exe.finished and d.member not in self.liveness.down:
+            exe.dispatched[str(d.subtask)] = d
+
+    def resume(self, why: str) -> list[Send]:
+        """After a replay that did not end where the dead planner was: the rest rescheduled from what happened."""
+        if self.session.phase == "executing" and not self.ended:
+            self.execution.reschedule(why, "")
+        return self.session.take()
 
     # --- the clock ------------------------------------------------------------------------------------------
     def on_tick(self, tick: Tick, now: float) -> list[Send]:

@@ -352,6 +352,22 @@ class PilotLoop:
         p = with_authority(self._without_down(self._remaining()), "manual", self.p.human, assign)
         self._adopt(p, self._solve(p, self.p.reschedule_seconds), f"{back} back to the pool")
 
+    # ---- a restart (planner.dispatch.recovery) ---------------------------------------------------------------------
+    def recorded_dispatch(self, d: Dispatch) -> None:
+        """What the dead planner told a member, from the recording: it stands unless since overtaken."""
+        sid = str(d.subtask)
+        if sid not in self.started and sid not in self.finished and d.member not in self.down:
+            self.dispatched[sid] = d.member
+
+    def resume(self, why: str) -> list[Send]:
+        """After a replay that did not end where the dead planner was: the rest planned again from what happened."""
+        if self.phase == "executing" and not self.ended:
+            if self.p.authority == "autonomous":
+                self._replan_autonomous(why)
+            else:
+                self._reschedule_kept()
+        return self.take()
+
     # ---- the clock -------------------------------------------------------------------------------------------------
     def on_tick(self, tick: Tick, now: float) -> list[Send]:
         self.now, self.dt = now, tick.dt
