@@ -274,6 +274,36 @@ def export(rundir: Path, mcap_file: Path | None, table_format: str | None) -> No
 
 
 @main.command()
+@click.argument("studydir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--study", "study_file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="The study file (deploy/lab-study-*.toml) a new STUDYDIR is made from; copied into it.")
+@click.option("--host", default="127.0.0.1", show_default=True,
+              help="Where the console and the participant's page listen (0.0.0.0: the lab's network too).")
+@click.option("--port", type=int, default=8740, show_default=True, help="Their port (0: a free one).")
+def console(studydir: Path, study_file: Path | None, host: str, port: int) -> None:
+    """Serve a lab study with people: the experimenter's console (enrol participants under pseudonymous ids,
+    their condition order and step, login codes, the task sessions, the live view, e-stop, notes, withdrawal)
+    and the participant's page, which takes them through the study's procedure. Everything is kept in
+    STUDYDIR/study.sqlite as it happens: stop and start the console again without losing anyone's place.
+    `mixteam export STUDYDIR` writes the data as tables."""
+    from deploy.lab.console_command import open_console, serve_forever
+    from deploy.studies.labdb import LabError
+    from deploy.studies.procedure import ProcedureError
+
+    try:
+        app, server = open_console(studydir, study_file, host, port)
+    except (LabError, ProcedureError, OSError, RuntimeError) as e:
+        raise click.ClickException(str(e)) from None
+    base = app.public_url
+    click.echo(f"study: {app.study.proc.study.title or app.study.proc.study.name} in {studydir}")
+    click.echo(f"participants open: {base}")
+    click.echo(f"console (the experimenter's; keep this link to yourself): {base}console/login?key="
+               f"{app.keys.experimenter_password}")
+    click.echo("Ctrl-C to stop", err=True)
+    serve_forever(app, server)
+
+
+@main.command()
 @click.argument("rundir", type=click.Path(path_type=Path))
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON instead of a table.")
 def audit(rundir: Path, as_json: bool) -> None:

@@ -1,0 +1,48 @@
+"""``mixteam console STUDYDIR [--study FILE]``: serve a lab study's console and participant pages. The first run
+copies the study file into the folder; a console that stopped (or crashed) is started again on the same folder
+and every participant is where the database says (a session left running is marked interrupted: start it again)."""
+from __future__ import annotations
+
+import json
+import os
+import socket
+import time
+from pathlib import Path
+
+from deploy.studies.lab import LabStudy
+from deploy.web.serve import PageServer
+
+from .app import LabApp
+
+
+def open_console(folder: Path, study_file: Path | None, host: str, port: int) -> tuple[LabApp, PageServer]:
+    study = LabStudy(folder, study_file)
+    study.db.interrupted()
+    app = LabApp(study, host)
+    for p in study.db.participants():  # credentials follow the database (a console that crashed mid-enrolment)
+        app.keys.enrolled(p["id"])
+    server = PageServer(app.app, host, port)
+    url = server.start()
+    shown = host if host not in ("0.0.0.0", "::", "") else socket.gethostname()
+    app.public_url = url.replace(f"//{host}:", f"//{shown}:") if shown != host else url
+    info = folder / "console.json"  # for scripts and tests: where it listens (no secret in it)
+    info.write_text(json.dumps({"url": app.public_url, "pid": os.getpid(), "started": time.time()}))
+    return app, server
+
+
+def serve_forever(app: LabApp, server: PageServer) -> None:
+    """Until Ctrl-C or SIGTERM; then the running sessions are ended (each launcher stops its processes)."""
+    import signal
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        app.sessions.stop_all()
+        server.stop()
