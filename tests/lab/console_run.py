@@ -67,3 +67,27 @@ class ConsoleProcess:
             except ProcessLookupError:
                 pass
         self.log.close()
+
+
+class ConsoleApi:
+    """The console's JSON API as the experimenter (logged in with the password; the cookie kept)."""
+
+    def __init__(self, c: ConsoleProcess):
+        import http.cookiejar
+        import urllib.request
+
+        self.c = c
+        self.opener = urllib.request.build_opener(urllib.request.HTTPCookieProcessor(http.cookiejar.CookieJar()))
+        self.opener.open(f"{c.url}console/login?key={c.password}", timeout=10).read()
+
+    def __call__(self, action: str, **body) -> dict:
+        import urllib.request
+
+        req = urllib.request.Request(f"{self.c.url}api/console/{action}", data=json.dumps(body).encode(),
+                                     headers={"Content-Type": "application/json"}, method="POST")
+        with self.opener.open(req, timeout=30) as r:
+            return json.loads(r.read())
+
+    def state(self) -> dict:
+        with self.opener.open(f"{self.c.url}api/console/state", timeout=10) as r:
+            return json.loads(r.read())
