@@ -48,6 +48,7 @@ nav:
       - The pilot team (004): teams/pilot.md
   - Time and the clock: time.md
   - The tablet and devices: tablet.md
+  - A study with people: lab-study.md
   - Security: security.md
   - Faults and the audit: faults.md
   - Studies:
