@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import threading
 from pathlib import Path
 from urllib.parse import parse_qs, quote
 
@@ -20,7 +21,7 @@ from deploy.studies.lab import LabStudy
 from deploy.studies.labdb import LabError
 
 from .auth import EXPERIMENTER, SecurityError, StudyKeys
-from .sessions import Sessions
+from .sessions import Sessions, dry_run
 
 STATIC = Path(__file__).resolve().parent / "static"
 TYPES = {".html": "text/html", ".css": "text/css", ".js": "text/javascript"}
@@ -256,6 +257,11 @@ class LabApp:
                     "no QR code: segno is not installed (pip install 'mixteam[lab]')"}
         if action == "start":
             return {"session": self.sessions.start(pid)}
+        if action == "dry-run":
+            if not s.db.participant(pid)["simulated"]:
+                raise LabError(f"{pid} is a person: a dry run is for simulated participants")
+            threading.Thread(target=dry_run, args=(s, self.sessions, pid), name=f"dry-run-{pid}", daemon=True).start()
+            return {"ok": True}
         if action == "end":
             self.sessions.end(pid)
             return {"ok": True}

@@ -49,13 +49,14 @@ class Running:
             return None
 
 
-def team_for(study: LabStudy, step: Session, condition: str, host: str):
-    """The step's team file with its condition set and the participant on the tablet page."""
+def team_for(study: LabStudy, step: Session, condition: str, host: str, simulated: bool = False):
+    """The step's team file with its condition set and the participant on the tablet page (``simulated``: a dry
+    run's participant: the team's own simulated member stays, on the team file's clock)."""
     try:
         team = load_team(data_path(step.team))
     except (TeamFileError, OSError, ValueError) as e:
         raise LabError(f"session {step.id!r}: {e}") from None
-    if team.scenario not in TABLET_SCENARIOS:
+    if not simulated and team.scenario not in TABLET_SCENARIOS:
         raise LabError(f"session {step.id!r}: the {team.scenario} team has no tablet page yet (the tablet serves "
                        f"{' and '.join(TABLET_SCENARIOS)}): a person cannot play {step.participant!r} in it")
     if condition:
@@ -67,6 +68,8 @@ def team_for(study: LabStudy, step: Session, condition: str, host: str):
         team = msgspec.structs.replace(team, scenario_params={**team.scenario_params, "sagat_at": step.sagat.at})
     if not any(p.name == step.participant and not p.external for p in team.peers):
         raise LabError(f"session {step.id!r}: the team has no member {step.participant!r} to put on the tablet")
+    if simulated:  # its persona answers what it has a model for (the SAGAT probe from its memory)
+        return team, msgspec.structs.replace(team.clock, **({"max_time": step.max_time} if step.max_time else {}))
     params = {"body": step.body, "host": host, "port": 0, "login": "on" if step.secure else "auto"}
     peers = tuple(msgspec.structs.replace(p, kind="tablet", params=params, lockstep=False)
                   if p.name == step.participant else p for p in team.peers)
@@ -98,7 +101,8 @@ class Sessions:
         with self._lock:
             if pid in self.running:
                 raise LabError(f"{pid}'s session is running already")
-        team, clock = team_for(self.study, now.step, now.condition, self.host)
+        simulated = bool(self.study.db.participant(pid)["simulated"])
+        team, clock = team_for(self.study, now.step, now.condition, self.host, simulated)
         n = len([s for s in self.study.db.sessions(pid) if s["step"] == now.key]) + 1
         folder = self.study.sessions_dir / f"{pid}-{now.key}-{n}"
         live = f"{self.host}:0" if clock.mode != "lockstep" else None
@@ -115,7 +119,7 @@ class Sessions:
             self.running[pid] = run
         run.thread = threading.Thread(target=self._run, args=(run,), name=f"session-{sid}", daemon=True)
         run.thread.start()
-        if now.step.sagat is not None and now.step.sagat.ends:
+        if now.step.sagat is not None and now.step.sagat.ends and not simulated:  # a dry run plays on: Q17 scored
             threading.Thread(target=self._conclude_after_sagat, args=(run,), daemon=True).start()
         self.on_change()
         return sid
@@ -208,4 +212,20 @@ def send_session_end(launcher: Launcher, reason: str) -> None:
         s.close()
 
 
-__all__ = ["Sessions", "Running", "team_for", "send_session_end", "SAGAT_END", "TABLET_SCENARIOS"]
+def dry_run(study: LabStudy, sessions: Sessions, pid: str) -> None:
+    """Take a simulated participant through the whole procedure: its sessions run with the team's simulated
+    member, every other step is left unanswered and marked "not simulated" (LabStudy.skip_simulated)."""
+    while (now := study.current(pid)) is not None:
+        if isinstance(now.step, Session):
+            sessions.start(pid)
+            run = sessions.of(pid)
+            if run is not None and run.thread is not None:
+                run.thread.join()
+            if study.current(pid) == now:  # the session failed: the experimenter sees it, the dry run stops
+                return
+        else:
+            study.skip_simulated(pid, now.key)
+        sessions.on_change()
+
+
+__all__ = ["dry_run", "Sessions", "Running", "team_for", "send_session_end", "SAGAT_END", "TABLET_SCENARIOS"]

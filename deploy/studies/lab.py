@@ -15,6 +15,7 @@ from .questionnaires import LABELS_001, QuestionnaireError, check_answer, missin
 
 STUDY_FILE = "study.toml"
 CONSENT_ITEM = "agree"
+NOT_SIMULATED = "not simulated: the persona has no model for this answer"
 
 
 class LabStudy:
@@ -124,6 +125,25 @@ class LabStudy:
             raise LabError(str(e)) from None
         self.db.answer(pid, key, q.id, item, stored)
         return stored
+
+    def skip_simulated(self, pid: str, key: str) -> None:
+        """A dry run's step without a model of the answers (a simulated participant's questionnaire, consent,
+        reading, memorising): every item left empty and marked NOT_SIMULATED, and on to the next step."""
+        if not self.db.participant(pid)["simulated"]:
+            raise LabError(f"{pid} is a person: only a simulated participant's steps are skipped")
+        now = self._at(pid, key)
+        s = now.step
+        if isinstance(s, Session):
+            raise LabError("a session is run, not skipped")
+        if isinstance(s, Consent):
+            self.db.answer(pid, key, "consent", CONSENT_ITEM, None, NOT_SIMULATED)
+        if isinstance(s, QuestionnaireStep):
+            q = self.proc.questionnaires[s.questionnaire]
+            for it in q.items:
+                self.db.answer(pid, key, q.id, it.id, None, NOT_SIMULATED)
+        self.db.step_finished(pid, key, "not simulated")
+        nxt = now.index + 1
+        self.db.set_step(pid, nxt, "done" if nxt >= len(self.plan(pid)) else "active")
 
     def advance(self, pid: str, key: str) -> dict:
         """Leave step ``key`` for the next one, if its answers are in; returns the new view."""

@@ -10,20 +10,22 @@ one column per variable) that pandas and R read as they are, in STUDYDIR/export/
     sagat_ratings  one row per Likert statement of 001 Table 1 rated during the freeze
 
 Every table has ``participant`` and ``simulated`` (a dry run's simulated participants, enrolled as S001...,
-kept apart from people, P001..., in every table). Notes are not exported: they are free text."""
+kept apart from people, P001..., in every table). What a simulated participant has no model for is empty with a
+``note`` "not simulated", never invented. Notes are not exported: they are free text."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import pandas as pd
 
-from protocols.sagat import TABLE_1
+from protocols.sagat import LIKERT_STATEMENTS, TABLE_1
 
 from . import lab_sagat
 from .lab import LabStudy
 from .procedure import QuestionnaireStep, Session
 from .questionnaires import scored
 
+NOT_RATED = "not simulated: no ratings of Table 1's statements came with the answer"
 TABLES = ("participants", "sessions", "items", "scales", "sagat", "sa_scores", "sagat_ratings")
 
 
@@ -60,7 +62,7 @@ def tables(study: LabStudy) -> dict[str, pd.DataFrame]:
                 out["items"].append(who | {
                     "step": s.key, "condition": s.condition, "questionnaire": q.id, "item": it.id, "kind": it.kind,
                     "scale": it.scale, "reverse": it.reverse, "placeholder": it.placeholder or q.placeholder,
-                    "value": value, "score": score, "answered": a["answered"]})
+                    "value": value, "score": score, "answered": a["answered"], "note": a.get("note") or ""})
             for scale, xs in per_scale.items():
                 n = sum(1 for it in q.items if it.scale == scale)
                 out["scales"].append(who | {"step": s.key, "condition": s.condition, "questionnaire": q.id,
@@ -92,9 +94,11 @@ def tables(study: LabStudy) -> dict[str, pd.DataFrame]:
                     total, scored_any = total + team, True
                 out["sa_scores"].append(at | {"question": str(q), "score": team})
             out["sa_scores"].append(at | {"question": "total", "score": total if scored_any else None})
-            for statement, value in sorted(probe["ratings"].items()):
+            # an answer without ratings (a simulated participant has no model for the statements): empty, marked
+            ratings = probe["ratings"] or {q: None for q in LIKERT_STATEMENTS}
+            for statement, value in sorted(ratings.items()):
                 out["sagat_ratings"].append(at | {"statement": statement, "text": TABLE_1.get(statement, ""),
-                                                  "value": value})
+                                                  "value": value, "note": "" if value is not None else NOT_RATED})
     return {t: pd.DataFrame(rows, columns=None if rows else ["participant", "simulated"]) for t, rows in out.items()}
 
 

@@ -23,7 +23,7 @@ CREATE TABLE IF NOT EXISTS participants (
     enrolled REAL NOT NULL);
 CREATE TABLE IF NOT EXISTS answers (
     participant TEXT NOT NULL, step TEXT NOT NULL, questionnaire TEXT NOT NULL, item TEXT NOT NULL,
-    value TEXT, answered REAL NOT NULL, PRIMARY KEY (participant, step, item));
+    value TEXT, answered REAL NOT NULL, note TEXT NOT NULL DEFAULT '', PRIMARY KEY (participant, step, item));
 CREATE TABLE IF NOT EXISTS steps (
     participant TEXT NOT NULL, step TEXT NOT NULL, started REAL, finished REAL, outcome TEXT,
     PRIMARY KEY (participant, step));
@@ -126,10 +126,11 @@ class StudyDB:
             return [dict(r) for r in con.execute(q, (pid,) if pid else ())]
 
     # --- answers: committed one by one, as given ----------------------------------------------------------
-    def answer(self, pid: str, step: str, questionnaire: str, item: str, value: str | None) -> None:
+    def answer(self, pid: str, step: str, questionnaire: str, item: str, value: str | None, note: str = "") -> None:
+        """``note``: why there is no value ("not simulated: ..." in a dry run), never an invented answer."""
         with self.connect() as con:
-            con.execute("INSERT OR REPLACE INTO answers VALUES (?, ?, ?, ?, ?, ?)",
-                        (pid, step, questionnaire, item, value, time.time()))
+            con.execute("INSERT OR REPLACE INTO answers VALUES (?, ?, ?, ?, ?, ?, ?)",
+                        (pid, step, questionnaire, item, value, time.time(), note))
 
     def answers(self, pid: str | None = None, step: str | None = None) -> list[dict]:
         where, args = [], []

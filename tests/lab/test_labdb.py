@@ -161,3 +161,28 @@ def test_export_tables_and_withdrawal(tmp_path, sagat_run):
     assert "P001" in every_value(study.db.path)
     with pytest.raises(LabError, match="no participant 'P002'"):
         study.view("P002")
+
+
+def test_a_dry_run_answers_only_what_a_persona_models(tmp_path):
+    """A simulated participant through the whole procedure: its session runs with the team's simulated member
+    (lockstep), which answers the SAGAT probe from memory; consent and questionnaires are left empty, marked."""
+    from deploy.lab.sessions import Sessions, dry_run
+
+    study = LabStudy(tmp_path / "s", STUDY)
+    sim = study.enrol(simulated=True)
+    dry_run(study, Sessions(study), sim)
+    assert study.db.participant(sim)["status"] == "done"
+    t = {n: tables_of(study)[n] for n in ("items", "sagat", "sa_scores", "sagat_ratings", "sessions")}
+    assert t["items"]["value"].isna().all() and set(t["items"]["note"]) == {"not simulated: the persona has no "
+                                                                           "model for this answer"}
+    assert len(t["items"]) == 3 + 21  # every item of both questionnaires, none invented
+    assert set(t["sagat"]["scored_by"]) == {"planner"}  # it played on: the planner scored all five questions
+    assert not t["sa_scores"]["score"].isna().any()
+    assert t["sagat_ratings"]["value"].isna().all() and t["sagat_ratings"]["note"].str.startswith("not simulated").all()
+    assert list(t["sessions"]["simulated"]) == [True] and t["sessions"]["figure_assembly_time"].notna().all()
+
+
+def tables_of(study):
+    from deploy.studies.lab_export import tables
+
+    return tables(study)

@@ -59,7 +59,8 @@ function draw() {
     };
     if (p.status === "active") {
       button("Login code", "code", {});
-      if (p.kind === "session" && !p.running) button("Start session", "start", {}, "primary");
+      if (p.simulated && !p.running) button("Dry run", "dry-run", {}, "primary");
+      else if (p.kind === "session" && !p.running) button("Start session", "start", {}, "primary");
       if (p.running) { button("End session", "end", {}); button("E-stop", "estop", {}, "danger"); }
     }
     const w = el("button", {"data-action": "withdraw", class: "danger"}, "Withdraw");
