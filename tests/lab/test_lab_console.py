@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import sqlite3
 import time
+import urllib.request
 from pathlib import Path
 
 import pytest
@@ -48,6 +49,13 @@ def test_reload_mid_questionnaire_and_a_console_crash_lose_nothing(console, brow
         cpage.click(f"tr[data-participant='{pid}'] button[data-action='start']")
         cpage.wait_for_selector(f"tr[data-participant='{pid}'] [data-running]", timeout=60_000)
         page.wait_for_selector("#session-frame", timeout=90_000)
+        # the live view is linked, and the e-stop goes out (the console says nothing is wrong)
+        live = cpage.wait_for_selector(f"tr[data-participant='{pid}'] a[data-live]", timeout=30_000).get_attribute("href")
+        with urllib.request.urlopen(live, timeout=10) as r:
+            assert r.status == 200
+        cpage.click(f"tr[data-participant='{pid}'] button[data-action='estop']")
+        cpage.wait_for_timeout(500)
+        assert cpage.inner_text("#why") == ""
         console.kill()
         page.wait_for_selector("#conn[data-connection='lost']", timeout=10_000)
         console.start()

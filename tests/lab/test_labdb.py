@@ -15,6 +15,7 @@ from click.testing import CliRunner
 from deploy.cli import main
 from deploy.studies.lab import LabStudy
 from deploy.studies.labdb import LabError
+from deploy.studies.procedure import sheet_text
 
 from ..conftest import run_team
 
@@ -186,3 +187,15 @@ def tables_of(study):
     from deploy.studies.lab_export import tables
 
     return tables(study)
+
+
+def test_a_memorisation_holds_its_sheet_for_its_time(tmp_path):
+    """000 IV.B: the sheet is shown for 45 s; the step is not left before, and the condition names the sheet."""
+    study = LabStudy(tmp_path / "s", REPO / "deploy" / "lab-study-000.toml")
+    pid = study.enrol()
+    v = walk_to(study, pid, "memorise")
+    assert v["sheet"] == "Pattern A1" and v["seconds"] == 45 and 44 <= v["left"] <= 45
+    with pytest.raises(LabError, match="not over yet"):
+        study.advance(pid, v["key"])
+    later = next(s for s in study.plan(pid) if s.key == "task1-sheet")
+    assert sheet_text(later.step, later.condition) == f"Pattern {later.condition}1" and later.condition in "BCD"
