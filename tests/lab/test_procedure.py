@@ -88,3 +88,30 @@ def test_bad_questionnaires_say_which_item():
                                                                        "reverse": True}]}], "here")
     with pytest.raises(Q.QuestionnaireError, match="questionnaire 'x'"):
         Q.parse_questionnaires([{"id": "x", "title": "X", "items": [{"id": "a", "txt": "A"}]}], "here")
+
+
+@pytest.mark.parametrize("name", STUDIES)
+def test_the_shipped_sessions_make_teams_the_launcher_takes(tmp_path, name):
+    """Each session step of each shipped study, in each condition, as a person and as a dry run: a team the
+    launcher accepts (tablet on the wall clock, the condition set), or a clear refusal (the pilot team)."""
+    from deploy.lab.sessions import team_for
+    from deploy.run.launcher import Launcher
+    from deploy.studies.lab import LabStudy
+    from deploy.studies.labdb import LabError
+
+    study = LabStudy(tmp_path / "s", REPO / "deploy" / name)
+    for order in P.orders(study.proc.design)[:2]:
+        for s in P.plan(study.proc, order):
+            if not isinstance(s.step, P.Session):
+                continue
+            for simulated in (False, True):
+                try:
+                    team, clock = team_for(study, s.step, s.condition, "127.0.0.1", simulated)
+                except LabError as e:
+                    assert name == "lab-study-004.toml" and not simulated and "no tablet page" in str(e)
+                    continue
+                Launcher(team, tmp_path / "run", clock=clock, progress=False)
+                key = study.proc.design.factor
+                assert team.scenario_params[key] == s.condition
+                kinds = {p.name: p.kind for p in team.peers}
+                assert (kinds[s.step.participant] == "tablet") != simulated
