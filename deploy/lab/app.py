@@ -8,6 +8,7 @@ from __future__ import annotations
 import asyncio
 import json
 import threading
+import time
 from pathlib import Path
 from urllib.parse import parse_qs, quote
 
@@ -27,6 +28,7 @@ STATIC = Path(__file__).resolve().parent / "static"
 TYPES = {".html": "text/html", ".css": "text/css", ".js": "text/javascript"}
 COOKIE = "mixteam_console"
 MAX_FRAME = 16 * 1024
+RATE, BURST = 20.0, 40.0  # frames a second a page may send, and in one burst
 POLL = 0.4  # seconds between looks at the database for a page's view (the console and sessions change it too)
 
 
@@ -115,6 +117,16 @@ class LabApp:
             await ws.close(code=4401, reason="not logged in")
             return
         last = None
+        bucket = {"tokens": BURST, "at": time.monotonic()}
+
+        def allowed() -> bool:  # a token bucket: RATE frames a second, BURST at once (as the tablet's bridge)
+            now = time.monotonic()
+            bucket["tokens"] = min(BURST, bucket["tokens"] + (now - bucket["at"]) * RATE)
+            bucket["at"] = now
+            if bucket["tokens"] < 1.0:
+                return False
+            bucket["tokens"] -= 1.0
+            return True
 
         async def push(force: bool = False) -> None:
             nonlocal last
@@ -139,6 +151,10 @@ class LabApp:
             watcher = asyncio.create_task(watch())
             while True:
                 text = await ws.receive_text()
+                if not allowed():
+                    await ws.send_text(json.dumps({"type": "error", "reason": f"too many frames: at most {RATE:g} a "
+                                                                             "second; this one was dropped"}))
+                    continue
                 reply = await asyncio.to_thread(self._frame, pid, text)
                 if reply is not None:
                     await ws.send_text(json.dumps(reply))

@@ -73,7 +73,10 @@ class LabStudy:
                            "text": "The study is over for you. Thank you for taking part."
                            if p["status"] != "declined" else "You did not consent: the study ends here. Thank you."}
         s = now.step
-        self.db.step_started(pid, now.key)
+        begun = {r["step"]: r for r in self.db.steps(pid)}
+        if now.key not in begun:  # written once: a page polls this view
+            self.db.step_started(pid, now.key)
+            begun = {r["step"]: r for r in self.db.steps(pid)}
         answers = {a["item"]: a["value"] for a in self.db.answers(pid, now.key)}
         out = base | {"kind": type(s).__struct_config__.tag, "key": now.key, "title": s.title,
                       "condition": now.condition}
@@ -86,7 +89,7 @@ class LabStudy:
         if isinstance(s, Instructions):
             out["video"] = s.video
         if isinstance(s, Memorise):
-            started = next(r["started"] for r in self.db.steps(pid) if r["step"] == now.key)
+            started = begun[now.key]["started"]
             out |= {"sheet": sheet_text(s, now.condition), "text": s.text, "seconds": s.seconds,
                     "left": max(0.0, s.seconds - (time.time() - started))}
         if isinstance(s, QuestionnaireStep):

@@ -89,3 +89,28 @@ def test_the_console_is_the_experimenters(console):
     with pytest.raises(urllib.error.HTTPError) as e:
         api("withdraw", participant="P999", confirm="P999")
     assert e.value.code == 400 and "no participant 'P999'" in e.value.read().decode()
+
+
+def test_bad_frames_get_errors_and_the_socket_stays_open(console):
+    api = ConsoleApi(console)
+    pid = api("enrol")["participant"]
+    token = issue_token(TeamKeysFolder(console.folder / "keys"), pid, ttl=60)
+    with connect(console.url.replace("http://", "ws://") + f"p/ws?token={token}") as ws:
+        assert json.loads(ws.recv(timeout=10))["type"] == "view"
+        for frame, why in (("{not json", "malformed JSON"), ('{"type": "hack"}', "frames are"),
+                           ('{"type": "answer", "key": "before", "item": "robots", "value": 3}', "on step 'consent'"),
+                           ('{"type": "answer", "key": "consent", "item": "agree", "value": "maybe"}', "'yes' or 'no'"),
+                           ('{"type": "next", "key": "consent"}', "tick whether you agree")):
+            ws.send(frame)
+            reply = json.loads(ws.recv(timeout=10))
+            assert reply["type"] == "error" and why in reply["reason"], (frame, reply)
+        for _ in range(60):
+            ws.send('{"type": "ping"}')
+        replies = []
+        while True:
+            try:
+                replies.append(json.loads(ws.recv(timeout=1)))
+            except TimeoutError:
+                break
+        assert any("too many frames" in r.get("reason", "") for r in replies)
+        ws.send('{"type": "answer", "key": "consent", "item": "agree", "value": "yes"}')  # still open, later
