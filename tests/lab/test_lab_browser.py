@@ -2,9 +2,11 @@
 and shows a login code; the participant logs in with it on the procedure page, consents, answers a questionnaire,
 works in a fetch/build session started from the console (manual authority) until the SAGAT freeze, where nothing
 of the schedule or of their subtasks is on the page and Table 1 is asked whole, then answers the post-trial
-questionnaire (001 Table 3); the export holds every answer. Screenshots go to docs/img/lab-study-*.png."""
+questionnaire (001 Table 3); the export holds every answer. Its screenshots (lab-study-*.png) go to the test's
+folder, or to $MIXTEAM_SCREENSHOTS (``MIXTEAM_SCREENSHOTS=docs/img`` redraws the manual's)."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pandas as pd
@@ -19,8 +21,14 @@ from .console_run import ConsoleProcess
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
-IMG = REPO / "docs" / "img"
 STUDY = HERE / "lab-test.toml"
+
+
+@pytest.fixture
+def shots(tmp_path) -> Path:
+    d = Path(os.environ.get("MIXTEAM_SCREENSHOTS") or tmp_path / "shots")
+    d.mkdir(parents=True, exist_ok=True)
+    return d
 
 
 @pytest.fixture
@@ -73,7 +81,7 @@ def answer_all(page, value_of) -> dict[str, int]:
 
 
 @pytest.mark.timeout(300)
-def test_a_whole_001_style_procedure(console, browser):
+def test_a_whole_001_style_procedure(console, browser, shots):
     cctx, cpage = open_console(browser, console)
     pctx = browser.new_context(viewport={"width": 1100, "height": 900})
     page = pctx.new_page()
@@ -82,11 +90,11 @@ def test_a_whole_001_style_procedure(console, browser):
         pid, code = enrol_and_code(cpage)
         assert pid == "P001" and cpage.inner_text(f"tr[data-participant='{pid}'] .order") == "manual"
         assert "<svg" in cpage.inner_html("#login-qr")
-        cpage.screenshot(path=str(IMG / "lab-study-console.png"))
+        cpage.screenshot(path=str(shots / "lab-study-console.png"))
 
         log_in(page, console, code)
         assert page.inner_text("#step").startswith("[placeholder]")
-        page.screenshot(path=str(IMG / "lab-study-consent.png"))
+        page.screenshot(path=str(shots / "lab-study-consent.png"))
         consent(page)
 
         page.wait_for_function("document.body.dataset.key === 'before'")
@@ -124,7 +132,7 @@ def test_a_whole_001_style_procedure(console, browser):
         assert statements == list(LIKERT_STATEMENTS)
         for q in statements:
             assert TABLE_1[q] in frame.inner_text(f"#sagat .statement[data-statement='{q}']")
-        page.screenshot(path=str(IMG / "lab-study-sagat.png"), full_page=True)
+        page.screenshot(path=str(shots / "lab-study-sagat.png"), full_page=True)
         boxes = frame.query_selector_all("#sagat input[data-question='1'][data-agent='subject']")[:1]
         for box in boxes:
             box.check()
@@ -139,7 +147,7 @@ def test_a_whole_001_style_procedure(console, browser):
         page.click("#next")  # unanswered: refused, the page says why
         page.wait_for_function("document.querySelector('#why').textContent.includes('not answered')")
         table3 = answer_all(page, lambda i: 1 + (i * 2) % 5)
-        page.screenshot(path=str(IMG / "lab-study-questionnaire.png"), full_page=True)
+        page.screenshot(path=str(shots / "lab-study-questionnaire.png"), full_page=True)
         page.click("#next")
         page.wait_for_function("document.body.dataset.kind === 'done'")
         cpage.wait_for_selector(f"tr[data-participant='{pid}'][data-status='done']", timeout=10_000)
@@ -167,10 +175,10 @@ def test_a_whole_001_style_procedure(console, browser):
     sessions = pd.read_csv(out / "sessions.csv")
     assert list(sessions.condition) == ["manual"] and list(sessions.status) == ["ended"]
     assert set(choice.values()) >= {"subject"}
-    export_screenshot(browser, out)
+    export_screenshot(browser, out, shots)
 
 
-def export_screenshot(browser, out: Path) -> None:
+def export_screenshot(browser, out: Path, shots: Path) -> None:
     """The export's tables as a page (the first rows of each), for the docs."""
     parts = []
     for name in ("participants", "sessions", "items", "scales", "sagat", "sa_scores", "sagat_ratings"):
@@ -184,6 +192,6 @@ def export_screenshot(browser, out: Path) -> None:
     try:
         p = ctx.new_page()
         p.set_content(html)
-        p.screenshot(path=str(IMG / "lab-study-export.png"), full_page=True)
+        p.screenshot(path=str(shots / "lab-study-export.png"), full_page=True)
     finally:
         ctx.close()
