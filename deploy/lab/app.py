@@ -56,6 +56,7 @@ class LabApp:
         self.app = Starlette(routes=[
             Route("/", self.login_page), Route("/login", self.login, methods=["POST", "GET"]),
             Route("/p", self.participant_page), WebSocketRoute("/p/ws", self.participant_socket),
+            Route("/p/media/{name}", self.media),
             Route("/static/{name}", self.static), Route("/favicon.ico", lambda r: Response(status_code=204)),
             Route("/console", self.console_page), Route("/console/login", self.console_login, methods=["GET", "POST"]),
             Route("/api/console/state", self.api_state),
@@ -100,6 +101,18 @@ class LabApp:
         except (SecurityError, LabError) as e:
             return Response(f"not logged in: {e}", status_code=403, media_type="text/plain")
         return FileResponse(STATIC / "participant.html", media_type="text/html")
+
+    async def media(self, request: Request) -> Response:
+        """A file of STUDYDIR/media/ (an instructions step's video), for a logged-in participant only."""
+        try:
+            self._participant(request.query_params.get("token"))
+        except (SecurityError, LabError) as e:
+            return Response(f"not logged in: {e}", status_code=403, media_type="text/plain")
+        name = request.path_params["name"]
+        path = self.study.folder / "media" / name
+        if "/" in name or name.startswith(".") or not path.is_file():
+            return Response("not found", status_code=404)
+        return FileResponse(path)
 
     def view(self, pid: str) -> dict:
         v = self.study.view(pid)

@@ -52,7 +52,7 @@ class QuestionnaireStep(_Step, tag="questionnaire"):
 
 
 class Instructions(_Step, tag="instructions"):
-    """Instructions or a video (``video``: a file of the study folder or a URL; 000 IV.D Step 3)."""
+    """Instructions or a video (``video``: a file of STUDYDIR/media/ or a URL; 000 IV.D Step 3)."""
     text: str = ""
     video: str = ""
     placeholder: bool = False

@@ -114,3 +114,14 @@ def test_bad_frames_get_errors_and_the_socket_stays_open(console):
                 break
         assert any("too many frames" in r.get("reason", "") for r in replies)
         ws.send('{"type": "answer", "key": "consent", "item": "agree", "value": "yes"}')  # still open, later
+
+
+def test_the_study_media_are_for_logged_in_participants(console):
+    api = ConsoleApi(console)
+    pid = api("enrol")["participant"]
+    (console.folder / "media").mkdir(exist_ok=True)
+    (console.folder / "media" / "fetch.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42")
+    token = issue_token(TeamKeysFolder(console.folder / "keys"), pid, ttl=60)
+    assert status_of(f"{console.url}p/media/fetch.mp4")[0] == 403
+    assert status_of(f"{console.url}p/media/fetch.mp4?token={token}")[0] == 200
+    assert status_of(f"{console.url}p/media/..%2Fstudy.sqlite?token={token}")[0] == 404

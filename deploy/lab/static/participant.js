@@ -68,7 +68,10 @@ function draw() {
     box.append(row);
   } else if (v.kind === "info" || v.kind === "instructions") {
     text(v.text);
-    if (v.video) box.append(el("video", {src: v.video, controls: "", style: "max-width:100%"}));
+    if (v.video) {  // a URL, or a file of the study folder's media/ (served to this participant's token)
+      const src = v.video.includes("://") ? v.video : `/p/media/${encodeURIComponent(v.video)}?token=${encodeURIComponent(token)}`;
+      box.append(el("video", {src, controls: "", id: "video", style: "max-width:100%"}));
+    }
   } else if (v.kind === "questionnaire") {
     text(v.instructions, "muted");
     for (const it of v.items) box.append(item(it, v));
