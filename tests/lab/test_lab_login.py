@@ -125,3 +125,12 @@ def test_the_study_media_are_for_logged_in_participants(console):
     assert status_of(f"{console.url}p/media/fetch.mp4")[0] == 403
     assert status_of(f"{console.url}p/media/fetch.mp4?token={token}")[0] == 200
     assert status_of(f"{console.url}p/media/..%2Fstudy.sqlite?token={token}")[0] == 404
+
+
+def test_one_console_per_study_folder(console):
+    from click.testing import CliRunner
+
+    from deploy.cli import main
+
+    res = CliRunner().invoke(main, ["console", str(console.folder), "--port", "0"])
+    assert res.exit_code != 0 and "another console serves" in res.output
