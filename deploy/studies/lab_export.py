@@ -6,8 +6,10 @@ one column per variable) that pandas and R read as they are, in STUDYDIR/export/
     items          one row per questionnaire answer: raw value and score (reverse-scored items reversed)
     scales         one row per participant, step and scale: the mean of its scored items
     sagat          one row per SAGAT question and team member: response, correct set, eq. 1's score
-    sa_scores      one row per SAGAT question (eq. 2: the team's score) and the total over the questions
+    sa_scores      one row per SAGAT question (eq. 2: the team's score), "fig3" (1, 5, 9, 13: 001 Fig. 3) and
+                   "total" (all five; empty when one is not scored)
     sagat_ratings  one row per Likert statement of 001 Table 1 rated during the freeze
+    summary.html   the descriptives per condition (deploy/studies/lab_summary.py)
 
 Every table has ``participant`` and ``simulated`` (a dry run's simulated participants, enrolled as S001...,
 kept apart from people, P001..., in every table). What a simulated participant has no model for is empty with a
@@ -22,6 +24,7 @@ from protocols.sagat import LIKERT_STATEMENTS, TABLE_1
 
 from . import lab_sagat
 from .lab import LabStudy
+from .lab_summary import write_summary
 from .procedure import QuestionnaireStep, Session
 from .questionnaires import scored
 
@@ -86,14 +89,15 @@ def tables(study: LabStudy) -> dict[str, pd.DataFrame]:
                                           "response": " | ".join(row["response"]),
                                           "correct": None if row["correct"] is None else " | ".join(row["correct"]),
                                           "score": row["score"], "note": row["note"]})
-            total, scored_any = 0, False
+            team: dict[int, int | None] = {}
             for q in sorted({row["question"] for row in rows}):
                 qs = [row["score"] for row in rows if row["question"] == q]
-                team = None if any(x is None for x in qs) else sum(qs)  # eq. 2: the sum of eq. 1 over the members
-                if team is not None:
-                    total, scored_any = total + team, True
-                out["sa_scores"].append(at | {"question": str(q), "score": team})
-            out["sa_scores"].append(at | {"question": "total", "score": total if scored_any else None})
+                team[q] = None if any(x is None for x in qs) else sum(qs)  # eq. 2: the sum of eq. 1 over the members
+                out["sa_scores"].append(at | {"question": str(q), "score": team[q]})
+            # fig3: questions 1, 5, 9 and 13 (001 Fig. 3); total: all five, only when all five are scored
+            for name, qs in (("fig3", (1, 5, 9, 13)), ("total", tuple(team))):
+                vals = [team.get(q) for q in qs]
+                out["sa_scores"].append(at | {"question": name, "score": None if None in vals else sum(vals)})
             # an answer without ratings (a simulated participant has no model for the statements): empty, marked
             ratings = probe["ratings"] or {q: None for q in LIKERT_STATEMENTS}
             for statement, value in sorted(ratings.items()):
@@ -109,7 +113,8 @@ def export(folder: str | Path, fmt: str = "csv") -> list[Path]:
     target = study.folder / "export"
     target.mkdir(exist_ok=True)
     written = []
-    for name, df in tables(study).items():
+    data = tables(study)
+    for name, df in data.items():
         path = target / f"{name}.{fmt}"
         if fmt == "csv":
             df.to_csv(path, index=False)
@@ -119,6 +124,7 @@ def export(folder: str | Path, fmt: str = "csv") -> list[Path]:
             except ImportError as e:
                 raise ValueError(f"parquet needs pyarrow: pip install 'mixteam[lab]' ({e})") from None
         written.append(path)
+    written.append(write_summary(data, target, study.proc.study.title or study.proc.study.name))
     return written
 
 

@@ -147,8 +147,11 @@ def test_export_tables_and_withdrawal(tmp_path, sagat_run):
     assert sa[("P001", "total")] == summary["score"]
     for q in ("1", "5", "9", "13"):
         assert sa[("P001", q)] == sa[("P002", q)] == summary["per_question"][q]
-    assert pd.isna(sa[("P002", "17")])
+    assert pd.isna(sa[("P002", "17")]) and pd.isna(sa[("P002", "total")])
+    assert sa[("P001", "fig3")] == sa[("P002", "fig3")] == sum(summary["per_question"][q] for q in ("1", "5", "9", "13"))
     assert set(t["sagat"][t["sagat"]["participant"] == "P002"]["scored_by"]) == {"recording"}
+    page = (study.folder / "export" / "summary.html").read_text()
+    assert "SA score" in page and "people" in page and "simulated" in page  # apart, never pooled
     # CSV too, with the same rows
     assert CliRunner().invoke(main, ["export", str(study.folder)]).exit_code == 0
     assert len(pd.read_csv(study.folder / "export" / "items.csv")) == len(t["items"])
