@@ -20,6 +20,7 @@ from . import codec, history
 from .clock import PacedClock
 from .inbox import Inbox
 from .keys import TeamKeys
+from .link import RESYNC_S, Held, LinkWatch, ask_caches, missed_in_order
 from .messages import Body, Envelope, Rejection, Sent, Tick, TickAck
 from .security import SIDE_SEQ, Guard, RateLimit, encode_dropped
 from .session import PeerSettings, open_session
@@ -44,6 +45,7 @@ PRETICK_MAX = 100_000  # lockstep: messages kept to be judged at the first tick
 PAST_S = 5.0  # one stamped this far behind our clock is logged (and handled, in order)
 # What the inbox holds, each a tuple tagged with one of these (Zenoh's callbacks put them there):
 _MSG, _CLOCK, _QUERY, _MEMBER = "msg", "clock", "query", "member"
+_LINK, _CACHED, _RESYNCED = "link", "cached", "resynced"  # the link cut or back (protocols.link)
 
 
 def _direct(callback: Callable) -> zenoh.handlers.Callback:
@@ -94,6 +96,10 @@ class Peer:
         self._alive_seen: set[str] = set()  # lockstep: the members up as the last tick said
         self._deferred: list[tuple] = []  # ticks that came while waiting for announced messages
         self._patterns: list[zenoh.KeyExpr] = []  # what this peer subscribes to
+        self._subs: list[tuple[str, Callable, bool, int]] = []  # (key, handler, raw, channel)
+        self._before_cut: dict | None = None  # the guard's windows when the link was cut (protocols.link)
+        self._taken_since: set[tuple] = set()
+        self._resync: Held | None = None  # while the caches answer after the link is back
         self._entities: list[Any] = []
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._fresh: dict[str, float] = {}  # key -> until when its new publisher is bypassed (publish)
@@ -104,7 +110,7 @@ class Peer:
         self._dt = settings.own_clock.dt if settings.own_clock else 0.1  # the last tick's dt
         self._future: list[tuple[float, str, int, Callable, Envelope]] = []  # stamped ahead of our clock
         # messages held for the clock, logged as late, and malformed ones left unanswered (beyond INVALID_RATE)
-        self.stamps = {"future": 0, "past": 0, "invalid_unanswered": 0}
+        self.stamps = {"future": 0, "past": 0, "invalid_unanswered": 0, "missed_on_cut": 0}
         self._limit = RateLimit(MSG_RATE, MSG_BURST)
         self._pretick: list[tuple] = []  # lockstep: (handler, key, envelope, channel) that came before any tick
         self._invalid_limit = RateLimit(INVALID_RATE, INVALID_RATE)
@@ -155,6 +161,7 @@ class Peer:
         channel = len(self._patterns)  # the guard's replay check is per subscription
         self._inbox.route(key, lambda k, payload: (_MSG, handler, k, payload, raw, channel))
         self._patterns.append(zenoh.KeyExpr(key))
+        self._subs.append((key, handler, raw, channel))
 
     def fetch_cached(self, key: str, handler: Callable[[str, bytes], None], timeout: float = 10.0) -> None:
         """Ask every publisher's cache (protocols.history) on ``key`` for what it holds, as soon as this peer hears
@@ -334,13 +341,16 @@ class Peer:
             return
         self._admit(handler, key, env, channel)
 
-    def _admit(self, handler: Callable, key: str, env: Envelope, channel: int) -> None:
+    def _admit(self, handler: Callable, key: str, env: Envelope, channel: int, late_ok: bool = False) -> None:
         """A decoded message judged whole (the guard, its stamp, its sender's rate) before anything of it is
-        taken: only then does its sender's replay window move."""
-        if (why := self.guard.check(key, env, channel, take=False) or self._implausible(key, env)) is not None:
+        taken: only then does its sender's replay window move. ``late_ok``: one a cache gave after a cut."""
+        if (why := self.guard.check(key, env, channel, take=False, late_ok=late_ok)
+                or self._implausible(key, env)) is not None:
             self._drop(key, env, why)
             return
         self.guard.take(key, env, channel)
+        if self._before_cut is not None:
+            self._taken_since.add((channel, env.sender, key, env.seq))
         if self.settings.lockstep:
             self._held.append((handler, env))  # acted on at the next tick boundary
         elif self._ticked and env.time > self.now + FUTURE_TICKS * self._dt:
@@ -352,7 +362,7 @@ class Peer:
             self._future.append((env.time, env.sender, env.seq, handler, env))
             self._future.sort(key=lambda f: f[:3])
         else:
-            if env.time < self.now - PAST_S and env.kind != "tick":
+            if env.time < self.now - PAST_S and env.kind != "tick" and not late_ok:  # (a cache's: late by nature)
                 self.stamps["past"] += 1
                 if self.stamps["past"] <= 20 or self.stamps["past"] % 1000 == 0:
                     self.log.warning("%s #%d from %s is stamped t=%.2f, %.1f s behind our clock (%d so far)",
@@ -362,6 +372,48 @@ class Peer:
     def _far(self) -> float:
         """How far ahead of our clock a stamp may be (beyond: refused)."""
         return max(FAR_S, FAR_TICKS * self._dt)
+
+    # --- the link cut and back (protocols.link) ---------------------------------------------------------
+    def _watch_link(self) -> None:
+        if any(not raw for _k, _h, raw, _c in self._subs):
+            watch = LinkWatch(self.name, self.keys.member_of, self._inbox.put, _LINK)
+            # not on Zenoh's own thread: its tokens go while it closes the lost session, and a wake put from there
+            # deadlocked the session (the client never reconnected)
+            self._entities.append(self.session.liveliness().declare_subscriber(
+                self.keys.all_alive, watch.on_token, history=True))
+
+    def _on_link(self, back: bool) -> None:
+        if not back:
+            self._before_cut, self._taken_since = self.guard.windows(), set()
+            self.log.info("every other member's token went: the link is cut (or the team has ended)")
+            return
+        if self._before_cut is None or self._resync is not None or self.session is None:
+            return
+        self._resync = Held()
+        inbox = self._inbox
+        for key, handler, raw, channel in self._subs:
+            if not raw:
+                ask_caches(self.session, key, lambda k, p, h=handler, ch=channel: inbox.put((_CACHED, h, k, p, ch)))
+        timer = threading.Timer(RESYNC_S, lambda: inbox.put((_RESYNCED,)))
+        timer.daemon = True
+        timer.start()
+
+    def _resynced(self) -> None:
+        held, self._resync = self._resync, None
+        missed: dict[str, int] = {}
+        for cached, handler, key, env, channel in missed_in_order(held, self._before_cut or {}, self._taken_since):
+            if not isinstance(env, Envelope):
+                self._deliver(handler, key, env, False, channel)
+            elif cached:
+                missed[key] = missed.get(key, 0) + 1
+                self._admit(handler, key, env, channel, late_ok=True)
+            else:
+                self._admit(handler, key, env, channel)
+        self._before_cut, self._taken_since = None, set()
+        self.stamps["missed_on_cut"] += sum(missed.values())
+        per_key = "".join(f"; {k.split('/', 2)[-1]} {n}" for k, n in sorted(missed.items()))
+        self.log.warning("the link is back: %d messages missed while it was cut, taken from the caches%s",
+                         sum(missed.values()), per_key)
 
     def _implausible(self, key: str, env: Envelope) -> str | None:
         """Why a message that passed the guard is still refused: stamped far ahead of our clock, or more of
@@ -380,7 +432,17 @@ class Peer:
         elif kind == "wake":
             pass
         elif kind == _MSG:
-            self._deliver(*item[1:])
+            if self._resync is not None and not item[4]:
+                self._resync.items.append((False, item[1], item[2], item[3], item[5]))
+            else:
+                self._deliver(*item[1:])
+        elif kind == _CACHED:
+            if self._resync is not None:
+                self._resync.items.append((True, *item[1:]))
+        elif kind == _LINK:
+            self._on_link(item[1])
+        elif kind == _RESYNCED:
+            self._resynced()
         elif kind == _CLOCK:
             env = codec.decode(item[1])
             if isinstance(env, Envelope):
@@ -493,6 +555,7 @@ class Peer:
                 self._entities.append(self.session.liveliness().declare_subscriber(
                     self.keys.all_alive, _direct(self._on_pace_member)))
             self.setup()
+            self._watch_link()
             if self.alive_on_start:
                 self._entities.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
             self.log.info("%s %s up", self.settings.kind, self.name)

@@ -146,6 +146,11 @@ class Guard:
             self._last[(channel, env.sender, key)] = env.seq
         return None
 
+    def windows(self) -> dict:
+        """Each replay window (channel, sender, key) -> the last number taken: where a peer was when its link was
+        cut (protocols.link)."""
+        return dict(self._last)
+
     def take(self, key: str, env: Envelope, channel: object = 0) -> None:
         """Move the sender's replay window on ``key`` to ``env`` (after ``check(..., take=False)``)."""
         k = (channel, env.sender, key)
@@ -197,6 +202,13 @@ def acl_rules_for(keys: TeamKeys, name: str, role: str) -> list[dict]:
             if listens:
                 add("ingress", "declare_subscriber", sub_key)
                 add("egress", "put", sub_key)
+                for cache in history.cache_tokens(sub_key):  # after a cut link, what it missed (protocols.link)
+                    add("ingress", "liveliness_query", cache)
+                    add("egress", "liveliness_token", cache)
+                    add("ingress", "query", cache)
+                    add("egress", "reply", cache)
+                for sample in history.cached_samples(sub_key):
+                    add("egress", "reply", sample)
         elif rule.message == "query":
             if publishes:  # asks its own skill key, hears the answers
                 add("ingress", "query", pub_key)

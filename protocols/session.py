@@ -31,6 +31,9 @@ class ZenohSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     # A router: a JSON file of Zenoh config entries (path -> value: the usrpwd dictionary, access_control,
     # the TLS key and certificate), written by deploy.team.security. Paths only: no secret enters PeerSettings.
     router_config: str = ""
+    # Zenoh's lease (ms): how long the other end waits without a word before it takes this session for gone
+    # (0: Zenoh's default, 10 s). A member on a flaky link may ask for a shorter one.
+    lease_ms: int = 0
 
     def to_config(self) -> zenoh.Config:
         conf = zenoh.Config()
@@ -39,6 +42,8 @@ class ZenohSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
         conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
         conf.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
         conf.insert_json5("scouting/gossip/enabled", json.dumps(self.gossip))
+        if self.lease_ms:
+            conf.insert_json5("transport/link/tx/lease", json.dumps(self.lease_ms))
         if self.credential:
             cred = read_credential(self.credential)
             conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": cred["user"], "password": cred["password"]}))

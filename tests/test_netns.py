@@ -162,3 +162,51 @@ def test_member_on_another_host_leaves_when_the_link_is_cut_and_rejoins(tmp_path
     assert started >= 1  # the member on the other host did the robot's work over the link
     planner_log = (out / "logs" / "planner.log").read_text()
     assert "the robot fetch is gone" in planner_log  # the team handed the robot's work back
+
+
+def _gaps(got: list, key: str, step: int) -> tuple[list[int], int]:
+    """The holes and the repeats in what the listener was handed on ``key`` (the talker numbers ``step`` a tick)."""
+    seqs = [seq for k, _sender, seq in got if k == key]
+    holes = [a for a, b in zip(seqs, seqs[1:]) if b - a != step]
+    return holes, len(seqs)
+
+
+@pytest.mark.timeout(180)
+def test_a_member_whose_link_was_cut_gets_what_it_missed_in_order(tmp_path, two_hosts):
+    """A listener on another host, its link cut for longer than its lease (3 s; the router drops it) and then for
+    less: every schedule and every dispatch the talker published reaches it once, in order, without a hole
+    (protocols.link: after the long cut from the talker's caches; the short one Zenoh's transport bridges)."""
+    h = two_hosts
+    endpoint = f"tcp/{h['ip_a']}:{20000 + os.getpid() % 20000}"
+    out = tmp_path / "listener.json"
+    run = [PY, "-m", "tests.link_peers"]
+    procs = {"router": subprocess.Popen(["ip", "netns", "exec", h["a"], *run, "router", endpoint, ""], cwd=REPO)}
+    try:
+        time.sleep(1.0)
+        procs["talker"] = subprocess.Popen(["ip", "netns", "exec", h["a"], *run, "talker", endpoint, ""], cwd=REPO)
+        procs["listener"] = subprocess.Popen(["ip", "netns", "exec", h["b"], *run, "listener", endpoint, str(out)],
+                                             cwd=REPO, stderr=subprocess.PIPE, text=True)
+        time.sleep(4.0)
+        for down_s in (7.0, 1.0):  # past the lease, then within it
+            sh("ip", "-n", h["b"], "link", "set", h["dev_b"], "down")
+            time.sleep(down_s)
+            sh("ip", "-n", h["b"], "link", "set", h["dev_b"], "up")
+            time.sleep(6.0)
+        procs["listener"].send_signal(signal.SIGTERM)
+        _, err = procs["listener"].communicate(timeout=30)
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+                try:
+                    p.wait(20)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
+    rec = json.loads(out.read_text())
+    got = rec["got"]
+    for key in ("mixteam/linktest/schedule", "mixteam/linktest/command/listener"):
+        holes, n = _gaps(got, key, 3)  # a tick: the schedule, the dispatch, the tick
+        assert n > 200 and holes == [], (key, n, holes[:10])  # (without protocols.link: a hole of about 7 s)
+    assert "the link is cut" in err and "the link is back" in err, err[-3000:]
+    assert rec["stamps"]["missed_on_cut"] >= 2 * 20 * 3  # at least 3 s of 20 ticks a second, on both keys

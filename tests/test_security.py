@@ -99,7 +99,11 @@ def test_acl_lets_the_participant_publish_only_on_its_own_keys(team):
     experimenter = {k for r in acl["rules"] if r["id"] == "experimenter/ingress/put" for k in r["key_exprs"]}
     assert {K.estop, K.session, "mixteam/demo/fault/*"} <= experimenter and K.board not in experimenter
     queries = {k for r in acl["rules"] if r["id"] == "participant/ingress/query" for k in r["key_exprs"]}
-    assert queries == {K.skill("participant")}
+    assert {q for q in queries if "/@adv/" not in q} == {K.skill("participant")}
+    # and the caches of what it may hear, for what it missed while its link was cut (protocols.link); no other's
+    hears = {k for r in acl["rules"] if r["id"] == "participant/egress/put" for k in r["key_exprs"]}
+    cached = {q.removesuffix("/@adv/**").removesuffix("/@early") for q in queries if "/@adv/" in q}
+    assert cached == hears and K.action("planner") not in cached
 
 
 @pytest.mark.parametrize("tls", [False, True], ids=["tcp", "tls"])

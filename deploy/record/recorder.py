@@ -91,6 +91,9 @@ class Recorder(Peer):
         self._last_commit = time.monotonic()
         self._audit_prefix = self.keys.audit("x")[:-1]
         self._dt: float | None = None  # the clock's tick length, once a tick came
+        # back after a crash: the clock is at least where the record left it
+        last_tick = self.db.execute("SELECT coalesce(max(time), 0) FROM messages WHERE kind = 'tick'").fetchone()[0]
+        self.now = float(last_tick)
         self._early: list[tuple] = []  # (key, envelope, payload) that came before the first tick
         self.subscribe(self.keys.everything, self._record, raw=True)
         if self.settings.restarted:
@@ -154,7 +157,9 @@ class Recorder(Peer):
             why = f"replay: a copy of {env.sender!r}'s message #{env.seq} on this key, which the record holds"
         why = why or self._check(key, env)
         far = max(FAR_S, FAR_TICKS * (self._dt or 0.0))
-        if why is None and self._dt is not None and env.time > self.now + far:
+        # (not for a cache's copy: it was published while this recorder was down, and its clock is behind until the
+        # live ticks come: lockstep time does not wait for a recorder, so the outage may span minutes of it)
+        if why is None and not cached and self._dt is not None and env.time > self.now + far:
             why = f"far-future stamp: t={env.time:.2f}, more than {far:g} s ahead of the clock t={self.now:.2f}"
         if why is not None:
             self.dropped += 1
