@@ -105,3 +105,19 @@ def test_notes_and_withdrawal_from_the_console(console, browser):
         assert [p["id"] for p in api.state()["participants"]] == [keep]
     finally:
         cctx.close()
+
+
+@pytest.mark.timeout(180)
+def test_a_dry_run_from_the_console(console, browser):
+    cctx, cpage = open_console(browser, console)
+    try:
+        cpage.check("#simulated")
+        cpage.click("#enrol")
+        row = "tr[data-participant='S001']"
+        cpage.wait_for_selector(f"{row} button[data-action='dry-run']")
+        assert "simulated" in cpage.inner_text(row)
+        cpage.click(f"{row} button[data-action='dry-run']")
+        cpage.wait_for_selector(f"{row}[data-status='done']", timeout=150_000)
+        assert "ended" in cpage.inner_text(f"{row} .session")
+    finally:
+        cctx.close()
