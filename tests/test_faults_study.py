@@ -44,7 +44,9 @@ def test_ten_killed_members_lose_and_duplicate_nothing(tmp_path):
     assert a["completed"] == 10, [(r["name"], r["reason"][:200]) for r in rows if r["outcome"] != "completed"]
     assert a["lost"] == 0 and a["duplicated"] == 0
     assert a["audit_passed"] == 10, [(r["name"], r["audit_failed"]) for r in rows if not r["audit_ok"]]
-    assert a["down_to_schedule_s"]["n"] >= 8  # (a kill after the last subtask started needs no new schedule)
+    workers = sum(r["part"] == "worker" for r in rows)  # the planner's kills: its return is the answer
+    assert workers >= 5 and a["down_to_schedule_s"]["n"] >= workers - 2  # (a kill after the last start needs none)
+    assert {r["part"] for r in rows if r["victim"] == "planner"} <= {"planner"}
     assert json.loads((tmp_path / "study" / "summary.json").read_text())["analysis"]["lost"] == 0
 
 

@@ -143,16 +143,25 @@ def _failures_then_schedule(rows: list[Row]) -> tuple[Check, list[float]]:
     end_time = end.time if end is not None else math.inf
     failures = []
     down: set[str] = set()  # members gone and not back: the world's word that their skill failed is that failure
+    # Whose going is a failure the schedule must answer: a member that does work (it speaks on its action key).
+    # A planner's answer is its return (it says its schedule again, planner.dispatch.recovery); the recorder's,
+    # a world's or a clock's going fails no work by itself (a skill the world took with it fails on its own row).
+    workers = {r.sender for r in rows if r.key.endswith(f"/action/{r.sender}")}
+    planners = {r.sender for r in rows if r.kind == "schedule"} - workers
     for r in rows:
         if r.id >= end_id:
             break
+        member = r.key.rsplit("/", 1)[-1]
         if r.kind == "member_up":
-            down.discard(r.key.rsplit("/", 1)[-1])
+            down.discard(member)
         elif r.kind == "member_down":
             if r.time >= end_time:
                 continue  # the team stopping at the end (the recorder's liveliness notes can overtake the end's row)
-            down.add(r.key.rsplit("/", 1)[-1])
-            failures.append((r, f"{r.key.rsplit('/', 1)[-1]} went down"))
+            down.add(member)
+            if member in planners:
+                failures.append((r, f"the planner {member} went down"))
+            elif member in workers:
+                failures.append((r, f"{member} went down"))
         elif r.body.get("member") in down:
             continue  # (the schedule after the member went down may be recorded before the world's skill_failed)
         elif r.kind == "ack_finish" and r.body.get("ok") is False:

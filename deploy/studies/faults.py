@@ -22,7 +22,7 @@ from .base import StudyKind
 
 FIELDS = ("study", "description", "sessions", "seed", "out", "clock", "teams")
 TEAM_FIELDS = ("name", "file", "victims", "restart", "window")
-LATENCY_TARGET_S = 1.0
+LATENCY_TARGET_S = 0.5  # issue 29: the wall time from a failure to the new schedule, p95
 
 
 def load_faults_study(path: Path) -> dict[str, Any]:
@@ -61,18 +61,28 @@ def design(study: dict, n: int, seed: int) -> list[dict]:
     return plan
 
 
-def down_to_schedule(folder: Path, member: str) -> float | None:
-    """Wall seconds from the killed member's ``member_down`` to the next schedule recorded after it."""
+def down_to_schedule(folder: Path, member: str) -> tuple[str, float | None, float | None]:
+    """The killed member's part (``worker``: it speaks on its action key; ``planner``; ``other``: the recorder, a
+    world), the wall seconds from its ``member_down`` to the next schedule recorded after it (a worker's: the
+    replanning), and to its ``member_up`` (a restarted member's return)."""
     try:
         con = sqlite3.connect(f"file:{folder / 'session.sqlite'}?mode=ro", uri=True)
+        worker = con.execute("SELECT 1 FROM messages WHERE sender = ? AND key LIKE ? LIMIT 1",
+                             (member, f"%/action/{member}")).fetchone() is not None
+        planner = con.execute("SELECT 1 FROM messages WHERE sender = ? AND kind = 'schedule' LIMIT 1",
+                              (member,)).fetchone() is not None
         down = con.execute("SELECT id, wall FROM messages WHERE kind = 'member_down' AND sender = ? ORDER BY id LIMIT 1",
                            (member,)).fetchone()
         nxt = con.execute("SELECT wall FROM messages WHERE kind = 'schedule' AND id > ? ORDER BY id LIMIT 1",
                           (down[0],)).fetchone() if down else None
+        up = con.execute("SELECT wall FROM messages WHERE kind = 'member_up' AND sender = ? AND id > ? ORDER BY id "
+                         "LIMIT 1", (member, down[0])).fetchone() if down else None
         con.close()
     except sqlite3.Error:
-        return None
-    return max(0.0, nxt[0] - down[1]) if down and nxt else None
+        return "other", None, None
+    part = "worker" if worker else "planner" if planner else "other"
+    to_schedule = max(0.0, nxt[0] - down[1]) if down and nxt and part == "worker" else None
+    return part, to_schedule, (max(0.0, up[0] - down[1]) if down and up else None)
 
 
 def _pct(xs: list[float], q: float) -> float | None:
@@ -85,18 +95,25 @@ def _pct(xs: list[float], q: float) -> float | None:
 def analyse(rows: list[dict]) -> dict:
     by_team: dict[str, dict] = {}
     for r in rows:
-        t = by_team.setdefault(r["team"], {"sessions": 0, "completed": 0, "lost": 0, "duplicated": 0, "audit_ok": 0})
+        t = by_team.setdefault(r["team"], {"sessions": 0, "completed": 0, "lost": 0, "duplicated": 0, "gaps": 0,
+                                           "audit_ok": 0})
+        t["gaps"] += r.get("gaps", 0)
         t["sessions"] += 1
         t["completed"] += r["outcome"] == "completed"
         t["lost"] += len(r["lost"])
         t["duplicated"] += len(r["duplicated"])
         t["audit_ok"] += bool(r["audit_ok"])
     lat = [r["down_to_schedule_s"] for r in rows if r["down_to_schedule_s"] is not None]
+    back = [r["down_to_up_s"] for r in rows if r.get("down_to_up_s") is not None]
     return {"sessions": len(rows), "completed": sum(r["outcome"] == "completed" for r in rows),
             "lost": sum(len(r["lost"]) for r in rows), "duplicated": sum(len(r["duplicated"]) for r in rows),
             "audit_passed": sum(bool(r["audit_ok"]) for r in rows),
             "down_to_schedule_s": {"median": _pct(lat, 0.5), "p95": _pct(lat, 0.95), "max": _pct(lat, 1.0),
-                                   "n": len(lat), "target": f"<= {LATENCY_TARGET_S:g}"},
+                                   "n": len(lat), "target": f"<= {LATENCY_TARGET_S:g}",
+                                   "of": "the kills of members that do work (the planner replans without them)"},
+            "restarted_down_to_up_s": {"median": _pct(back, 0.5), "p95": _pct(back, 0.95), "max": _pct(back, 1.0),
+                                       "n": len(back)},
+            "record_gaps": sum(r.get("gaps", 0) for r in rows),
             "targets": {"lost": "0", "duplicated": "0"}, "by_team": by_team,
             "by_victim": {v: sum(1 for r in rows if r["victim"] == v) for v in sorted({r["victim"] for r in rows})}}
 
@@ -129,14 +146,15 @@ def run_faults_study(path: Path, *, participants: int | None = None, seed: int |
         folder = session_dir(root, spec)
         try:
             rep = audit(folder)
-            ok, lost, dup = rep.ok, rep.lost, rep.duplicated
+            ok, lost, dup, gaps = rep.ok, rep.lost, rep.duplicated, len(rep.gaps)
             failed = [f"{c.name}: {c.detail}" for c in rep.checks if c.ok is False]
         except ValueError as e:
-            ok, lost, dup, failed = False, [], [], [str(e)]
+            ok, lost, dup, gaps, failed = False, [], [], 0, [str(e)]
+        part, to_schedule, to_up = down_to_schedule(folder, s["victim"])
         rows.append({"name": s["name"], "team": s["team"], "victim": s["victim"], "at": s["at"],
                      "restarted": bool(s["restart"]), "outcome": sm.get("outcome"), "reason": sm.get("reason", ""),
-                     "audit_ok": ok, "lost": lost, "duplicated": dup, "audit_failed": failed,
-                     "down_to_schedule_s": down_to_schedule(folder, s["victim"]),
+                     "audit_ok": ok, "lost": lost, "duplicated": dup, "gaps": gaps, "audit_failed": failed,
+                     "part": part, "down_to_schedule_s": to_schedule, "down_to_up_s": to_up,
                      "realtime_factor": sm.get("realtime_factor")})
     summary = {"study": "faults", "study_file": str(path), "seed": seed, "clock": study["clock"],
                "sessions": rows, "analysis": analyse(rows),
@@ -153,16 +171,20 @@ def _print(console, summary: dict) -> None:
 
     a = summary["analysis"]
     t = Table(title="fault study: a kill -9 of one member per session")
-    for c in ("team", "sessions", "completed", "lost", "duplicated", "audit passed"):
+    for c in ("team", "sessions", "completed", "lost", "duplicated", "record gaps", "audit passed"):
         t.add_column(c)
     for name, b in a["by_team"].items():
-        t.add_row(name, str(b["sessions"]), str(b["completed"]), str(b["lost"]), str(b["duplicated"]), str(b["audit_ok"]))
+        t.add_row(name, str(b["sessions"]), str(b["completed"]), str(b["lost"]), str(b["duplicated"]), str(b["gaps"]),
+                  str(b["audit_ok"]))
     t.add_row("all", str(a["sessions"]), str(a["completed"]), f"{a['lost']} (target 0)",
-              f"{a['duplicated']} (target 0)", str(a["audit_passed"]))
+              f"{a['duplicated']} (target 0)", f"{a['record_gaps']} (target 0)", str(a["audit_passed"]))
     console.print(t)
     d = a["down_to_schedule_s"]
     console.print(f"liveliness DELETE -> new schedule (wall): median {d['median']} s, p95 {d['p95']} s, "
-                  f"max {d['max']} s over {d['n']} kills (target {d['target']} s)")
+                  f"max {d['max']} s over {d['n']} kills of members that do work (target {d['target']} s)")
+    b = a["restarted_down_to_up_s"]
+    console.print(f"a restarted member back (DELETE -> its token again, wall): median {b['median']} s, "
+                  f"p95 {b['p95']} s over {b['n']}")
     for r in summary["sessions"]:
         if r["outcome"] != "completed" or not r["audit_ok"]:
             console.print(f"[red]{r['name']}[/]: {r['outcome']} {r['reason'][:200]} {'; '.join(r['audit_failed'])[:300]}")
