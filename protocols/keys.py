@@ -217,7 +217,9 @@ KEY_RULES: tuple[KeyRule, ...] = (
     KeyRule("view/frames", frozenset({"world"}), EVERYONE),
     KeyRule("skill/<member>", frozenset({"member"}), frozenset({"world"}), message="query", own=True),
     KeyRule("clock/tick", frozenset({"clock", "world"}), EVERYONE),  # the world owns time once it runs
-    KeyRule("clock/ack/<member>", frozenset({"member", "planner", "world"}), frozenset({"clock", "recorder"}), own=True),
+    # heard by the clock's owner: the launcher in lockstep, the world on a fast clock (it paces the members)
+    KeyRule("clock/ack/<member>", frozenset({"member", "planner", "world"}), frozenset({"clock", "world", "recorder"}),
+            own=True),
     # The planner ends a session it completed (SessionEnd with the figures); the experimenter ends any.
     KeyRule("session", frozenset({"planner", "experimenter"}), EVERYONE),
     KeyRule("fault/<member>", frozenset({"experimenter"}), frozenset({"member", "planner", "world", "recorder"}),

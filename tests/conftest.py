@@ -48,3 +48,6 @@ def write_team(tmp_path):
 
 
 DEMO = (REPO / "deploy" / "demo.toml").read_text()
+# An open team (security is on by default, loopback included): for tests that speak to the team's router without
+# a credential, as a forger or an outside tool would
+OPEN = '\n[security]\nenabled = "off"\n'

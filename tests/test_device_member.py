@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from .conftest import DEMO, REPO, messages, run_team
+from .conftest import DEMO, OPEN, REPO, messages, run_team
 
 EXAMPLE = REPO / "deploy" / "examples" / "device_member.py"
 
@@ -29,7 +29,7 @@ def start_device(endpoint: str, team: str, *extra: str) -> subprocess.Popen:
 
 @pytest.mark.timeout(400)
 def test_example_device_member_joins_and_does_the_robots_work(tmp_path, write_team):
-    team = write_team(external_fetch(DEMO))
+    team = write_team(external_fetch(DEMO) + OPEN)  # an open team: the device joins without a credential
     out = tmp_path / "run"
     box: dict = {}
     runner = threading.Thread(target=lambda: box.update(result=run_team(team, out)), daemon=True)

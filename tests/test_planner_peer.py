@@ -30,6 +30,8 @@ dt = 0.5
 max_time = 600.0
 [zenoh]
 router = "{router}"
+[security]
+enabled = "off"  # an open team: the test speaks for the external tablet member without a credential
 [[peers]]
 name = "planner"
 kind = "planner"

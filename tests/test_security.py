@@ -22,7 +22,7 @@ from protocols.peer import Peer, wait_for
 from protocols.session import PeerSettings, ZenohSettings, free_endpoint, open_session
 from protocols.security import SEQ_STEP, Guard, RateLimit, access_control
 
-from .conftest import DEMO, messages, run_team
+from .conftest import DEMO, OPEN, messages, run_team
 from .test_team import _canonical
 
 TEAM = "demo"
@@ -79,13 +79,17 @@ def test_keys_folder_holds_one_credential_each_with_owner_only_secrets(team, tmp
         make_keys(team, keys.root)
 
 
-def test_security_is_on_off_loopback_by_default(write_team):
-    assert not security_on(load_team(write_team(DEMO)))
+def test_security_is_on_by_default_loopback_included(write_team):
+    """On by default (issue 29: on an open loopback team any local process could end the session); ``off`` is
+    the explicit way out, and ``auto`` keeps the old rule (on only off loopback)."""
+    assert security_on(load_team(write_team(DEMO)))
     lan = DEMO.replace('[[peers]]', '[zenoh]\nrouter = "tcp/0.0.0.0:7447"\n\n[[peers]]', 1)
     assert security_on(load_team(write_team(lan, "lan.toml")))
-    forced = DEMO + '\n[security]\nenabled = "on"\n'
-    assert security_on(load_team(write_team(forced, "on.toml")))
-    assert not security_on(load_team(write_team(lan + '\n[security]\nenabled = false\n', "off.toml")))
+    assert not security_on(load_team(write_team(DEMO + OPEN, "off.toml")))
+    assert not security_on(load_team(write_team(lan + '\n[security]\nenabled = false\n', "false.toml")))
+    auto = '\n[security]\nenabled = "auto"\n'
+    assert not security_on(load_team(write_team(DEMO + auto, "auto.toml")))
+    assert security_on(load_team(write_team(lan + auto, "lan-auto.toml")))
 
 
 def test_acl_lets_the_participant_publish_only_on_its_own_keys(team):
@@ -279,7 +283,7 @@ def test_a_flood_of_forged_messages_leaves_the_session_as_it_was(tmp_path, write
     without credentials while the team runs: the launcher takes the planner's end only, and the
     record minus the dropped and invalid rows is the undisturbed session's, message by message."""
     endpoint = free_endpoint()
-    text = DEMO.replace('[[peers]]', f'[zenoh]\nrouter = "{endpoint}"\n\n[[peers]]', 1)
+    text = DEMO.replace('[[peers]]', f'[zenoh]\nrouter = "{endpoint}"\n\n[[peers]]', 1) + OPEN
     out = tmp_path / "run"
     stop = threading.Event()
 
@@ -395,13 +399,14 @@ def test_a_stamp_far_ahead_of_the_clock_is_refused_not_held(tmp_path):
     assert peer.exit_code == 0
 
 
-def test_far_future_stamps_and_huge_sequence_numbers_cannot_take_a_members_place(tmp_path, write_team):
-    """20 000 hostile messages into an open team while it runs: actions in the participant's name stamped far
+@pytest.mark.parametrize("count", [20_000, pytest.param(100_000, marks=pytest.mark.slow)])
+def test_far_future_stamps_and_huge_sequence_numbers_cannot_take_a_members_place(tmp_path, write_team, count):
+    """20 000 (and, marked slow, 100 000) hostile messages into an open team while it runs: actions in the participant's name stamped far
     in the future or numbered far beyond its own (which, taken, moved its replay window past every real action
     to come, and the session stalled), oversized and malformed payloads, another team's and unknown senders'.
     Each is refused whole (nothing of it changes a peer's state) and the session is the undisturbed one."""
     endpoint = free_endpoint()
-    text = DEMO.replace('[[peers]]', f'[zenoh]\nrouter = "{endpoint}"\n\n[[peers]]', 1)
+    text = DEMO.replace('[[peers]]', f'[zenoh]\nrouter = "{endpoint}"\n\n[[peers]]', 1) + OPEN
     out = tmp_path / "run"
     stop, sent = threading.Event(), [0]
 
@@ -419,7 +424,7 @@ def test_far_future_stamps_and_huge_sequence_numbers_cannot_take_a_members_place
         act = SelectTask(actor="human", subtask=1, color="pink")
         big = b"\x93" + b"x" * 200_000
         i = 0
-        while not stop.is_set() and sent[0] < 20_000:
+        while not stop.is_set() and sent[0] < count:
             batch = [
                 (K.action("participant"), codec.encode(codec.make(TEAM, "participant", i, 1e6 + i, act))),  # far ahead
                 (K.action("participant"), codec.encode(codec.make(TEAM, "participant", (1 << 40) + i, 0.5, act))),

@@ -1,6 +1,8 @@
 """Launched teams: real peer processes over real Zenoh on 127.0.0.1."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import json
 import signal
 import sqlite3
@@ -226,7 +228,8 @@ def test_a_restart_waits_for_the_dead_instances_token_to_go(tmp_path, write_team
             if not isinstance(env, codec.DecodeError) and isinstance(env.body, Tick):
                 state["t"] = max(state["t"], env.body.time)
 
-        with open_session(ZenohSettings(mode="client", connect=(ep["router"],))) as s:
+        cred = str(Path(ep["keys"]) / "credentials" / "planner.json") if ep["keys"] else ""  # (security is on)
+        with open_session(ZenohSettings(mode="client", connect=(ep["router"],), credential=cred)) as s:
             sub = s.declare_subscriber(keys.clock, on_tick)
             while state["t"] < 30.0 and not state["stop"]:
                 time.sleep(0.01)

@@ -48,13 +48,14 @@ class NetworkSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 class SecuritySettings(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """Credentials, TLS and the router's access control (docs/security.md).
 
-    ``enabled``: ``auto`` turns it on when the router listens on a non-loopback address;
-    ``on`` / ``off`` force it. ``keys``: the folder made by ``mixteam keys`` (relative to the
+    ``enabled``: ``on`` (the default, loopback included: on an open team any local process can end the
+    session or act as a member, issue 29), ``off`` (the explicit way out: an open team), or ``auto`` (on only
+    when the router listens on a non-loopback address). ``keys``: the folder made by ``mixteam keys`` (relative to the
     working directory); empty: the launcher makes fresh keys in ``<run folder>/keys``.
     ``tls``: ``auto`` listens on a ``tls/`` endpoint off loopback only. ``hosts``: more names
     or addresses of the router for its certificate (its LAN address, say)."""
 
-    enabled: Literal["auto", "on", "off"] | bool = "auto"  # true / false mean on / off
+    enabled: Literal["auto", "on", "off"] | bool = "on"  # true / false mean on / off
     keys: str = ""
     tls: Literal["auto", "on", "off"] | bool = "auto"
     hosts: tuple[str, ...] = ()

@@ -17,7 +17,8 @@ from .tablet_session import TeamRun, team_with_tablet
 def team(tmp_path_factory):
     out = tmp_path_factory.mktemp("tablet-frames") / "run"
     with TeamRun(team_with_tablet("demo.toml", speed=4.0, params='body = "nominal"'), out) as run:
-        run.ws_url = run.url("participant").replace("http://", "ws://") + "ws"
+        base, _, token = run.url("participant").partition("?token=")  # (the team is secured: a page logs in)
+        run.ws_url = base.replace("http://", "ws://") + "ws" + (f"?token={token}" if token else "")
         yield run
     assert run.result is not None and run.result.outcome == "completed", run.result and run.result.reason
 
