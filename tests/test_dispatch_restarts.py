@@ -1,8 +1,8 @@
 """The dispatch teams' planner and world killed and restarted (issue 29): the fetch/build planner rebuilds its loop
 from the recording (``planner.dispatch.recovery``) and the team goes on as if it had not died (lockstep: the
-members' record is that of the run without the kill, message by message); in the pilot team in physics the world
-(``world.dispatch.restore``) and then the planner are killed and restarted, and the session completes with the
-audit passing."""
+members' record is that of the run without the kill, message by message); in the pilot and the fetch/build teams
+in physics the world (``world.dispatch.restore``) and then the planner are killed and restarted, and the session
+completes with the audit passing."""
 from __future__ import annotations
 
 import sqlite3
@@ -14,6 +14,7 @@ from .test_team import _canonical
 
 NOMINAL = (REPO / "deploy" / "fetchbuild-nominal.toml").read_text()
 PILOT = (REPO / "deploy" / "pilot.toml").read_text()
+PHYSICS = (REPO / "deploy" / "fetchbuild.toml").read_text()
 
 
 def _restartable(text: str, *names_kinds: tuple[str, str]) -> str:
@@ -77,3 +78,17 @@ def test_the_pilot_world_and_then_its_planner_killed_and_restarted_the_session_c
     assert rep.ok and rep.lost == [] and rep.duplicated == [], rep.as_dict()
     # parts were built after both restarts: the team went on with the rebuilt world and planner
     assert [m for m in messages(out, "kind = 'kit_built'") if m[0] > 131.0]
+
+
+def test_the_fetchbuild_world_and_then_its_planner_killed_in_physics_the_session_completes(write_team, tmp_path):
+    """The fetch/build world rebuilds from the recording (it did not: the fault study found its restore reading
+    fields the dispatch wing's recording no longer has, and the restarted world died at once), then the planner."""
+    team = _restartable(PHYSICS, ("world", "fetchbuild-world"), ("planner", "fetchbuild-planner"))
+    out = tmp_path / "run"
+    res = run_team(write_team(team + _kill("world", 300.0) + _kill("planner", 500.0)), out)
+    assert res.outcome == "completed", res.reason
+    exits = {(p["name"], p["exit_code"]) for p in res.summary["peers"]}
+    assert {("world", -9), ("world", 0), ("planner", -9), ("planner", 0)} <= exits
+    rep = audit(out)
+    assert rep.ok and rep.lost == [] and rep.duplicated == [], rep.as_dict()
+    assert [m for m in messages(out, "kind = 'kit_built'") if m[0] > 501.0]

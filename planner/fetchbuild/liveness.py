@@ -38,6 +38,9 @@ class Liveness:
         self.heard: list[tuple[str, bool, float]] = []  # (member, alive, wall time heard), applied at the tick
         self.awaiting: dict[str, tuple[str, float]] = {}  # subtask -> (dead member, when it went down)
         self.events: list[dict] = []  # for the summary: each death and return, and the reschedule it caused
+        # the world's last word on each subtask's skill: (member, done, when); a member may die at the very tick its
+        # body finished, with the world's SkillDone heard before its DELETE was acted on
+        self.world_ended: dict[str, tuple[str, bool, float]] = {}
         # every member's durations before anyone went down, to give them back (the base's, the executed problem's)
         self._full: dict[str, dict] = {"base": {t.id: dict(t.durations) for t in session.base.subtasks}}
 
@@ -70,6 +73,9 @@ class Liveness:
         for sid in running:
             if has_world:
                 self.awaiting[sid] = (member, s.now)
+                ended = self.world_ended.get(sid)
+                if ended is not None and ended[0] == member and ended[2] >= exe.started[sid][1]:
+                    self._settle(sid, member, ended[1], ended[2], "")  # the world said so before the DELETE came
             else:
                 self._release(sid)
         self._restrict()
@@ -96,17 +102,20 @@ class Liveness:
         if not isinstance(ev, (SkillDone, SkillFailed)) or ev.subtask is None:
             return
         sid = str(ev.subtask)
-        if self.awaiting.get(sid, ("",))[0] != ev.member:
-            return
+        self.world_ended[sid] = (ev.member, isinstance(ev, SkillDone), t)
+        if self.awaiting.get(sid, ("",))[0] == ev.member:
+            self._settle(sid, ev.member, isinstance(ev, SkillDone), t, getattr(ev, "reason", ""))
+
+    def _settle(self, sid: str, member: str, done: bool, t: float, reason: str) -> None:
         del self.awaiting[sid]
         exe = self.exe
-        if isinstance(ev, SkillDone):
-            self.s.log.info("the world finished %s's %s at %.1f: done", ev.member, sid, t)
+        if done:
+            self.s.log.info("the world finished %s's %s at %.1f: done", member, sid, t)
             exe.finished[sid] = t
             if not exe.rebuild():
-                exe.reschedule(f"{sid} finished by {ev.member}'s body after {ev.member} went down", sid)
+                exe.reschedule(f"{sid} finished by {member}'s body after {member} went down", sid)
         else:
-            self._to_pool(sid, f"{ev.member}'s body failed {sid}: {ev.reason}")
+            self._to_pool(sid, f"{member}'s body failed {sid}: {reason}")
 
     # --- helpers ------------------------------------------------------------------------------------------
     def _release(self, sid: str) -> None:

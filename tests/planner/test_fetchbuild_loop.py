@@ -119,6 +119,28 @@ def test_a_dead_members_subtask_goes_back_to_the_pool_and_to_a_member_still_up(w
     assert not sc.of(Dispatch, member)[before:]  # nothing for the dead member
 
 
+def test_a_member_that_dies_the_tick_its_body_finishes_keeps_the_worlds_word():
+    """The world's SkillDone heard before the member's DELETE is acted on (it died at the tick its body finished:
+    the fault study's fetchbuild-101, a PR2 killed at 119.5 s with its fetch done at 119.6): the subtask is done by
+    the world's word, not left waiting for a word that came already (it waited twice its upper bound, went back to
+    the pool, and the session stalled to max_time)."""
+    loop = make_loop(authority="autonomous")
+    sc = Script(loop)
+    while not sc.doing:
+        sc.step()
+    loop.on_world(sc.env("world", SkillFailed(member="robot", skill="noop", reason="a world is here")), sc.t)
+    member, (sid, _end) = next(iter(sc.doing.items()))
+    del sc.doing[member]
+    sc.todo.pop(member, None)
+    loop.on_world(sc.env("world", SkillDone(member=member, skill="fetch", subtask=sid)), sc.t)  # first the word
+    loop.on_member(member, False)  # then the DELETE, acted on at the next tick
+    sc.step()
+    assert sid not in loop.liveness.awaiting and sid in loop.execution.finished
+    end = sc.run()
+    done = {r["subtask"]: r for r in end.details["executed"]}
+    assert set(done) == {t.id for t in BASE.subtasks} and done[sid]["member"] == member
+
+
 def _manual_allocation(loop: FetchBuildLoop) -> dict[str, str]:
     return {t.id: ("robot" if t.kind == "fetch" else "assistant" if int(t.id[-1]) % 2 else "subject")
             for t in loop.session.base.subtasks}

@@ -28,7 +28,7 @@ from world.dispatch.world import DispatchWorld
 from world.fetchbuild.human_skills import HumanSkills
 from world.fetchbuild.lab import FetchBuildLab
 from world.fetchbuild.motions import PR2Planner, phases_duration
-from world.fetchbuild.restore import Recorded
+from world.dispatch.restore import Recorded
 from world.fetchbuild.robot_skills import PR2Skills
 from world.fetchbuild.scene import Kit, FetchBuildScene
 from world.robots.pr2 import PR2
@@ -92,7 +92,7 @@ class FetchBuildWorld(FetchBuildScene, PR2Skills, HumanSkills, DispatchWorld):
 
     def restore(self, t: float, kits: dict[int, tuple[str, str, str]], robot_base: Pose2 | None = None,
                 humans: dict[str, tuple[float, float, float]] | None = None) -> None:
-        """Rebuild the state a recording gives (``world.fetchbuild.restore``): the clock at ``t``; each kit of
+        """Rebuild the state a recording gives (``world.dispatch.restore``): the clock at ``t``; each kit of
         ``kits`` (kit -> (state, by, station)) fetched or built, on its build-area slot; the PR2's base and the
         humans where they stood. A kit in hand when the world died lies where it started (a departure)."""
         for k, (state, by, station) in kits.items():
@@ -117,7 +117,10 @@ class FetchBuildWorld(FetchBuildScene, PR2Skills, HumanSkills, DispatchWorld):
         self._t_goal = self.t
 
     def restore_from(self, rec: Recorded) -> None:
-        self.restore(rec.t, rec.kits, rec.robot_base, rec.humans)
+        """The lab a recording gives (``world.dispatch.restore``: the dispatch wing's, as the pilot world takes it)."""
+        base = rec.bodies.get(self.robot_name)
+        self.restore(rec.t, rec.parts, None if base is None else Pose2(*base),
+                     {n: p for n, p in rec.bodies.items() if n != self.robot_name})
 
     # ---- expected durations (for the peer's replies; the humans' in ``HumanSkills``) -------------------------------
     def robot_fetch_seconds(self, kit: int) -> float:
