@@ -166,7 +166,7 @@ def test_a_skill_failing_because_its_member_went_down_is_that_failure(fetchbuild
     con.commit()
     con.close()
     check = next(c for c in audit(run).checks if c.name == "failure -> schedule")
-    if whose == "robot":
-        assert check.ok is True, check
+    if whose == "robot":  # (a member with no work left in the schedule needs no new one: no failure at all)
+        assert check.ok is not False, check
     else:
         assert check.ok is False and "human's fetch failed" in check.detail, check

@@ -137,6 +137,17 @@ def _acted_once_common(rows: list[Row]) -> list[str]:
     return bad
 
 
+def _had_work(rows: list[Row], down: Row, member: str) -> bool:
+    """Whether the schedule in force when ``member`` went down gave it work not yet done (a member the planner had
+    already taken out of the plan, such as the pilot's Kooka after its task failed, needs no new schedule)."""
+    last = next((r for r in reversed(rows[:rows.index(down)]) if r.kind == "schedule"), None)
+    if last is None:
+        return True
+    done = {str(r.body.get("subtask")) for r in rows[:rows.index(down)]
+            if (r.kind == "ack_finish" and r.body.get("ok", True)) or r.kind == "skill_done"}
+    return any(e.get("member") == member and str(e.get("subtask")) not in done for e in last.body.get("entries", []))
+
+
 def _failures_then_schedule(rows: list[Row]) -> tuple[Check, list[float]]:
     end = next((r for r in rows if r.kind == "session_end"), None)
     end_id = end.id if end is not None else rows[-1].id + 1 if rows else 0
@@ -160,7 +171,7 @@ def _failures_then_schedule(rows: list[Row]) -> tuple[Check, list[float]]:
             down.add(member)
             if member in planners:
                 failures.append((r, f"the planner {member} went down"))
-            elif member in workers:
+            elif member in workers and _had_work(rows, r, member):
                 failures.append((r, f"{member} went down"))
         elif r.body.get("member") in down:
             continue  # (the schedule after the member went down may be recorded before the world's skill_failed)
