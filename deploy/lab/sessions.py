@@ -26,6 +26,7 @@ from deploy.team.teamfile import TeamFileError, load_team, with_choices
 
 TABLET_SCENARIOS = ("kitting", "kitting-lite", "fetchbuild")  # what the tablet page serves (deploy/web/tablet)
 SAGAT_END = "the session concluded after the SAGAT probe (001 6.2.1)"
+SAGAT_GRACE_S = 10.0  # wall s the planner has to score the answers and end the session itself (question 17 scored)
 
 
 class Running:
@@ -65,7 +66,8 @@ def team_for(study: LabStudy, step: Session, condition: str, host: str, simulate
         except ValueError as e:
             raise LabError(f"session {step.id!r}, condition {condition!r}: {e}") from None
     if step.sagat is not None:
-        team = msgspec.structs.replace(team, scenario_params={**team.scenario_params, "sagat_at": step.sagat.at})
+        team = msgspec.structs.replace(team, scenario_params={**team.scenario_params, "sagat_at": step.sagat.at,
+                                                              "sagat_ends": step.sagat.ends})  # the planner ends it
     if not any(p.name == step.participant and not p.external for p in team.peers):
         raise LabError(f"session {step.id!r}: the team has no member {step.participant!r} to put on the tablet")
     if simulated:  # its persona answers what it has a model for (the SAGAT probe from its memory)
@@ -157,9 +159,12 @@ class Sessions:
                         con.close()
                 except sqlite3.Error:
                     answered = None
-                if answered:
-                    time.sleep(0.5)  # the planner scores it on its next tick
-                    self.end(run.pid, SAGAT_END)
+                if answered:  # the planner scores it and ends the session (sagat_ends); this is the fallback
+                    end = time.monotonic() + SAGAT_GRACE_S
+                    while run.thread.is_alive() and time.monotonic() < end:
+                        time.sleep(0.2)
+                    if run.thread.is_alive():
+                        self.end(run.pid, SAGAT_END)
                     return
             time.sleep(0.3)
 

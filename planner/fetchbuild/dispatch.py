@@ -251,7 +251,8 @@ class Execution:
         ``finished_only`` in order of start."""
         if finished_only:
             return [{"subtask": sid, "member": m, "start": t0, "finish": self.finished[sid]}
-                    for sid, (m, t0) in sorted(self.started.items(), key=lambda kv: (kv[1][1], kv[0]))]
+                    for sid, (m, t0) in sorted(self.started.items(), key=lambda kv: (kv[1][1], kv[0]))
+                    if sid in self.finished]  # (a session ended early, after the SAGAT probe, has work running)
         return [{"subtask": sid, "member": m, "start": t0, "finish": self.finished.get(sid)}
                 for sid, (m, t0) in self.started.items()]
 

@@ -134,17 +134,19 @@ class FetchBuildLoop:
         exe.check_overruns()
         if self.probe.due():
             self.probe.freeze()
+        if s.settings.sagat_ends and "score" in self.probe.result:
+            return self._end("the SAGAT probe was answered and scored: the session ends here (001 6.2.1)")
         if exe.done:
             if self.probe.awaiting_answer():
                 return
             return self._end()
         exe.dispatch_ready()
 
-    def _end(self) -> None:
+    def _end(self, reason: str = "every kit fetched and built") -> None:
         self.ended = True
         self.session.phase = "done"
         end = session_end(self.session, self.allocation, self.execution, self.probe, self.world_events,
-                          self.zone_violations, began_at=self.began_at or 0.0)
+                          self.zone_violations, began_at=self.began_at or 0.0, reason=reason)
         end.details["members_down"] = self.liveness.events
         self.session.end(end)
         self.session.log.info("done: assembly %.0f s, rescheduling %.1f s", end.details["assembly_time"],

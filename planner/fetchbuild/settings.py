@@ -27,6 +27,9 @@ class FetchBuildPlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fiel
     prefers: str | None = None  # the participant's preferred kind, if known without asking
     prefetched: tuple[str, ...] | None = None  # kits fetched before the session (default: scenario_params)
     sagat_at: float | None = None  # s into execution (default: scenario_params.sagat_at); None = no probe
+    # 001 experiment 1 (6.2.1: "the experiment concluded following administration of the questionnaire"): the
+    # session ends once the probe's answers are scored (default: scenario_params.sagat_ends, else it runs on)
+    sagat_ends: bool | None = None
     robot_seconds: dict[str, float] | None = None  # "fetchN" -> the PR2's fetch seconds (the launcher, from the lab)
     robot_seconds_from: str = ""  # where robot_seconds came from (the lab file), for the summary
     # the engine's objective: "max_workload", 003 eq. 12 (the least largest amount of work given to any one
@@ -58,9 +61,10 @@ class FetchBuildPlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fiel
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
         fetched = self.prefetched if self.prefetched is not None else scenario.get("prefetched")
         sagat_at = self.sagat_at if self.sagat_at is not None else scenario.get("sagat_at")
+        sagat_ends = self.sagat_ends if self.sagat_ends is not None else bool(scenario.get("sagat_ends", False))
         return msgspec.structs.replace(
             self, authority=mode, preference=setting, prefetched=tuple(str(k) for k in (fetched or ())),
-            sagat_at=None if sagat_at is None else float(sagat_at))
+            sagat_at=None if sagat_at is None else float(sagat_at), sagat_ends=sagat_ends)
 
 
 Channel = Literal["command", "schedule", "session"]

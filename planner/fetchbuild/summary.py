@@ -23,7 +23,7 @@ RESCHEDULING_NOTE = ("003 IV.I's rescheduling time in simulated seconds: from th
 
 
 def session_end(s: Session, alloc: Allocation, exe: Execution, probe: SagatProbe, world_events: dict[str, int],
-                zone_violations: int, began_at: float = 0.0) -> SessionEnd:
+                zone_violations: int, began_at: float = 0.0, reason: str = "every kit fetched and built") -> SessionEnd:
     """``details`` (summary.json's top level) and the scalar ``figures``; ``began_at``: when the allocation
     phase started (simulated seconds)."""
     p = s.settings
@@ -74,7 +74,7 @@ def session_end(s: Session, alloc: Allocation, exe: Execution, probe: SagatProbe
         figures["sa_score"] = float(sagat["score"])
     elif sagat:
         details["sagat"] = {k: v for k, v in sagat.items() if k != "truth"} | {"answered": False}
-    return SessionEnd(reason="every kit fetched and built", figures=figures, details=details)
+    return SessionEnd(reason=reason, figures=figures, details=details)
 
 
 __all__ = ["session_end", "RESCHEDULING_NOTE"]

@@ -171,7 +171,7 @@ def test_a_whole_001_style_procedure(console, browser, shots):
     rated = pd.read_csv(out / "sagat_ratings.csv")
     assert dict(zip(rated.statement, rated.value)) == ratings
     sa = pd.read_csv(out / "sa_scores.csv").set_index("question")["score"]
-    assert sa["fig3"] >= 0 and pd.isna(sa["17"]) and pd.isna(sa["total"])  # concluded after the probe: 17 unscored
+    assert sa["fig3"] >= 0 and not pd.isna(sa["17"]) and not pd.isna(sa["total"])  # the planner scored it, then ended
     sessions = pd.read_csv(out / "sessions.csv")
     assert list(sessions.condition) == ["manual"] and list(sessions.status) == ["ended"]
     assert set(choice.values()) >= {"subject"}

@@ -405,6 +405,24 @@ def test_sagat_freezes_at_sagat_at_and_scores_the_answers():
     assert len(sc.of(SagatFreeze)) == 1
 
 
+def test_with_sagat_ends_the_session_ends_once_the_answers_are_scored():
+    """001 6.2.1 (experiment 1 concluded after the questionnaire): with ``sagat_ends`` the planner ends the session
+    at the tick after it scored the answers, with the score and question 17's truth in its end; the work not done
+    is left out of the executed record, not reported finished."""
+    loop = make_loop(sagat_at=300.0, sagat_ends=True)
+    sc = Script(loop)
+    while not sc.of(SagatFreeze):
+        sc.step()
+    fz = sc.of(SagatFreeze, "subject")[0]
+    truth = loop.probe.result["truth"]
+    responses = tuple(SagatResponse(question=q, agent=a, tasks=tuple(ts)) for q, d in truth.items() for a, ts in d.items())
+    sc.act("subject", SagatAnswer(member="subject", at=fz.at, responses=responses))
+    end = sc.run(until=sc.t + 3)
+    assert "SAGAT" in end.reason and end.details["sa_score"] == 0 and "17" in end.details["sagat"]["truth"]
+    executed = end.details["executed"]
+    assert executed and len(executed) < len(BASE.subtasks) and all(r["finish"] is not None for r in executed)
+
+
 def test_sagat_stores_the_likert_ratings_and_the_sa_score_ignores_them():
     """Table 1's Likert statements (2-4, 6-8, 10-12, 14-16, 18-20) come with the answer; the summary keeps
     them next to the SA score, which stays eqs. 1-2 over the objective questions."""
