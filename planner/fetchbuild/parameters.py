@@ -24,6 +24,8 @@ PARAMETERS: dict[str, dict[str, tuple[str, str, str]]] = {
                        "001 3.1.3: the SA experiment began with kits A and D fetched; 003 fetched none"),
         "sagat_at": ("the SAGAT freeze, s into execution; None: no probe", "paper",
                      "001 6.2.1: at approximately 200 s into task execution"),
+        "sagat_ends": ("the session ends once the SAGAT answers are scored (default: the scenario's, else it runs on)",
+                       "paper", "001 6.2.1: the experiment concluded following administration of the questionnaire"),
         "robot_seconds": ("the PR2's fetch times", "measured", "with a world: the lab's motions (ours); without: "
                           "the problem file's"),
         "robot_seconds_from": ("where robot_seconds came from (the lab file), for the summary", "choice", "a label"),
