@@ -428,7 +428,9 @@ def test_sagat_stores_the_likert_ratings_and_the_sa_score_ignores_them():
     them next to the SA score, which stays eqs. 1-2 over the objective questions."""
     scores = {}
     for ratings in ((), tuple(SagatRating(question=q, value=1 + q % 5) for q in (2, 3, 4, 6, 7, 8, 10, 11, 12, 14, 15, 16, 18, 19, 20))):
-        loop = make_loop(sagat_at=120.0, prefetched=("1", "fetch5"))
+        # bounded by work, not seconds: the two runs must plan alike on a busy machine too (with 0.2 s each they
+        # did not, in a clean-clone `make test`: 17 against 19)
+        loop = make_loop(sagat_at=120.0, prefetched=("1", "fetch5"), search_iterations=2000)
         sc = Script(loop)
         while not sc.of(SagatFreeze):
             sc.step()
