@@ -455,6 +455,7 @@ def test_far_future_stamps_and_huge_sequence_numbers_cannot_take_a_members_place
         forger.join(30)
     # the flood came while the team ran (how much of it depends on how fast the team ran beside it: the
     # forger shares this process with the launcher; the peers' reasons below show it reached them)
+    print(f"flood: {sent[0]} of {count} hostile messages sent while the session ran")  # (pytest -s shows it)
     assert sent[0] >= 1_000, sent[0]
     assert result.outcome == "completed", result.reason
     assert result.reason.startswith("planner:") and "forged" not in result.reason
