@@ -225,7 +225,10 @@ def _audit_dispatch(rows: list[Row], rep: AuditReport) -> None:
 
     bad = _acted_once_common(rows)
     open_dispatch: set[tuple[str, str]] = set()
-    for r in rows:
+    # by their stamps, not by arrival: a restarted recorder writes what its publishers' caches give it after what
+    # came live meanwhile (a dispatch at 268 s recorded after its ack_start at 269 s); a dispatch goes before a
+    # start stamped with the same time
+    for r in sorted(rows, key=lambda r: (r.time, r.kind != "dispatch")):
         if r.kind == "dispatch":
             open_dispatch.add((str(r.body.get("member")), str(r.body.get("subtask"))))
         elif r.kind == "ack_start":
