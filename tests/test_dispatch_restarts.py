@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import sqlite3
 
+import pytest
+
 from deploy.record.audit import audit
 
 from .conftest import REPO, messages, run_team
@@ -64,10 +66,16 @@ def test_a_killed_fetchbuild_planner_comes_back_from_the_recording_and_nothing_c
     assert ends == 1
 
 
-def test_the_pilot_world_and_then_its_planner_killed_and_restarted_the_session_completes(write_team, tmp_path):
-    team = _restartable(PILOT, ("world", "pilot-world"), ("planner", "pilot-planner"))
+@pytest.mark.parametrize("lab, kill_world, kill_planner", [("pilot", 60.0, 130.0), ("fetchbuild", 300.0, 500.0)])
+def test_a_dispatch_world_and_then_its_planner_killed_in_physics_the_session_completes(write_team, tmp_path, lab,
+                                                                                      kill_world, kill_planner):
+    """The world rebuilds the lab from the recording (the fetch/build world did not: the fault study found its
+    restore reading fields the dispatch wing's recording no longer has, and the restarted world died at once),
+    then the planner its loop; the session completes, audited."""
+    text = PILOT if lab == "pilot" else PHYSICS
+    team = _restartable(text, ("world", f"{lab}-world"), ("planner", f"{lab}-planner"))
     out = tmp_path / "run"
-    res = run_team(write_team(team + _kill("world", 60.0) + _kill("planner", 130.0)), out)
+    res = run_team(write_team(team + _kill("world", kill_world) + _kill("planner", kill_planner)), out)
     assert res.outcome == "completed", res.reason
     exits = {(p["name"], p["exit_code"]) for p in res.summary["peers"]}
     assert {("world", -9), ("world", 0), ("planner", -9), ("planner", 0)} <= exits
@@ -77,18 +85,4 @@ def test_the_pilot_world_and_then_its_planner_killed_and_restarted_the_session_c
     rep = audit(out)
     assert rep.ok and rep.lost == [] and rep.duplicated == [], rep.as_dict()
     # parts were built after both restarts: the team went on with the rebuilt world and planner
-    assert [m for m in messages(out, "kind = 'kit_built'") if m[0] > 131.0]
-
-
-def test_the_fetchbuild_world_and_then_its_planner_killed_in_physics_the_session_completes(write_team, tmp_path):
-    """The fetch/build world rebuilds from the recording (it did not: the fault study found its restore reading
-    fields the dispatch wing's recording no longer has, and the restarted world died at once), then the planner."""
-    team = _restartable(PHYSICS, ("world", "fetchbuild-world"), ("planner", "fetchbuild-planner"))
-    out = tmp_path / "run"
-    res = run_team(write_team(team + _kill("world", 300.0) + _kill("planner", 500.0)), out)
-    assert res.outcome == "completed", res.reason
-    exits = {(p["name"], p["exit_code"]) for p in res.summary["peers"]}
-    assert {("world", -9), ("world", 0), ("planner", -9), ("planner", 0)} <= exits
-    rep = audit(out)
-    assert rep.ok and rep.lost == [] and rep.duplicated == [], rep.as_dict()
-    assert [m for m in messages(out, "kind = 'kit_built'") if m[0] > 501.0]
+    assert [m for m in messages(out, "kind = 'kit_built'") if m[0] > kill_planner + 1.0]

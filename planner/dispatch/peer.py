@@ -22,7 +22,7 @@ from planner.engine import LOCKSTEP_ITERATIONS
 from protocols.messages import EmergencyStop, Envelope, Tick
 from protocols.peer import Peer
 
-from .recovery import rebuild
+from .recovery import rebuild, send_key
 
 
 class DispatchPlanner(Peer):
@@ -84,6 +84,4 @@ class DispatchPlanner(Peer):
 
     def _send(self, out) -> None:
         for s in out:
-            key = (self.keys.command(s.member) if s.channel == "command" else
-                   self.keys.schedule if s.channel == "schedule" else self.keys.session)
-            self.publish(key, s.body)
+            self.publish(send_key(self.keys, s), s.body)

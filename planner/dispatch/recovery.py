@@ -34,6 +34,12 @@ class Recovered:
     resend: list = field(default_factory=list)  # what the dead planner decided and the recording lacks
 
 
+def send_key(keys: TeamKeys, s) -> str:
+    """The key a loop's ``Send`` goes out on: ``command/<member>``, the schedule or the session."""
+    return keys.command(s.member) if s.channel == "command" else keys.schedule if s.channel == "schedule" \
+        else keys.session
+
+
 def _wire(body) -> bytes:
     """A body as the replay compares it: a schedule without its solve time (wall seconds, never the same)."""
     if isinstance(body, Schedule):
@@ -106,8 +112,7 @@ def rebuild(loop, recording: str | Path, keys: TeamKeys, planner: str) -> Recove
             loop.recorded_dispatch(dispatches[j][1])
             j += 1
     for t, s in said:
-        key = (keys.command(s.member) if s.channel == "command" else
-               keys.schedule if s.channel == "schedule" else keys.session)
+        key = send_key(keys, s)
         if isinstance(s.body, Schedule):
             schedule = s
         lost = not ended if isinstance(s.body, SessionEnd) else t >= rec.last_time and (key, _wire(s.body)) not in sent
@@ -122,4 +127,4 @@ def rebuild(loop, recording: str | Path, keys: TeamKeys, planner: str) -> Recove
     return rec
 
 
-__all__ = ["Recovered", "rebuild"]
+__all__ = ["Recovered", "rebuild", "send_key"]

@@ -86,20 +86,26 @@ class Script:
         return [s.body for s in self.sent if isinstance(s.body, kind) and (member is None or s.member == member)]
 
 
-@pytest.mark.parametrize("word", ["none", "skill_failed"])
-def test_a_dead_members_subtask_goes_back_to_the_pool_and_to_a_member_still_up(word):
-    """With a world (its events heard), a dead member's subtask in progress waits for the world's word on what
-    the body did: its skill_failed sends it back to the pool at once; without a word, twice its longest duration
-    does (planner.silence). Either way someone still up does it (the dead member kept its durations only while
-    the subtask was started: the reschedule gave it back to the dead robot before), and every subtask is done."""
+def _a_member_dies_at_work() -> tuple[FetchBuildLoop, Script, str, str]:
+    """A team with a world (its events heard) whose first member at work dies: it reports nothing more."""
     loop = make_loop(authority="autonomous")
     sc = Script(loop)
     while not sc.doing:
         sc.step()
     loop.on_world(sc.env("world", SkillFailed(member="robot", skill="noop", reason="a world is here")), sc.t)
     member, (sid, _end) = next(iter(sc.doing.items()))
-    del sc.doing[member]  # it dies: it reports nothing more
+    del sc.doing[member]
     sc.todo.pop(member, None)
+    return loop, sc, member, sid
+
+
+@pytest.mark.parametrize("word", ["none", "skill_failed"])
+def test_a_dead_members_subtask_goes_back_to_the_pool_and_to_a_member_still_up(word):
+    """With a world (its events heard), a dead member's subtask in progress waits for the world's word on what
+    the body did: its skill_failed sends it back to the pool at once; without a word, twice its longest duration
+    does (planner.silence). Either way someone still up does it (the dead member kept its durations only while
+    the subtask was started: the reschedule gave it back to the dead robot before), and every subtask is done."""
+    loop, sc, member, sid = _a_member_dies_at_work()
     loop.on_member(member, False)
     before = len(sc.of(Dispatch, member))
     sc.step()
@@ -124,14 +130,7 @@ def test_a_member_that_dies_the_tick_its_body_finishes_keeps_the_worlds_word():
     the fault study's fetchbuild-101, a PR2 killed at 119.5 s with its fetch done at 119.6): the subtask is done by
     the world's word, not left waiting for a word that came already (it waited twice its upper bound, went back to
     the pool, and the session stalled to max_time)."""
-    loop = make_loop(authority="autonomous")
-    sc = Script(loop)
-    while not sc.doing:
-        sc.step()
-    loop.on_world(sc.env("world", SkillFailed(member="robot", skill="noop", reason="a world is here")), sc.t)
-    member, (sid, _end) = next(iter(sc.doing.items()))
-    del sc.doing[member]
-    sc.todo.pop(member, None)
+    loop, sc, member, sid = _a_member_dies_at_work()
     loop.on_world(sc.env("world", SkillDone(member=member, skill="fetch", subtask=sid)), sc.t)  # first the word
     loop.on_member(member, False)  # then the DELETE, acted on at the next tick
     sc.step()
