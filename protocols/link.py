@@ -3,9 +3,11 @@
 
 A peer that hears every other member's liveliness token go has lost its link (a cable pulled, a Wi-Fi gone: its
 lease ran out, and its router dropped it); when a token comes back, so has the link. The peer then asks the
-caches of every key it subscribes to for what they hold, holds what arrives live meanwhile for ``RESYNC_S``, and
-hands its loop, in stamp order, each message it had not had: numbered above the last one it took from that
-sender on that key before the cut, and not taken since. A cut shorter than the lease loses nothing that Zenoh's
+caches of every key it subscribes to for what they hold and, once every cache has answered (or ``ASK_TIMEOUT_S``
+passed), hands its loop, in stamp order, each message it had not had: numbered above the last one it took from
+that sender on that key before the cut, and not taken since. What arrives live is held from the cut on, not from
+the link's return: after a reconnection Zenoh delivered live samples before the tokens' PUT, and a cached message
+handed after them came out of order (and, under load, a cache that answered after a fixed 1 s hold was lost). A cut shorter than the lease loses nothing that Zenoh's
 own transport does not resend (its link stays up), and asks nothing.
 
 The cut is told from the tokens, not from Zenoh's transport events (zenoh-python has none to subscribe to): a
@@ -21,8 +23,8 @@ import zenoh
 from . import codec, history
 from .messages import Envelope
 
-RESYNC_S = 1.0  # s the caches have to answer after the link is back (a cache answers in milliseconds)
-ASK_TIMEOUT_S = 5.0
+ASK_TIMEOUT_S = 5.0  # s each cache has to answer (it answers in milliseconds when the machine is not loaded)
+HOLD_MAX_S = 30.0  # s a peer holds live messages after a cut that no token ends (the team had really ended)
 
 
 @dataclass
@@ -30,6 +32,8 @@ class Held:
     """What the loop holds while the caches answer: live messages and cached ones, judged together at the end."""
 
     items: list[tuple[bool, Callable, str, bytes, int]] = field(default_factory=list)  # (cached, handler, key, ...)
+    asking: int = 0  # the keys whose caches have not all answered yet (0 with the link still cut)
+    back: bool = False  # the link is back: the caches are asked
 
 
 class LinkWatch:
@@ -60,24 +64,27 @@ class LinkWatch:
                     self.put((self.tag, False))
 
 
-def ask_caches(session: zenoh.Session, pattern: str, on_sample: Callable[[str, bytes], None]) -> threading.Thread:
+def ask_caches(session: zenoh.Session, pattern: str, on_sample: Callable[[str, bytes], None],
+               on_done: Callable[[], None]) -> threading.Thread:
     """Ask every cache on ``pattern`` (found by its liveliness token) for what it holds; each sample goes to
-    ``on_sample(published key, payload)`` on Zenoh's thread. On a thread of its own: a query made from inside a
-    Zenoh callback (the tokens' replies) hung the session here."""
-    def on_reply(reply: zenoh.Reply) -> None:
-        if reply.ok is not None:
-            on_sample(history.published_key(str(reply.ok.key_expr)), reply.ok.payload.to_bytes())
-
+    ``on_sample(published key, payload)``, then ``on_done()`` once every query has ended (all replies in, or its
+    timeout). On a thread of its own: a query made from inside a Zenoh callback (the tokens' replies) hung the
+    session here."""
     def ask() -> None:
         try:
             caches = {str(r.ok.key_expr).split("/@adv/", 1)[0] for tokens in history.cache_tokens(pattern)
                       for r in session.liveliness().get(tokens, timeout=ASK_TIMEOUT_S) if r.ok is not None}
-            for cached in sorted(caches):
-                session.get(history.adv(cached), zenoh.handlers.Callback(on_reply, indirect=False),
-                            timeout=ASK_TIMEOUT_S, consolidation=zenoh.ConsolidationMode.NONE,
-                            accept_replies=zenoh.ReplyKeyExpr.ANY)
+            queries = [session.get(history.adv(cached), timeout=ASK_TIMEOUT_S,
+                                   consolidation=zenoh.ConsolidationMode.NONE, accept_replies=zenoh.ReplyKeyExpr.ANY)
+                       for cached in sorted(caches)]
+            for replies in queries:  # each ends when its query does
+                for reply in replies:
+                    if reply.ok is not None:
+                        on_sample(history.published_key(str(reply.ok.key_expr)), reply.ok.payload.to_bytes())
         except Exception:  # noqa: BLE001 - the session closed meanwhile: nothing to catch up
             pass
+        finally:
+            on_done()
 
     thread = threading.Thread(target=ask, name="link-resync", daemon=True)
     thread.start()
@@ -108,4 +115,4 @@ def missed_in_order(held: Held, before_cut: dict, taken_since: set) -> list[tupl
     return out
 
 
-__all__ = ["RESYNC_S", "Held", "LinkWatch", "ask_caches", "missed_in_order"]
+__all__ = ["ASK_TIMEOUT_S", "HOLD_MAX_S", "Held", "LinkWatch", "ask_caches", "missed_in_order"]

@@ -20,7 +20,7 @@ from . import codec, history
 from .clock import PacedClock
 from .inbox import Inbox
 from .keys import TeamKeys
-from .link import RESYNC_S, Held, LinkWatch, ask_caches, missed_in_order
+from .link import HOLD_MAX_S, Held, LinkWatch, ask_caches, missed_in_order
 from .messages import Body, Envelope, Rejection, Sent, Tick, TickAck
 from .security import SIDE_SEQ, Guard, RateLimit, encode_dropped
 from .session import PeerSettings, open_session
@@ -383,23 +383,38 @@ class Peer:
                 self.keys.all_alive, watch.on_token, history=True))
 
     def _on_link(self, back: bool) -> None:
+        """Cut: hold what comes live from now on. Back: ask the caches; the hold ends when they have answered."""
         if not back:
+            if self._resync is not None:
+                return
             self._before_cut, self._taken_since = self.guard.windows(), set()
+            self._resync = held = Held()
             self.log.info("every other member's token went: the link is cut (or the team has ended)")
+            timer = threading.Timer(HOLD_MAX_S, lambda: self._inbox.put((_RESYNCED, held, True)))
+            timer.daemon = True
+            timer.start()
             return
-        if self._before_cut is None or self._resync is not None or self.session is None:
+        held = self._resync
+        if held is None or held.back or self.session is None:
             return
-        self._resync = Held()
+        held.back = True
         inbox = self._inbox
-        for key, handler, raw, channel in self._subs:
-            if not raw:
-                ask_caches(self.session, key, lambda k, p, h=handler, ch=channel: inbox.put((_CACHED, h, k, p, ch)))
-        timer = threading.Timer(RESYNC_S, lambda: inbox.put((_RESYNCED,)))
-        timer.daemon = True
-        timer.start()
+        keys = [(key, handler, channel) for key, handler, raw, channel in self._subs if not raw]
+        held.asking = len(keys)
+        for key, handler, channel in keys:
+            ask_caches(self.session, key, lambda k, p, h=handler, ch=channel: inbox.put((_CACHED, h, k, p, ch)),
+                       lambda: inbox.put((_RESYNCED, held, False)))
 
-    def _resynced(self) -> None:
-        held, self._resync = self._resync, None
+    def _resynced(self, held: Held, ran_out: bool) -> None:
+        """One key's caches have answered, or a cut's hold ran out with no link back: when the caches of every key
+        have answered, or the hold ran out, hand on what was missed."""
+        if held is not self._resync or ran_out and held.back:
+            return  # an earlier cut's; or the caches are being asked (each query has its own timeout)
+        if not ran_out:
+            held.asking -= 1
+            if held.asking > 0:
+                return
+        self._resync = None
         missed: dict[str, int] = {}
         for cached, handler, key, env, channel in missed_in_order(held, self._before_cut or {}, self._taken_since):
             if not isinstance(env, Envelope):
@@ -412,8 +427,12 @@ class Peer:
         self._before_cut, self._taken_since = None, set()
         self.stamps["missed_on_cut"] += sum(missed.values())
         per_key = "".join(f"; {k.split('/', 2)[-1]} {n}" for k, n in sorted(missed.items()))
-        self.log.warning("the link is back: %d messages missed while it was cut, taken from the caches%s",
-                         sum(missed.values()), per_key)
+        if ran_out:
+            self.log.info("no member back within %g s of the cut: the held messages go on, nothing was asked",
+                          HOLD_MAX_S)
+        else:
+            self.log.warning("the link is back: %d messages missed while it was cut, taken from the caches%s",
+                             sum(missed.values()), per_key)
 
     def _implausible(self, key: str, env: Envelope) -> str | None:
         """Why a message that passed the guard is still refused: stamped far ahead of our clock, or more of
@@ -442,7 +461,7 @@ class Peer:
         elif kind == _LINK:
             self._on_link(item[1])
         elif kind == _RESYNCED:
-            self._resynced()
+            self._resynced(item[1], item[2])
         elif kind == _CLOCK:
             env = codec.decode(item[1])
             if isinstance(env, Envelope):

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import msgspec
 
-from planner.engine import LOCKSTEP_ITERATIONS
+from planner.engine import LOCKSTEP_ITERATIONS, LOCKSTEP_RESCHEDULE_ITERATIONS
 from protocols.messages import EmergencyStop, Envelope, Tick
 from protocols.peer import Peer
 
@@ -30,6 +30,8 @@ class DispatchPlanner(Peer):
         p = self.resolved_params()
         if self.settings.lockstep and p.search_iterations is None:  # lockstep: the same record on any machine
             p = msgspec.structs.replace(p, search_iterations=LOCKSTEP_ITERATIONS)
+        if self.settings.lockstep and p.reschedule_iterations is None:
+            p = msgspec.structs.replace(p, reschedule_iterations=LOCKSTEP_RESCHEDULE_ITERATIONS)
         self.loop = self.make_loop(p)
         for m in self.loop.members:
             self.subscribe(self.keys.action(m), self.on_action)

@@ -6,7 +6,8 @@ from .model import (Authority, Compiled, Deadline, Duration, Precedence, Prefere
                     ProblemError, Subtask, Window, compile_problem)
 from .readers import parse_fjs, problem_from_dict, read_fjs, read_problem, validate
 from .stn import Dispatcher, flexible_windows
-from .tercio import GUARD_SECONDS, LOCKSTEP_ITERATIONS, Assignment, EngineResult, solve
+from .tercio import (EXACT_NODES_PER_ITERATION, GUARD_SECONDS, LOCKSTEP_ITERATIONS, LOCKSTEP_RESCHEDULE_ITERATIONS,
+                     RESCHEDULE_NODES_PER_ITERATION, Assignment, EngineResult, solve)
 from .replan import remaining_problem, reschedule
 from ..status import SolveStatus
 from .authority import (PREFERENCE_SETTINGS, select_schedules, with_authority, with_preference_setting)
@@ -14,5 +15,6 @@ from .authority import (PREFERENCE_SETTINGS, select_schedules, with_authority, w
 __all__ = ["check", "Authority", "Compiled", "Deadline", "Duration", "Precedence", "Preferences", "Problem",
            "ProblemError", "Subtask", "Window", "compile_problem", "parse_fjs", "problem_from_dict",
            "read_fjs", "read_problem", "validate", "Dispatcher", "flexible_windows", "reschedule",
-           "remaining_problem", "Assignment", "EngineResult", "GUARD_SECONDS", "LOCKSTEP_ITERATIONS", "SolveStatus",
+           "remaining_problem", "Assignment", "EngineResult", "EXACT_NODES_PER_ITERATION", "GUARD_SECONDS", "LOCKSTEP_ITERATIONS",
+           "LOCKSTEP_RESCHEDULE_ITERATIONS", "RESCHEDULE_NODES_PER_ITERATION", "SolveStatus",
            "solve", "PREFERENCE_SETTINGS", "select_schedules", "with_authority", "with_preference_setting"]

@@ -47,6 +47,11 @@ EXACT_NODES_PER_ITERATION = 25
 # The planners' budget of search iterations in lockstep, so that a record does not depend on the machine (about
 # 0.1-0.2 s of search on this machine; its time limit then only guards against a hang)
 LOCKSTEP_ITERATIONS = 2000
+# And of a reschedule in lockstep: a reschedule answers a failure or an overrun while the team waits, so its budget
+# is the reschedule's time limit's worth (0.3-0.5 s); 2000 iterations' exact search took up to 4 s for a fetch/build
+# robot killed early in the fault study (#29's target: failure to new schedule p95 <= 0.5 s)
+LOCKSTEP_RESCHEDULE_ITERATIONS = 250
+RESCHEDULE_NODES_PER_ITERATION = 2  # and its exact searches' nodes per iteration (a proof is a bonus there)
 GUARD_SECONDS = 60.0
 WORKLOAD_ALTERNATIVES = 3  # max_workload: allocations at the optimal workload sequenced before the tabu search
 ALLOCATION_MODELS = {"relaxation": "the makespan-relaxation allocation MILP (ours)",
@@ -122,15 +127,17 @@ def greedy_allocations(cp: Compiled, rng: random.Random, count: int) -> Iterator
 
 def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int = 25, seed: int = 0,
           improve: bool = True, alloc_share: float | None = None, workers: int = 1,
-          allocation: str = "relaxation", search_iterations: int | None = None) -> EngineResult:
+          allocation: str = "relaxation", search_iterations: int | None = None,
+          nodes_per_iteration: int = EXACT_NODES_PER_ITERATION) -> EngineResult:
     """Schedule `problem` within `time_limit` seconds. `workers` > 1 runs the makespan case's tabu
     search as a portfolio of that many processes (portfolio.py). ``allocation``: the allocation MILP's
     model ("relaxation" or "eq14", see the module docstring). ``search_iterations``: a budget of work:
     the improvement search stops after this many iterations, and Tercio's `iterations` run to the end
     (each allocation MILP with the time left), so the schedule does not depend on the machine's speed
-    as long as the work fits in the time limit (which still bounds it). The first solve of a process loads the
-    compiled kernels (numba's on-disk cache, about 0.5 s here; compiled the first time ever) before its clock
-    starts, as an import would: the time limit is the solve's."""
+    as long as the work fits in the time limit (which still bounds it); each exact search then expands at most
+    ``nodes_per_iteration`` nodes per iteration of that budget (a reschedule's: RESCHEDULE_NODES_PER_ITERATION).
+    The first solve of a process loads the compiled kernels (numba's on-disk cache, about 0.5 s here; compiled the
+    first time ever) before its clock starts, as an import would: the time limit is the solve's."""
     if allocation not in ALLOCATION_MODELS:
         raise ValueError(f"allocation must be one of {sorted(ALLOCATION_MODELS)}, got {allocation!r}")
     warm_up()
@@ -139,23 +146,19 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
     collecting = gc.isenabled()
     gc.disable()
     t0 = time.perf_counter()
+    nodes = None if search_iterations is None else nodes_per_iteration * max(1, search_iterations)
     try:
         cp = problem if isinstance(problem, Compiled) else compile_problem(problem)
         if cp.problem.objective == "max_workload":
-            schedule = _solve_workload(cp, t0, time_limit, iterations, seed, improve, search_iterations)
+            schedule = _solve_workload(cp, t0, time_limit, iterations, seed, improve, search_iterations, nodes)
         else:
             schedule = _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allocation,
-                              search_iterations)
+                              search_iterations, nodes)
         schedule.solve_seconds = time.perf_counter() - t0  # all of it, the schedule's build included
         return schedule
     finally:
         if collecting:
             gc.enable()
-
-
-def exact_nodes(search_iterations: int | None) -> int | None:
-    """The exact searches' budget of work (nodes, each search) that goes with a budget of search iterations."""
-    return None if search_iterations is None else EXACT_NODES_PER_ITERATION * max(1, search_iterations)
 
 
 def _deadline(t0: float, time_limit: float) -> float:
@@ -164,13 +167,13 @@ def _deadline(t0: float, time_limit: float) -> float:
     return t0 + time_limit - min(max(0.03 * time_limit, 0.06), 0.1 * time_limit)
 
 
-def _solve_workload(cp, t0, time_limit, iterations, seed, improve, search_iterations) -> EngineResult:
+def _solve_workload(cp, t0, time_limit, iterations, seed, improve, search_iterations, nodes) -> EngineResult:
     rng = random.Random(seed)
     # the allocations at the optimal workload sequenced: a few (each is a MILP solve with a no-good cut); the
     # tabu search with the workload cap explores the allocations at that workload after them
     r = solve_workload(cp, t0, _deadline(t0, time_limit), rng, iterations=min(iterations, WORKLOAD_ALTERNATIVES),
                        improve=improve, integral=is_integral(cp), max_iters=search_iterations,
-                       max_nodes=exact_nodes(search_iterations))
+                       max_nodes=nodes)
     if r.sol is None:
         return EngineResult(status=SolveStatus.UNKNOWN, makespan=None, lower_bound=float(r.lower_bound),
                             solve_seconds=time.perf_counter() - t0, problem=cp.problem.name, iterations=r.iterations,
@@ -184,11 +187,10 @@ def _solve_workload(cp, t0, time_limit, iterations, seed, improve, search_iterat
 
 
 def _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allocation="relaxation",
-           search_iterations=None) -> EngineResult:
+           search_iterations=None, nodes=None) -> EngineResult:
     t0 = time.perf_counter()
     deadline = _deadline(t0, time_limit)
     rng = random.Random(seed)
-    nodes = exact_nodes(search_iterations)  # (before the search's share of the iterations is taken from it)
     plain = cp.problem.preferences is None or (cp.problem.preferences.alpha is None and
                                                   cp.problem.preferences.utilization_target is None)
     lb = static_lower_bound(cp) if plain else -math.inf

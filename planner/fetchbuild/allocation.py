@@ -158,7 +158,7 @@ class Allocation:
         t0 = time.perf_counter()
         for limit in (ps.solve_seconds, 4 * ps.solve_seconds):  # a busy machine: once more
             try:
-                sched = s.solve(p, limit)
+                sched = s.solve(p, limit=limit)
                 reason = "" if sched.makespan is not None else sched.message or sched.status
             except ProblemError as e:
                 sched, reason = None, str(e)

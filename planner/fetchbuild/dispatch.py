@@ -160,7 +160,7 @@ class Execution:
         t0 = time.perf_counter()
         relaxed = ""
         try:
-            sched = s.solve(p2, s.settings.reschedule_seconds)
+            sched = s.solve(p2, rescheduling=True)
             ok = sched.makespan is not None
         except ProblemError as e:
             ok, relaxed = False, str(e)
@@ -169,7 +169,7 @@ class Execution:
             p2 = msgspec.structs.replace(p2, windows=[w for w in p2.windows if w not in late])
             relaxed = relaxed or "no schedule keeps every window"
             try:
-                sched = s.solve(p2, s.settings.reschedule_seconds)
+                sched = s.solve(p2, rescheduling=True)
             except ProblemError as e:
                 sched, relaxed = None, f"{relaxed}; without the windows of started work: {e}"
         s.planner_seconds.append(time.perf_counter() - t0)

@@ -38,6 +38,10 @@ PARAMETERS: dict[str, dict[str, tuple[str, str, str]]] = {
         "search_iterations": ("the engine's search budget in iterations (set to LOCKSTEP_ITERATIONS = 2000 in lockstep, "
                               "so that a record does not depend on the machine); None: the time limits decide",
                               "choice", "about 0.1-0.2 s of search on this machine; measured, not tuned"),
+        "reschedule_iterations": ("the engine's search budget for a reschedule (LOCKSTEP_RESCHEDULE_ITERATIONS = 250 "
+                                  "in lockstep); None: reschedule_seconds decides", "choice",
+                                  "a reschedule answers a failure while the team waits: about 0.3 s here, as "
+                                  "reschedule_seconds (2000 took up to 4 s after an early kill)"),
         "dispatch_slack": ("seconds beyond the promised makespan the flexible schedule may use", "choice",
                            "003 IV.E: a flexible, dispatchable schedule [24]; the slack is ours"),
         "overrun_margin": ("share of its upper bound a member past it is expected to need more", "choice",

@@ -47,7 +47,7 @@ class SagatProbe:
         without = None
         try:
             p3 = remaining_problem(exe.problem, exe.started, exe.finished, at, at + s.dt, drop_member=p.robot)
-            s3 = s.solve(p3, p.reschedule_seconds)
+            s3 = s.solve(p3, rescheduling=True)
             if s3.makespan is not None:
                 without = {a.subtask: a.member for a in s3.assignments}
         except ProblemError as e:

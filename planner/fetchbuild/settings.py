@@ -8,7 +8,8 @@ from typing import Any, Literal
 
 import msgspec
 
-from planner.engine import GUARD_SECONDS, EngineResult, Problem, ProblemError, solve
+from planner.engine import (EXACT_NODES_PER_ITERATION, GUARD_SECONDS, RESCHEDULE_NODES_PER_ITERATION, EngineResult,
+                            Problem, ProblemError, solve)
 from protocols.messages import AUTHORITY_MODES, Body, Envelope, Rejection, SessionEnd
 
 # The engine's objectives (planner.engine's problem format): 003 eq. 12's, the default, and 001's makespan.
@@ -41,6 +42,7 @@ class FetchBuildPlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fiel
     # then only guard against a hang). The planner peer sets LOCKSTEP_ITERATIONS in lockstep, so that a lockstep
     # record does not depend on the machine's speed; None: the time limits decide (the wall clock's modes).
     search_iterations: int | None = None
+    reschedule_iterations: int | None = None  # and of a reschedule (LOCKSTEP_RESCHEDULE_ITERATIONS in lockstep)
     dispatch_slack: float = 60.0  # seconds beyond the promised makespan the flexible schedule may use
     overrun_margin: float = 0.15  # a member past its upper bound is expected to need this share of it more
     duration_slack: float = 0.0  # s added to every upper bound (a world body's start and end lag a tick each)
@@ -123,13 +125,18 @@ class Session:
         return out
 
     # --- the engine ----------------------------------------------------------------------------------------
-    def solve(self, p: Problem, limit: float) -> EngineResult:
-        """The engine's schedule; an engine failure other than an infeasible problem is logged and
+    def solve(self, p: Problem, rescheduling: bool = False, limit: float | None = None) -> EngineResult:
+        """The engine's first schedule or a reschedule, within the settings' seconds for it (or ``limit``), or their
+        budget of iterations where one is set; an engine failure other than an infeasible problem is logged and
         reported as ProblemError, so the session goes on (the allocation is refused, or relaxed)."""
-        budget = self.settings.search_iterations
+        ps = self.settings
+        limit = limit or (ps.reschedule_seconds if rescheduling else ps.solve_seconds)
+        budget = ps.reschedule_iterations if rescheduling else ps.search_iterations
+        per = RESCHEDULE_NODES_PER_ITERATION if rescheduling else EXACT_NODES_PER_ITERATION
         try:
             if budget is not None:  # work decides, not the clock (the limit only guards against a hang)
-                return solve(p, time_limit=max(limit, GUARD_SECONDS), seed=self.seed, search_iterations=budget)
+                return solve(p, time_limit=max(limit, GUARD_SECONDS), seed=self.seed, search_iterations=budget,
+                             nodes_per_iteration=per)
             return solve(p, time_limit=limit, seed=self.seed)
         except ProblemError:
             raise

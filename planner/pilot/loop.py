@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import msgspec
 
-from planner.engine import (GUARD_SECONDS, EngineResult, Problem, ProblemError, remaining_problem, solve,
-                            with_authority)
+from planner.engine import (EXACT_NODES_PER_ITERATION, GUARD_SECONDS, RESCHEDULE_NODES_PER_ITERATION, EngineResult,
+                            Problem, ProblemError, remaining_problem, solve, with_authority)
 from planner.silence import overdue
 from protocols.events import KitFetched, SkillDone, SkillFailed, ZoneViolation
 from protocols.messages import (AckFinish, AckStart, AllocationChoice, AllocationItem, AllocationRequest, Body,
@@ -55,6 +55,7 @@ class PilotPlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fields=Tr
     # A budget of work instead of seconds (the planner peer sets planner.engine.LOCKSTEP_ITERATIONS in lockstep,
     # so that a lockstep record does not depend on the machine; the time limits then only guard against a hang)
     search_iterations: int | None = None
+    reschedule_iterations: int | None = None  # and of a reschedule (LOCKSTEP_RESCHEDULE_ITERATIONS in lockstep)
     answer_timeout: float = 900.0  # simulated s to wait for the participant's allocation, then the engine decides
 
 
@@ -112,14 +113,18 @@ class PilotLoop:
                                                   reason=reason), env.sender))
 
     # ---- planning ---------------------------------------------------------------------------------------------
-    def _solve(self, p: Problem, limit: float) -> EngineResult:
-        """The engine's schedule; on a busy machine the time limit may pass before any schedule is found: then once
-        more with 4x, then 20x the limit (an infeasible problem is an error at once)."""
+    def _solve(self, p: Problem, rescheduling: bool = True) -> EngineResult:
+        """The engine's first schedule or a reschedule (its seconds or budget of iterations); on a busy machine the
+        time limit may pass before any schedule is found: then once more with 4x, then 20x the limit (an infeasible
+        problem is an error at once)."""
+        limit = self.p.reschedule_seconds if rescheduling else self.p.solve_seconds
+        budget = self.p.reschedule_iterations if rescheduling else self.p.search_iterations
+        per = RESCHEDULE_NODES_PER_ITERATION if rescheduling else EXACT_NODES_PER_ITERATION
         t0 = time.perf_counter()
-        budget = self.p.search_iterations
         for k in (1, 4, 20):
             r = solve(p, time_limit=limit * k, seed=self.seed) if budget is None else \
-                solve(p, time_limit=GUARD_SECONDS, seed=self.seed, search_iterations=budget)
+                solve(p, time_limit=GUARD_SECONDS, seed=self.seed, search_iterations=budget,
+                      nodes_per_iteration=per)
             if r.makespan is not None or "infeasible" in str(r.status).lower():
                 break
             self.log.warning("no schedule within %.1f s: trying again with more time", limit * k)
@@ -140,7 +145,7 @@ class PilotLoop:
 
     def _start(self) -> None:
         p = with_authority(self._released(self.base), "manual", self.p.human, initial_roles(self.base, self.members))
-        self._adopt(p, self._solve(p, self.p.solve_seconds), "004's roles")
+        self._adopt(p, self._solve(p, rescheduling=False), "004's roles")
         self.phase = "executing"
 
     def _released(self, p: Problem) -> Problem:
@@ -168,7 +173,7 @@ class PilotLoop:
     def _replan_autonomous(self, why: str) -> None:
         p = with_authority(self._without_down(self._remaining(next(iter(sorted(self.down)), None))), "autonomous",
                            self.p.human)
-        self._adopt(p, self._solve(p, self.p.reschedule_seconds), why)
+        self._adopt(p, self._solve(p), why)
 
     def _ask(self) -> None:
         up = [m for m in self.members if m not in self.down]
@@ -200,7 +205,7 @@ class PilotLoop:
         assign = {**self._who(), **chosen}
         try:
             p = with_authority(self._without_down(self._remaining()), "manual", self.p.human, assign)
-            r = self._solve(p, self.p.reschedule_seconds)
+            r = self._solve(p)
         except ProblemError as e:
             return self._reject(env, f"no schedule with this allocation: {e}")
         self._adopt(p, r, f"the participant's choice ({self.option})")
@@ -300,7 +305,7 @@ class PilotLoop:
         """Manual authority, a member's own task failed: the same allocation, sequenced again."""
         assign = {**{a.subtask: a.member for a in self.schedule.assignments}, **self._who()}
         p = with_authority(self._without_down(self._remaining()), "manual", self.p.human, assign)
-        self._adopt(p, self._solve(p, self.p.reschedule_seconds), "a failed task, same allocation")
+        self._adopt(p, self._solve(p), "a failed task, same allocation")
 
     def on_world(self, env: Envelope, now: float) -> list[Send]:
         self.now = now
@@ -350,7 +355,7 @@ class PilotLoop:
             assign.update({t: self.p.human for t in back})
         assign.update(self._who())
         p = with_authority(self._without_down(self._remaining()), "manual", self.p.human, assign)
-        self._adopt(p, self._solve(p, self.p.reschedule_seconds), f"{back} back to the pool")
+        self._adopt(p, self._solve(p), f"{back} back to the pool")
 
     # ---- a restart (planner.dispatch.recovery) ---------------------------------------------------------------------
     def recorded_dispatch(self, d: Dispatch) -> None:

@@ -846,7 +846,7 @@ def test_a_budget_of_work_bounds_the_exact_searches_too():
     max_nodes expands no more."""
     from planner.engine.exact_sequence import branch_and_bound
     from planner.engine.model import compile_problem
-    from planner.engine.tercio import exact_nodes
+    from planner.engine.tercio import EXACT_NODES_PER_ITERATION
     from planner.engine.workload import fixed_allocation
     import time as _t
     p = read_problem(ROOT / "tests" / "engine" / "data" / "fetchbuild-reschedule.json")
@@ -856,7 +856,7 @@ def test_a_budget_of_work_bounds_the_exact_searches_too():
     assert [(x.subtask, x.member, x.start) for x in a.assignments] == [(x.subtask, x.member, x.start)
                                                                          for x in b.assignments]
     assert "optimal for the allocation" not in a.method  # its proof needs ~47x the budget of nodes
-    assert exact_nodes(2000) < 2_350_000 // 10
+    assert EXACT_NODES_PER_ITERATION * 2000 < 2_350_000 // 10
     cp = compile_problem(p)
     fa = fixed_allocation(cp, [cp.members.index(next(x.member for x in a.assignments if x.subtask == sid))
                                for sid in cp.ids])

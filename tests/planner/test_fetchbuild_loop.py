@@ -505,3 +505,33 @@ def test_the_peer_needs_its_problem_file():
     pl, _ = _peer({})
     with pytest.raises(ValueError, match="params.problem"):
         pl.setup()
+
+
+def test_a_reschedule_after_a_death_gets_the_reschedule_budget(monkeypatch):
+    """In lockstep the first schedule has LOCKSTEP_ITERATIONS and 25 exact nodes an iteration; a reschedule (here
+    after the robot went down) LOCKSTEP_RESCHEDULE_ITERATIONS and 2: at the full budget its exact search took up to
+    4 s while the team waited (the fault study's early PR2 kill), against 0.5 s asked for failure to schedule."""
+    import planner.fetchbuild.settings as fs
+    from planner.engine import (EXACT_NODES_PER_ITERATION, LOCKSTEP_ITERATIONS, LOCKSTEP_RESCHEDULE_ITERATIONS,
+                                RESCHEDULE_NODES_PER_ITERATION)
+    budgets: list[tuple[int, int]] = []
+    real = fs.solve
+
+    def spy(p, **kw):
+        budgets.append((kw["search_iterations"], kw["nodes_per_iteration"]))
+        return real(p, **kw)
+
+    monkeypatch.setattr(fs, "solve", spy)
+    loop = make_loop(authority="autonomous", search_iterations=LOCKSTEP_ITERATIONS,
+                     reschedule_iterations=LOCKSTEP_RESCHEDULE_ITERATIONS)
+    sc = Script(loop)
+    while sc.t < 43:
+        sc.step()
+    assert budgets == [(LOCKSTEP_ITERATIONS, EXACT_NODES_PER_ITERATION)]
+    loop.on_member("robot", False)
+    sc.tick()
+    assert budgets[1:] == [(LOCKSTEP_RESCHEDULE_ITERATIONS, RESCHEDULE_NODES_PER_ITERATION)]
+    assert loop.execution.reschedules[-1]["reason"] == "robot went down"
+    assert loop.execution.reschedules[-1]["makespan"] is not None
+    assert "robot" not in {a.member for a in loop.execution.schedule.assignments
+                           if a.subtask not in loop.execution.started}

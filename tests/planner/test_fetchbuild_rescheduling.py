@@ -46,10 +46,10 @@ def test_a_reschedule_that_finds_no_schedule_keeps_the_one_in_force():
     real = loop.session.solve
     calls: list[str] = []
 
-    def solve(p, limit):
+    def solve(p, rescheduling=False, limit=None):
         calls.append(p.name)
-        if len(calls) == 1:  # the first schedule
-            return real(p, limit)
+        if not rescheduling:  # the first schedule
+            return real(p, limit=limit)
         return EngineResult(status=SolveStatus.UNKNOWN, makespan=None, lower_bound=0.0, solve_seconds=0.0,
                             message="no schedule found: made up by the test")
 
