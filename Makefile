@@ -27,9 +27,13 @@ $(CHROMIUM):
 	@if [ "$$(id -u)" != 0 ]; then SUDO=sudo; fi; \
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium >/dev/null
 
+# Test files side by side (pytest-xdist): most tests wait on sessions of other processes, so more workers than
+# cores help (2 cores: 25 min in one process, 18 min in four); a file stays on one worker, its module fixtures once
+TEST_WORKERS ?= 3
+
 test: $(STAMP) $(CHROMIUM)  ## run the test suite (slow studies excluded)
 	$(PY) -m planner.engine  # the kernels' cache up to date (seconds when it is; compiles after an edit)
-	MIXTEAM_CHROMIUM=$(CHROMIUM) $(PY) -m pytest -q
+	MIXTEAM_CHROMIUM=$(CHROMIUM) $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25
 
 docs: $(STAMP)  ## write the manual's generated pages (docs/reference/: protocol, parameters, CLI)
 	$(PY) -m deploy.docs_pages

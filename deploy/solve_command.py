@@ -20,9 +20,10 @@ import click
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed of the improvement phase.")
 @click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
               help="Processes for the improvement phase (a portfolio of tabu searches; makespan problems).")
-@click.option("--objective", type=click.Choice(["makespan", "max_workload"]), default=None,
-              help="Override the file's objective: makespan (001), or max_workload (003 eq. 12: the least "
-                   "largest amount of work given to any one member).")
+@click.option("--objective", type=click.Choice(["makespan", "max_workload", "tercio_workload"]), default=None,
+              help="Override the file's objective: makespan (001), max_workload (003 eq. 12: the least "
+                   "largest amount of work given to any one member), or tercio_workload (003 IV.E as run: 25 "
+                   "allocations in eq. 12's order, the least makespan kept).")
 @click.option("--allocation", type=click.Choice(["relaxation", "eq14"]), default="relaxation", show_default=True,
               help="Tercio's allocation MILP (makespan objective): our makespan relaxation, or 001 eq. 14 as "
                    "printed (the min-max workload allocation).")
@@ -45,7 +46,8 @@ def solve(problem: Path, time_limit: float, out: Path | None, gantt: Path | None
       authority    optional {"mode": "manual"|"semi"|"autonomous", "participant", "assignments"}
       preferences  optional {"participant", "preferred", "k_pref_ub", "k_nonpref_ub", "alpha", ...}
       objective    optional "makespan" (default) | "max_workload" (003 eq. 12: minimise the largest
-                   amount of work, expected durations, given to any one member)
+                   amount of work, expected durations, given to any one member) | "tercio_workload"
+                   (003 IV.E as run: 25 allocations in eq. 12's order, the least makespan kept)
     In a .fjs file (Brandimarte) and a .jsp file (classical job shop: `jobs machines`, then per job
     `machine time` pairs, machines from 0) machines become members m1..mM and each job a precedence
     chain j<J>o<O>.

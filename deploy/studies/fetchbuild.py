@@ -92,6 +92,12 @@ ASSEMBLY_ORIGIN: dict[str, dict[str, str]] = {
                      "whether the participant's allocation makes the team slower or faster comes out of the sessions",
         "turns_when": "it may not hold with the shipped personas: see the means (the robot's least-largest-workload "
                       "allocation can take longer than a participant's)"},
+    "tercio_workload": {
+        "origin": "emerged",
+        "mechanism": "the robot's allocation is the least makespan of 25 allocations in the order of the largest "
+                     "workload (003 IV.E's Tercio); whether the participant's allocation is slower comes out of the "
+                     "sessions",
+        "turns_when": "as for max_workload: the 25 allocations all lie near the optimal workload here"},
 }
 
 

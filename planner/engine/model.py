@@ -102,8 +102,9 @@ class Problem(msgspec.Struct, frozen=True):
     windows: list[Window] = []
     deadlines: list[Deadline] = []
     # "makespan" (001), or "max_workload": the largest amount of work (expected durations) given to any one
-    # member, subject to the constraints (003 eq. 12; with the terms of eqs. 15, 18-19 where given)
-    objective: Literal["makespan", "max_workload"] = "makespan"
+    # member, subject to the constraints (003 eq. 12; with the terms of eqs. 15, 18-19 where given); or
+    # "tercio_workload": Tercio as 003 IV.E ran it, 25 allocations in eq. 12's order, the least makespan kept
+    objective: Literal["makespan", "max_workload", "tercio_workload"] = "makespan"
     authority: Authority = Authority()
     preferences: Preferences | None = None
     name: str = "problem"

@@ -16,7 +16,7 @@ JSON problem file (all times in one unit, e.g. seconds)::
       "deadlines":  [{"subtask": "build8", "finish_by": 3600}],
       "authority":  {"mode": "semi", "participant": "subject", "assignments": {"build1": "subject"}},
       "preferences": {"participant": "subject", "preferred": ["build1", ...], "k_nonpref_ub": 1},
-      "objective":  "makespan"                   # optional: "makespan" (default) | "max_workload"
+      "objective":  "makespan"                   # optional: "makespan" (default) | "max_workload" | "tercio_workload"
     }
 
 `duration` maps every capable member to a number (fixed duration), `[lb, ub]` (expected = ub),
@@ -25,7 +25,8 @@ JSON problem file (all times in one unit, e.g. seconds)::
 A window bounds the finish of `to_finish` to at most `max` after the start of `from_start` (eq. 8).
 `objective`: "makespan" (001; the default), or "max_workload": minimise the largest amount of work
 (expected durations) given to any one member, subject to all the constraints (003 eq. 12); the
-schedule then has the least makespan the engine finds at that workload.
+schedule then has the least makespan the engine finds at that workload; or "tercio_workload": Tercio as 003
+IV.E ran it, 25 allocations in eq. 12's order (past the optimal workload too), the least makespan kept.
 """
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ from typing import Any
 from .model import (Authority, Deadline, Duration, Precedence, Preferences, Problem, ProblemError,
                     Subtask, Window)
 
-OBJECTIVES = ("makespan", "max_workload")
+OBJECTIVES = ("makespan", "max_workload", "tercio_workload")
 
 
 def _num(x: Any, where: str) -> float:

@@ -13,7 +13,8 @@ The allocation MILP (allocation.py), ``allocation=``: "relaxation" (default), ou
 "eq14", 001 eq. 14 as printed (the min-max workload allocation). The problem's ``objective``:
 "makespan" (001), or "max_workload" (003 eq. 12: the largest amount of work given to any one agent,
 subject to eqs. 1-11; workload.py), whose schedule then has the least makespan the search finds
-without raising the workload."""
+without raising the workload; or "tercio_workload" (003 IV.E as run: the allocation MILP under eq. 12 gives
+allocations best first, Tercio sequences 25 of them, past the optimal workload too, and keeps the least makespan)."""
 from __future__ import annotations
 
 import gc
@@ -149,7 +150,7 @@ def solve(problem: Problem | Compiled, time_limit: float = 10.0, iterations: int
     nodes = None if search_iterations is None else nodes_per_iteration * max(1, search_iterations)
     try:
         cp = problem if isinstance(problem, Compiled) else compile_problem(problem)
-        if cp.problem.objective == "max_workload":
+        if cp.problem.objective in ("max_workload", "tercio_workload"):
             schedule = _solve_workload(cp, t0, time_limit, iterations, seed, improve, search_iterations, nodes)
         else:
             schedule = _solve(cp, time_limit, iterations, seed, improve, alloc_share, workers, allocation,
@@ -171,13 +172,16 @@ def _solve_workload(cp, t0, time_limit, iterations, seed, improve, search_iterat
     rng = random.Random(seed)
     # the allocations at the optimal workload sequenced: a few (each is a MILP solve with a no-good cut); the
     # tabu search with the workload cap explores the allocations at that workload after them
-    r = solve_workload(cp, t0, _deadline(t0, time_limit), rng, iterations=min(iterations, WORKLOAD_ALTERNATIVES),
+    tercio = cp.problem.objective == "tercio_workload"  # 003 IV.E: Tercio's iterations, the least makespan kept
+    r = solve_workload(cp, t0, _deadline(t0, time_limit), rng,
+                       iterations=iterations if tercio else min(iterations, WORKLOAD_ALTERNATIVES),
                        improve=improve, integral=is_integral(cp), max_iters=search_iterations,
-                       max_nodes=nodes)
+                       max_nodes=nodes, past_optimum=tercio)
     if r.sol is None:
         return EngineResult(status=SolveStatus.UNKNOWN, makespan=None, lower_bound=float(r.lower_bound),
                             solve_seconds=time.perf_counter() - t0, problem=cp.problem.name, iterations=r.iterations,
-                            message="no schedule found: " + r.method, objective_name="max_workload", method=r.method)
+                            message="no schedule found: " + r.method, objective_name=cp.problem.objective,
+                            method=r.method)
     out = build_schedule(cp, r.sol, r.lower_bound, time.perf_counter() - t0, r.iterations, plain=False,
                          value=r.value, method=r.method)
     out.search_iterations, out.search_seconds = r.search_iterations, round(r.search_seconds, 6)

@@ -91,12 +91,15 @@ class WorkloadResult:
 
 def solve_workload(cp: Compiled, t0: float, deadline: float, rng: random.Random, iterations: int = 25,
                    improve: bool = True, integral: bool = True, max_iters: int | None = None,
-                   max_nodes: int | None = None) -> WorkloadResult:
+                   max_nodes: int | None = None, past_optimum: bool = False) -> WorkloadResult:
     """Minimise the max-workload objective (see the module docstring) until ``deadline``; ``iterations``:
     the allocations at the optimal workload that are sequenced (Tercio's 25); ``max_iters``: the tabu
     search's iteration budget for the makespan at the optimal workload (default ``secondary_iterations``:
     a budget of work, not of time, so that the schedule does not depend on the machine's speed); ``max_nodes``:
-    the exact sequence searches' budget of nodes (None: time only; each allocation's gets a fifth of it)."""
+    the exact sequence searches' budget of nodes (None: time only; each allocation's gets a fifth of it).
+    ``past_optimum``: Tercio as 003 IV.E ran it: the allocations in the MILP's order go on past the optimal
+    workload, ``iterations`` of them are sequenced, and the one of least makespan is kept; its makespan is then
+    improved with the allocation fixed (the objective "tercio_workload")."""
     if max_iters is None:
         max_iters = secondary_iterations(cp)
     small = small_enough(cp)
@@ -131,7 +134,7 @@ def solve_workload(cp: Compiled, t0: float, deadline: float, rng: random.Random,
         # this allocation is the best not yet cut (up to the MILP's gap); optimal when every cut one has no schedule
         optimal_now = (w <= math.ceil(bound_now - 1e-6) + 1e-9) if integral and not terms else \
             (w <= bound_now + milp.tie_max + 1e-6 * max(1.0, abs(w)))  # within the tie-break's weight
-        if best is not None and w > best_w + EPS:
+        if best is not None and w > best_w + EPS and not past_optimum:
             break  # the next-best allocations are worse: the iterations at the optimum are done
         sol = None
         ev, seqs = sequence(cp, assign)
@@ -157,24 +160,29 @@ def solve_workload(cp: Compiled, t0: float, deadline: float, rng: random.Random,
                 if proven:
                     lb = max(lb, w)
             elif sol.ev.makespan < best.ev.makespan - EPS:
-                best = sol
+                best, best_w = sol, w
             if it >= iterations:
                 break
         milp.exclude(assign)
     if best is None:
         return WorkloadResult(None, math.inf, lb, False, it, "max-workload allocation MILP (003 eq. 12): no "
                               "schedulable allocation found")
-    how = ("exact: the allocation MILP of 003 eq. 12 solved to optimality, each allocation before it proven "
-           "unschedulable" if proven else
-           "search over next-best allocations of the allocation MILP of 003 eq. 12 (not proven)")
-    how += f"; {it} schedulable allocation(s) at the best workload sequenced by Tercio's sequencer"
+    if past_optimum:
+        proven = False  # the least makespan of the allocations tried: neither objective is proven
+        how = (f"Tercio as in 003 IV.E: {it} schedulable allocation(s) of the allocation MILP of 003 eq. 12, best "
+               "workload first, sequenced by Tercio's sequencer, the one of least makespan kept")
+    else:
+        how = ("exact: the allocation MILP of 003 eq. 12 solved to optimality, each allocation before it proven "
+               "unschedulable" if proven else
+               "search over next-best allocations of the allocation MILP of 003 eq. 12 (not proven)")
+        how += f"; {it} schedulable allocation(s) at the best workload sequenced by Tercio's sequencer"
     if exact_used:
         how += " and the exact sequence search"
     n_search, secs = 0, 0.0
     if improve and time.perf_counter() < deadline:
         # the makespan, without raising the objective
         info: dict = {}
-        if terms:
+        if terms or past_optimum:
             fa = fixed_allocation(cp, best.assign)
             start = make_solution(fa, best.assign, best.seqs)
             found = critical_tabu(fa, start, deadline, lower_bound=0.0, rng=rng, max_iters=max_iters, info=info)

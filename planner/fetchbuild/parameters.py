@@ -30,8 +30,10 @@ PARAMETERS: dict[str, dict[str, tuple[str, str, str]]] = {
                           "the problem file's"),
         "robot_seconds_from": ("where robot_seconds came from (the lab file), for the summary", "choice", "a label"),
         "objective": ("the engine's objective: max_workload (the least largest amount of work given to any one "
-                      "agent) or makespan", "paper", "003 IV.D eq. 12: max_workload, the default; makespan as an "
-                      "option (the engine's other objective)"),
+                      "agent, then the least makespan at it), tercio_workload (25 allocations in that order, the "
+                      "least makespan kept) or makespan", "paper", "003 IV.D eq. 12: max_workload, the default; "
+                      "tercio_workload is 003 IV.E's 25 Tercio iterations as run; makespan the engine's other "
+                      "objective"),
         "solve_seconds": ("the engine's time limit for the first schedule (it stops once proven)", "choice",
                           "003 IV.E ran Tercio for 25 iterations; our engine's limit is ours"),
         "reschedule_seconds": ("the engine's time limit for a reschedule", "choice", "003 does not reschedule"),

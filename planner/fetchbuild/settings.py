@@ -8,12 +8,12 @@ from typing import Any, Literal
 
 import msgspec
 
-from planner.engine import (EXACT_NODES_PER_ITERATION, GUARD_SECONDS, RESCHEDULE_NODES_PER_ITERATION, EngineResult,
-                            Problem, ProblemError, solve)
+from planner.engine import (EXACT_NODES_PER_ITERATION, GUARD_SECONDS, RESCHEDULE_NODES_PER_ITERATION,
+                            WORKLOAD_ALTERNATIVES, EngineResult, Problem, ProblemError, solve)
 from protocols.messages import AUTHORITY_MODES, Body, Envelope, Rejection, SessionEnd
 
 # The engine's objectives (planner.engine's problem format): 003 eq. 12's, the default, and 001's makespan.
-OBJECTIVES = ("max_workload", "makespan")
+OBJECTIVES = ("max_workload", "tercio_workload", "makespan")
 # The three preference settings of the study (001 5.2); the engine knows more (its PREFERENCE_SETTINGS).
 STUDY_PREFERENCES = ("positive", "neutral", "negative")
 
@@ -34,7 +34,8 @@ class FetchBuildPlannerSettings(msgspec.Struct, frozen=True, forbid_unknown_fiel
     robot_seconds: dict[str, float] | None = None  # "fetchN" -> the PR2's fetch seconds (the launcher, from the lab)
     robot_seconds_from: str = ""  # where robot_seconds came from (the lab file), for the summary
     # the engine's objective: "max_workload", 003 eq. 12 (the least largest amount of work given to any one
-    # agent, subject to eqs. 1-11), or "makespan" (001)
+    # agent, subject to eqs. 1-11), "tercio_workload" (003 IV.E as run: 25 allocations in eq. 12's order, the least
+    # makespan kept), or "makespan" (001)
     objective: str = "max_workload"
     solve_seconds: float = 2.0  # the engine's time limit for the first schedule (it stops once proven)
     reschedule_seconds: float = 0.3  # and for a reschedule
@@ -133,11 +134,14 @@ class Session:
         limit = limit or (ps.reschedule_seconds if rescheduling else ps.solve_seconds)
         budget = ps.reschedule_iterations if rescheduling else ps.search_iterations
         per = RESCHEDULE_NODES_PER_ITERATION if rescheduling else EXACT_NODES_PER_ITERATION
+        # tercio_workload's 25 allocations are 25 MILP solves (~3 s): a reschedule, which 003 never made, sequences
+        # as many as max_workload's alternatives
+        tercio = {"iterations": WORKLOAD_ALTERNATIVES} if rescheduling and p.objective == "tercio_workload" else {}
         try:
             if budget is not None:  # work decides, not the clock (the limit only guards against a hang)
                 return solve(p, time_limit=max(limit, GUARD_SECONDS), seed=self.seed, search_iterations=budget,
-                             nodes_per_iteration=per)
-            return solve(p, time_limit=limit, seed=self.seed)
+                             nodes_per_iteration=per, **tercio)
+            return solve(p, time_limit=limit, seed=self.seed, **tercio)
         except ProblemError:
             raise
         except Exception as e:  # noqa: BLE001 - a solver bug must not end the team's session

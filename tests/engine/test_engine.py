@@ -490,6 +490,22 @@ def _max_workload(p):
     return msgspec.structs.replace(p, objective="max_workload")
 
 
+def test_tercio_workload_sequences_25_allocations_in_eq12_order_and_keeps_the_least_makespan():
+    """003 IV.E as run: the allocation MILP under eq. 12 gives the allocations best first and Tercio sequences
+    25 of them, past the optimal workload too; the least makespan is kept. On the papers' problem it is no longer
+    than the strict objective's (which stops at the optimal workload), not below the makespan optimum (825 s), and
+    its workload is no less than eq. 12's optimum (775 s); its method says it ran 25 and is not called optimal."""
+    import msgspec
+    strict = solve(_max_workload(read_problem(FB)), time_limit=60.0, search_iterations=2000)
+    p = msgspec.structs.replace(read_problem(FB), objective="tercio_workload")
+    s = solve(p, time_limit=60.0, search_iterations=2000)
+    assert s.makespan is not None and not check(p, s.assignments, s.makespan)
+    assert s.objective_name == "tercio_workload" and s.status == "feasible" and s.iterations == 25
+    assert "25 schedulable allocation(s)" in s.method and "least makespan kept" in s.method
+    assert 825.0 - 1e-6 <= s.makespan <= strict.makespan + 1e-6
+    assert s.max_workload >= 775.0 - 1e-6
+
+
 def test_fetchbuild_max_workload_proven_and_matches_cpsat():
     """003 eq. 12 on the papers' problem: the engine proves the least largest workload (775 s) and the
     schedule passes the checker; CP-SAT, minimising the largest workload under the same constraints,
