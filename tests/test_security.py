@@ -468,6 +468,88 @@ def test_far_future_stamps_and_huge_sequence_numbers_cannot_take_a_members_place
     assert {"far-future stamp", "implausible seq"} <= reasons, reasons
 
 
+def test_an_insiders_flood_with_its_own_credential_reaches_only_its_own_key_and_stalls_nobody(tmp_path, write_team):
+    """A process holding the participant's own credential (the secure default: fresh keys in the run folder) floods
+    the team while it runs: on its own action key actions stamped far ahead, numbered far beyond the
+    participant's, in another member's name, malformed and oversized; on every other key what the ACL refuses
+    (session ends, ticks, boards, faults, other members' actions). The router lets through only its own key, the
+    peers refuse each of those whole, and the session is the undisturbed secured one, message by message."""
+    endpoint = free_endpoint()
+    text = DEMO.replace('[[peers]]', f'[zenoh]\nrouter = "{endpoint}"\n\n[[peers]]', 1)
+    out = tmp_path / "run"
+    stop, sent = threading.Event(), [0]
+
+    def forge():
+        credential = out / "keys" / "credentials" / "participant.json"
+        session = None
+        while session is None and not stop.is_set():
+            try:
+                session = open_session(ZenohSettings(mode="client", connect=(endpoint,), credential=str(credential)))
+            except Exception:  # noqa: BLE001 - the keys or the router are not there yet
+                time.sleep(0.05)
+        up: set[str] = set()
+        tokens = session.liveliness().declare_subscriber(K.all_alive, lambda s: up.add(str(s.key_expr)), history=True)
+        while len(up) < 4 and not stop.is_set():
+            time.sleep(0.01)
+        act = SelectTask(actor="human", subtask=1, color="pink")
+        tick = Tick(tick=1, time=1.0, dt=0.5, mode="lockstep")
+        i = 0
+        while not stop.is_set() and sent[0] < 20_000:
+            batch = [  # its own key: through the router, refused by the peers
+                (K.action("participant"), codec.encode(codec.make(TEAM, "participant", i, 1e6 + i, act))),
+                (K.action("participant"), codec.encode(codec.make(TEAM, "participant", (1 << 40) + i, 0.5, act))),
+                (K.action("participant"), codec.encode(codec.make(TEAM, "fetch", i, 0.5, act))),
+                (K.action("participant"), b"\x93" + b"x" * 200_000 if i % 50 == 0 else b"\x93garbage" * (i % 7)),
+                # every other key: refused by the router's ACL
+                (K.session, _env("planner", i, SessionEnd(reason="forged end"))),
+                (K.clock, _env("clock", (1 << 30) + i, tick)),
+                (K.board, _env("planner", (1 << 30) + i, tick)),
+                (K.fault("fetch"), _env("experimenter", i, Fault(member="fetch", fault="fail_task"))),
+                (K.action("fetch"), _env("fetch", (1 << 30) + i, act)),
+            ]
+            for key, payload in batch:
+                session.put(key, payload)
+            sent[0] += len(batch)
+            i += 1
+            if i % 25 == 0:
+                time.sleep(0.002)
+        stop.wait()
+        tokens.undeclare()
+        session.close()
+
+    forger = threading.Thread(target=forge)
+    forger.start()
+    try:
+        result = run_team(write_team(text), out)
+    finally:
+        stop.set()
+        forger.join(30)
+    print(f"insider flood: {sent[0]} of 20000 messages sent while the session ran")  # (pytest -s shows it)
+    assert sent[0] >= 1_000, sent[0]
+    assert result.outcome == "completed", result.reason
+    assert result.reason.startswith("planner:") and "forged" not in result.reason
+    # nothing on another key got past the router: the recorder heard the insider on its own key only
+    assert not messages(out, "body LIKE '%forged end%'")
+    assert {k for *_, k in messages(out, "kind != 'dropped' AND kind != 'invalid'")
+            if k.endswith("/action/fetch")} <= {K.action("fetch")}
+    # the record is the undisturbed one, less the planner's answers to the malformed messages on the insider's own
+    # key (a rejection each, rate-limited) and what those answers changed: the planner's numbers, and the lockstep
+    # bookkeeping that lists them (a tick acknowledgement's sent, a tick's expect)
+    honest = tmp_path / "honest"
+    run_team(write_team(DEMO, "honest.toml"), honest)
+
+    def content(rows):
+        return [(t, s, k, {f: v for f, v in b.items() if f not in ("sent", "expect")})
+                for t, s, _, k, b in rows if k not in ("dropped", "invalid")
+                and not (k == "rejection" and b.get("of_kind") == "invalid")]
+    answers = [b for *_, k, b in _canonical(out) if k == "rejection" and b.get("of_kind") == "invalid"]
+    assert answers and all(b["of_sender"] == "participant" for b in answers)
+    assert content(_canonical(out)) == content(_canonical(honest))
+    reasons = {json.loads(body)["reason"].split(":")[0] for *_, body, _ in messages(out, "kind = 'dropped'")
+               if json.loads(body)["by"] == "planner"}
+    assert {"far-future stamp", "implausible seq"} <= reasons, reasons
+
+
 def test_secure_session_has_the_same_lockstep_record(tmp_path, write_team):
     """A full session with credentials, TLS and the ACL on loopback: the same record, message by message."""
     plain = run_team(write_team(DEMO), tmp_path / "plain")
