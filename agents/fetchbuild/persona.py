@@ -73,8 +73,11 @@ PARAMETERS: dict[str, tuple[str, str, str]] = {
     "description": ("what the preset is meant to be", "choice", "a label"),
     "role": ("participant (allocates when asked, answers SAGAT) or assistant (the confederate, never allocates)",
              "paper", "003 IV.B, IV.H: a subject and a confederate human assistant at a nearly constant speed"),
-    "pace": ("where in [lb, ub] a subtask's duration falls (0 = lower bound, 1 = upper bound = training time)",
-             "choice", "the papers give no spread of the members' times; 003 IV.E sets lb 25% below training"),
+    "pace": ("where in [lb, ub] a subtask's duration falls (0 = lower bound, 1 = upper bound = training time); "
+             "the same in every trial: a simulated participant does not learn, so the study has no learning effect "
+             "for its counterbalancing to cancel (003 IV.B: third trials 519 s against first 585 s)",
+             "choice", "the papers give no spread of the members' times; 003 IV.E sets lb 25% below training; "
+                       "every persona's training times are the problem file's, not measured in a training round"),
     "pace_sd": ("spread of pace, drawn per subtask from N(pace, pace_sd)", "choice", "no spread is published"),
     "reaction_s": ("seconds after the start of its window before the member starts (clipped to the window)",
                    "choice", "the papers give no reaction time to a dispatch"),
