@@ -1,8 +1,9 @@
 """A restarted dispatch planner rebuilds its loop from the team's recording (issue 29), as the kitting planner does
 (``planner.kitting.recovery``): what the dead planner handled is handled again, in the order the peer layer
 handled it in lockstep (``protocols.peer``): at each tick, the members' messages stamped before it (by time,
-sender, number), then the joins and leaves the tick brings, then the tick itself. What the loop says meanwhile
-is not sent again: it was sent, and is in the recording.
+sender, number), then the joins and leaves the tick brings, then the tick itself; what members said after the last
+recorded tick last (it came while the planner was down: no live copy follows). What the loop says meanwhile is not
+sent again: it was sent, and is in the recording.
 
 The planner's own recorded dispatches are what the members were told: after each tick they overwrite the
 loop's (a no-op when the replay repeats the dead planner's decisions, as in lockstep, where the engine's search
@@ -111,6 +112,14 @@ def rebuild(loop, recording: str | Path, keys: TeamKeys, planner: str) -> Recove
         while j < len(dispatches) and dispatches[j][0] <= now:
             loop.recorded_dispatch(dispatches[j][1])
             j += 1
+    # what members said at or after the last tick in the recording: published while this planner was down, so no
+    # live copy comes; the next tick would have taken it first (a pilot planner restarted at 263 s never heard Burra
+    # finish fetch24 at 263 s and dispatched nothing more)
+    for _t, sender, seq, key, env in inputs[i:]:
+        out = loop.on_world(env, rec.last_time) if key == keys.world_event else loop.on_action(env, rec.last_time)
+        said += [(rec.last_time, s) for s in out]
+        rec.seen.add((sender, seq))
+        rec.replayed += 1
     for t, s in said:
         key = send_key(keys, s)
         if isinstance(s.body, Schedule):
