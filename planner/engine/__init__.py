@@ -7,7 +7,7 @@ from .model import (Authority, Compiled, Deadline, Duration, Precedence, Prefere
 from .readers import parse_fjs, problem_from_dict, read_fjs, read_problem, validate
 from .stn import Dispatcher, flexible_windows
 from .tercio import (EXACT_NODES_PER_ITERATION, GUARD_SECONDS, LOCKSTEP_ITERATIONS, LOCKSTEP_RESCHEDULE_ITERATIONS,
-                     RESCHEDULE_NODES_PER_ITERATION, WORKLOAD_ALTERNATIVES, Assignment, EngineResult, solve)
+                     RESCHEDULE_NODES_PER_ITERATION, RESCHEDULE_TERCIO_ITERATIONS, Assignment, EngineResult, solve)
 from .replan import remaining_problem, reschedule
 from ..status import SolveStatus
 from .authority import (PREFERENCE_SETTINGS, select_schedules, with_authority, with_preference_setting)
@@ -16,6 +16,6 @@ __all__ = ["check", "Authority", "Compiled", "Deadline", "Duration", "Precedence
            "ProblemError", "Subtask", "Window", "compile_problem", "parse_fjs", "problem_from_dict",
            "read_fjs", "read_problem", "validate", "Dispatcher", "flexible_windows", "reschedule",
            "remaining_problem", "Assignment", "EngineResult", "EXACT_NODES_PER_ITERATION", "GUARD_SECONDS", "LOCKSTEP_ITERATIONS",
-           "LOCKSTEP_RESCHEDULE_ITERATIONS", "RESCHEDULE_NODES_PER_ITERATION", "WORKLOAD_ALTERNATIVES",
+           "LOCKSTEP_RESCHEDULE_ITERATIONS", "RESCHEDULE_NODES_PER_ITERATION", "RESCHEDULE_TERCIO_ITERATIONS",
            "SolveStatus",
            "solve", "PREFERENCE_SETTINGS", "select_schedules", "with_authority", "with_preference_setting"]

@@ -53,6 +53,9 @@ LOCKSTEP_ITERATIONS = 2000
 # robot killed early in the fault study (#29's target: failure to new schedule p95 <= 0.5 s)
 LOCKSTEP_RESCHEDULE_ITERATIONS = 250
 RESCHEDULE_NODES_PER_ITERATION = 2  # and its exact searches' nodes per iteration (a proof is a bonus there)
+# and its Tercio iterations (each an allocation MILP and its sequencings: 25 took 0.4 s of a pilot reschedule, 1.7 s
+# on a busy machine)
+RESCHEDULE_TERCIO_ITERATIONS = 5
 GUARD_SECONDS = 60.0
 WORKLOAD_ALTERNATIVES = 3  # max_workload: allocations at the optimal workload sequenced before the tabu search
 ALLOCATION_MODELS = {"relaxation": "the makespan-relaxation allocation MILP (ours)",

@@ -9,7 +9,7 @@ from typing import Any, Literal
 import msgspec
 
 from planner.engine import (EXACT_NODES_PER_ITERATION, GUARD_SECONDS, RESCHEDULE_NODES_PER_ITERATION,
-                            WORKLOAD_ALTERNATIVES, EngineResult, Problem, ProblemError, solve)
+                            RESCHEDULE_TERCIO_ITERATIONS, EngineResult, Problem, ProblemError, solve)
 from protocols.messages import AUTHORITY_MODES, Body, Envelope, Rejection, SessionEnd
 
 # The engine's objectives (planner.engine's problem format): 003 eq. 12's, the default, and 001's makespan.
@@ -134,9 +134,9 @@ class Session:
         limit = limit or (ps.reschedule_seconds if rescheduling else ps.solve_seconds)
         budget = ps.reschedule_iterations if rescheduling else ps.search_iterations
         per = RESCHEDULE_NODES_PER_ITERATION if rescheduling else EXACT_NODES_PER_ITERATION
-        # tercio_workload's 25 allocations are 25 MILP solves (~3 s): a reschedule, which 003 never made, sequences
-        # as many as max_workload's alternatives
-        tercio = {"iterations": WORKLOAD_ALTERNATIVES} if rescheduling and p.objective == "tercio_workload" else {}
+        # Tercio's 25 iterations are 25 allocation MILPs (~3 s under tercio_workload): a reschedule, which 003 never
+        # made, runs RESCHEDULE_TERCIO_ITERATIONS
+        tercio = {"iterations": RESCHEDULE_TERCIO_ITERATIONS} if rescheduling else {}
         try:
             if budget is not None:  # work decides, not the clock (the limit only guards against a hang)
                 return solve(p, time_limit=max(limit, GUARD_SECONDS), seed=self.seed, search_iterations=budget,

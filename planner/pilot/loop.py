@@ -26,8 +26,9 @@ from dataclasses import dataclass
 
 import msgspec
 
-from planner.engine import (EXACT_NODES_PER_ITERATION, GUARD_SECONDS, RESCHEDULE_NODES_PER_ITERATION, EngineResult,
-                            Problem, ProblemError, remaining_problem, solve, with_authority)
+from planner.engine import (EXACT_NODES_PER_ITERATION, GUARD_SECONDS, RESCHEDULE_NODES_PER_ITERATION,
+                            RESCHEDULE_TERCIO_ITERATIONS, EngineResult, Problem, ProblemError, remaining_problem,
+                            solve, with_authority)
 from planner.silence import overdue
 from protocols.events import KitFetched, SkillDone, SkillFailed, ZoneViolation
 from protocols.messages import (AckFinish, AckStart, AllocationChoice, AllocationItem, AllocationRequest, Body,
@@ -120,11 +121,14 @@ class PilotLoop:
         limit = self.p.reschedule_seconds if rescheduling else self.p.solve_seconds
         budget = self.p.reschedule_iterations if rescheduling else self.p.search_iterations
         per = RESCHEDULE_NODES_PER_ITERATION if rescheduling else EXACT_NODES_PER_ITERATION
+        # Tercio's iterations (each an allocation MILP and its sequencings): 25 for the first schedule, a few for a
+        # reschedule, which waits on a failure
+        its = RESCHEDULE_TERCIO_ITERATIONS if rescheduling else 25
         t0 = time.perf_counter()
         for k in (1, 4, 20):
-            r = solve(p, time_limit=limit * k, seed=self.seed) if budget is None else \
+            r = solve(p, time_limit=limit * k, seed=self.seed, iterations=its) if budget is None else \
                 solve(p, time_limit=GUARD_SECONDS, seed=self.seed, search_iterations=budget,
-                      nodes_per_iteration=per)
+                      nodes_per_iteration=per, iterations=its)
             if r.makespan is not None or "infeasible" in str(r.status).lower():
                 break
             self.log.warning("no schedule within %.1f s: trying again with more time", limit * k)
