@@ -16,7 +16,10 @@ class Brake:
     def __init__(self, robot, h: float):
         self.robot, self.h = robot, h
         q = robot.qpos()
-        v = np.asarray(robot.articulation.get_qvel(), dtype=float)
+        # The base's speed is the velocity it is driven at (the drives' feed-forward targets, which its positions
+        # follow to the millimetre): PhysX's reported joint velocity of a driven joint lags it by about h * the
+        # drive's bandwidth (4 % at 250 Hz, half at 50 Hz), which would brake too short.
+        v = np.array([float(j.drive_velocity_target[0]) for j in robot.joints])
         self.base = robot.BASE
         self.decel = robot.spec.limits()[3][self.base]
         self.hold = q.copy()

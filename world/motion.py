@@ -28,13 +28,22 @@ from ruckig import InputParameter, Result, Ruckig, Trajectory
 from world.geometry import Pose2
 from world.robots.fetch import Fetch
 
-RATE_HZ = 250.0
+# Physics steps a simulated second, for every lab (the worlds step at it; segments are sampled at it). 50 Hz, not
+# 250: a moving 13-joint articulation costs PhysX 50-80 us a step whatever the step's length, so the rate is what a
+# simulated second costs. Measured on the kitting lab, 250 -> 50 Hz: the base and arm track their Ruckig targets
+# within 2.8 mm / 4.7 mrad (0.7 mm / 1.1 mrad at 250 Hz), the grasp offset (8.0 mm), the held block's slip (1 um)
+# and the placements (0.01 mm off the spots) are unchanged, and a pick's duration moves by under 0.5 %.
+RATE_HZ = 50.0
 BASE = (0, 1, 2)
 TORSO = 3
 ARM = tuple(range(4, 11))
 FINGERS = (11, 12)
 UPPER = (TORSO,) + ARM + FINGERS  # everything but the base
 
+# m / rad: a base correction smaller than this is no motion. The base tracks its targets to about a millimetre, and
+# a block settling after the start moves a few micrometres (more at coarser physics steps), which would otherwise
+# cost a jerk-limited "align" move of some 50 ms for nothing.
+BASE_DEADBAND = 1e-4
 FINGER_OPEN = 0.035  # each finger, m: 7 cm between the pads, clears neighbouring blocks 9 cm apart
 FINGER_HOLD_CLEARANCE = 0.0005  # pads stop this far outside a held block's faces
 
@@ -159,7 +168,10 @@ class SegmentPlanner:
     def _times(self, duration: float) -> np.ndarray:
         if not self.sample:
             return np.array([0.0, duration])
-        n = max(1, math.ceil(duration * self.rate - 1e-9))
+        # The nearest whole number of physics steps, not the next one up: a skill's segments then take their
+        # planned time on average (rounding every segment up added h/2 a segment, 0.24 s a pick at 50 Hz); the
+        # goal is the last target either way, and a Ruckig trajectory ends at rest.
+        n = max(1, round(duration * self.rate))
         return np.minimum(np.arange(n + 1) / self.rate, duration)
 
     def _finish(self, name, duration, q, qd, indices, action=None) -> Segment:
@@ -207,7 +219,7 @@ class SegmentPlanner:
         dx, dy = goal.x - x0, goal.y - y0
         dist = math.hypot(dx, dy)
         dyaw = wrap_angle(goal.yaw - yaw0)
-        if dist < 1e-6 and abs(dyaw) < 1e-6:
+        if dist < BASE_DEADBAND and abs(dyaw) < BASE_DEADBAND:
             return self.hold(q, 0.0, name)
         ux, uy = (dx / dist, dy / dist) if dist > 1e-9 else (0.0, 0.0)
         lin = (self.vmax[0], self.amax[0], self.jmax[0])

@@ -22,6 +22,7 @@ import fcl
 import numpy as np
 
 from protocols.events import StationEntered, StationLeft, ZoneViolation
+from world.bounds import SLACK, Posed, box_gap, least, radius
 from world.geometry import qmul, qrot
 from world.robots.fetch import Fetch, Shape
 
@@ -59,11 +60,17 @@ class ZoneMonitor:
         self.human_area = box_object(z.human_area_min, z.human_area_max)
         self.robot_area = box_object(z.robot_area_min, z.robot_area_max)
         self._shapes = []  # (link name, fcl object, local pos, local quat)
+        self._radii = []  # each shape's bounding radius about its centre (world.bounds)
         for link in spec.links:
             for s in link.shapes:
                 geom, q = _geometry(s)
                 self._shapes.append((link.name, fcl.CollisionObject(geom, fcl.Transform()), s.pos, q))
+                self._radii.append(radius(s))
         self._block = fcl.CollisionObject(fcl.Box(lab.block_size, lab.block_size, lab.block_size), fcl.Transform())
+        self._block_radius = math.sqrt(3) * lab.block_size / 2
+        self._last_lb = [-math.inf] * len(self._shapes)  # each part's bound at its last reading, and when
+        self._last_t = [0.0] * len(self._shapes)
+        self._human_box = (tuple(map(float, z.human_area_min)), tuple(map(float, z.human_area_max)))
         r, h = lab.human.radius, lab.human.height
         self._avatar_half = h / 2
         self._avatar = fcl.CollisionObject(fcl.Capsule(r, max(h - 2 * r, 0.0)), fcl.Transform())
@@ -98,17 +105,51 @@ class ZoneMonitor:
             out.append(("held_block", self._block))
         return out
 
-    def robot_clearance(self, link_poses, held_pose=None) -> tuple[Clearance, list[Clearance]]:
-        """The robot's smallest signed distance to the human's area, and every part inside it."""
-        best = Clearance(math.inf, "")
-        inside = []
-        for name, obj in self.robot_parts(link_poses, held_pose):
+    def robot_clearance(self, link_poses, held_pose=None, t: float | None = None) -> tuple[Clearance, list[Clearance]]:
+        """The robot's smallest signed distance to the human's area, and every part inside it: FCL's answer for
+        every part, though FCL is asked only about parts whose bounding sphere (``world.bounds``) comes nearer than
+        the nearest part so far or into the area (usually one or two of the 14). Given the time ``t``, a part's
+        pose is not even read while its bound at its last reading, less the robot's speed bound times the time
+        since, rules it out (``link_poses`` may then be lazy: ``FetchRobot.lazy_link_poses``)."""
+        lo, hi = self._human_box
+        n = len(self._shapes)
+        if t is None:
+            pred = [-math.inf] * n
+        else:
+            v = self.robot_speed_bound
+            pred = [lb - v * (t - t0) for lb, t0 in zip(self._last_lb, self._last_t)]
+        best, best_i, seen = math.inf, None, []
+
+        def consider(i, lb, obj, pose):
+            nonlocal best, best_i
+            if lb - SLACK >= max(best, 0.0):
+                return
+            if pose is not None:
+                obj.setTransform(pose())
             d = self._signed(obj, self.human_area)
-            if d < best.distance:
-                best = Clearance(d, name)
-            if d < 0:
-                inside.append(Clearance(d, name))
-        return best, inside
+            seen.append((d, i))
+            if d < best or (d == best and i < best_i):
+                best, best_i = d, i
+
+        if held_pose is not None:
+            p, q = held_pose
+            consider(n, box_gap(p, lo, hi) - self._block_radius, self._block,
+                     lambda: fcl.Transform(tuple(q), tuple(p)))
+        for i in sorted(range(n), key=pred.__getitem__):
+            if pred[i] - SLACK >= max(best, 0.0):
+                break  # this part, and every part after it, can be neither the nearest nor inside
+            name, obj, lp, lq = self._shapes[i]
+            p, q = link_poses[name]
+            wp = qrot(q, lp)
+            c = (p[0] + wp[0], p[1] + wp[1], p[2] + wp[2])
+            lb = box_gap(c, lo, hi) - self._radii[i]
+            if t is not None:
+                self._last_lb[i], self._last_t[i] = lb, t
+            consider(i, lb, obj, lambda: fcl.Transform(qmul(q, lq), c))
+        name = lambda i: "held_block" if i == n else self._shapes[i][0]  # noqa: E731
+        out = Clearance(best, name(best_i)) if best_i is not None else Clearance(math.inf, "")
+        inside = [Clearance(d, name(i)) for d, i in sorted(seen, key=lambda s: s[1]) if d < 0]  # in part order
+        return out, inside
 
     def avatar_clearance(self, xy) -> Clearance:
         self._avatar.setTransform(fcl.Transform((float(xy[0]), float(xy[1]), self._avatar_half)))
@@ -120,7 +161,7 @@ class ZoneMonitor:
         only called when an exact query is due); ``held_pose`` likewise (or None)."""
         out: list[ZoneViolation] = []
         if t >= self._robot_due:
-            best, inside = self.robot_clearance(robot_poses(), held_pose() if held_pose else None)
+            best, inside = self.robot_clearance(robot_poses(), held_pose() if held_pose else None, t)
             self.robot_checks += 1
             self.min_robot_clearance = min(self.min_robot_clearance, best.distance)
             names = {c.part for c in inside}
@@ -154,6 +195,7 @@ class ZoneMonitor:
     def invalidate(self) -> None:
         """Force exact queries at the next step (after a teleport)."""
         self._robot_due = self._avatar_due = 0.0
+        self._last_lb = [-math.inf] * len(self._shapes)
 
 
 class SeparationLog:
@@ -194,14 +236,17 @@ class StationMonitor(SeparationLog):
         self.zones = {name: box_object(lo, hi) for name, (lo, hi) in lab.zones().items()}
         self.robot, self.humans = robot, tuple(humans)
         self.members = (robot, *self.humans)
-        self._shapes = []  # (link name, fcl object, local pos, local quat)
+        self._shapes = []  # (link name, fcl object, local pos, local quat, bounding radius)
         for link in spec.links:
             for s in link.shapes:
                 geom, q = _geometry(s)
-                self._shapes.append((link.name, fcl.CollisionObject(geom, fcl.Transform()), s.pos, q))
+                self._shapes.append((link.name, fcl.CollisionObject(geom, fcl.Transform()), s.pos, q, radius(s)))
         self._kit = fcl.CollisionObject(fcl.Box(*lab.kit.size), fcl.Transform())
+        self._kit_radius = math.hypot(*lab.kit.size) / 2
+        self._boxes = {name: (tuple(map(float, lo)), tuple(map(float, hi))) for name, (lo, hi) in lab.zones().items()}
         h = lab.human
         self._half_h = h.height / 2
+        self._capsule_radius = max(h.height / 2, h.radius)
         self._capsules = {m: fcl.CollisionObject(fcl.Capsule(h.radius, max(h.height - 2 * h.radius, 0.0)), fcl.Transform())
                           for m in self.humans}
         self.speed = {robot: spec.max_point_speed(max(lab.kit.size[:2]))}
@@ -222,46 +267,57 @@ class StationMonitor(SeparationLog):
     def _signed(a, b) -> float:
         return float(fcl.distance(a, b, fcl.DistanceRequest(enable_signed_distance=True), fcl.DistanceResult()))
 
-    def _robot_objects(self, link_poses, held_pose):
+    def _robot_parts(self, link_poses, held_pose) -> list:
+        """The PR2's shapes (and a held kit) as (centre, bounding radius, FCL object posed on first use)."""
         out = []
-        for name, obj, lp, lq in self._shapes:
+        for name, obj, lp, lq, r in self._shapes:
             p, q = link_poses[name]
             wp = qrot(q, lp)
-            obj.setTransform(fcl.Transform(qmul(q, lq), (p[0] + wp[0], p[1] + wp[1], p[2] + wp[2])))
-            out.append(obj)
+            c = (p[0] + wp[0], p[1] + wp[1], p[2] + wp[2])
+            out.append((c, r, Posed(obj, qmul(q, lq), c)))
         if held_pose is not None:
             p, q = held_pose
-            self._kit.setTransform(fcl.Transform(tuple(map(float, q)), tuple(map(float, p))))
-            out.append(self._kit)
+            c = tuple(map(float, p))
+            out.append((c, self._kit_radius, Posed(self._kit, tuple(map(float, q)), c)))
         return out
 
     def step(self, t: float, robot_poses: Callable, held_pose: Callable, human_xy: dict) -> list:
         """Check at sim time ``t``. ``robot_poses()`` gives link name -> (p, q wxyz), ``held_pose()`` the held
-        kit's (p, q) or None; both are only called when a query is due."""
+        kit's (p, q) or None; both are only called when a query is due. FCL is asked only where the parts'
+        bounding spheres (``world.bounds``) cannot settle the answer: the answers are those of asking it all."""
         out: list = []
         cache: dict = {}
 
-        def objects(m):
+        def parts(m):
             if m not in cache:
                 if m == self.robot:
-                    cache[m] = self._robot_objects(robot_poses(), held_pose())
+                    cache[m] = self._robot_parts(robot_poses(), held_pose())
                 else:
                     x, y = human_xy[m]
-                    c = self._capsules[m]
-                    c.setTransform(fcl.Transform((float(x), float(y), self._half_h)))
-                    cache[m] = [c]
+                    c = (float(x), float(y), self._half_h)
+                    cache[m] = [(c, self._capsule_radius, Posed(self._capsules[m], (1.0, 0.0, 0.0, 0.0), c))]
             return cache[m]
+
+        def objects(m):
+            return [make() for _, _, make in parts(m)]
 
         changed = False
         for m in self.members:
             if t < self._due[m]:
                 continue
             self.checks += 1
-            objs = objects(m)
+            ps = parts(m)
             nearest = math.inf
             now = set()
-            for name, zone in self.zones.items():
-                d = min(self._signed(o, zone) for o in objs)
+            bounds = []
+            for name, (lo, hi) in self._boxes.items():
+                cands = [(box_gap(c, lo, hi) - r, k) for k, (c, r, _) in enumerate(ps)]
+                bounds.append((min(b for b, _ in cands), name, cands))
+            for lb, name, cands in sorted(bounds, key=lambda b: b[0]):
+                if lb - SLACK >= max(nearest, 0.0):
+                    break  # this zone, and every zone after it, is farther than the nearest and not entered
+                zone = self.zones[name]
+                d = least(cands, lambda k: self._signed(ps[k][2](), zone))[0]
                 nearest = min(nearest, abs(d))
                 if d < 0:
                     now.add(name)
@@ -278,11 +334,19 @@ class StationMonitor(SeparationLog):
             if t < self._pair_due[(a, b)]:
                 continue
             self.checks += 1
-            d = min(self._signed(oa, ob) for oa in objects(a) for ob in objects(b))
+            pa, pb = parts(a), parts(b)
+            cands = [(math.dist(ca, cb) - ra - rb, (i, j)) for i, (ca, ra, _) in enumerate(pa)
+                     for j, (cb, rb, _) in enumerate(pb)]
+            d = least(cands, lambda ij: self._signed(pa[ij[0]][2](), pb[ij[1]][2]()))[0]
             self._separation(t, a, b, sep, d, out)
             self._pair_due[(a, b)] = t + abs(d - sep) / (self.speed[a] + self.speed[b])
         self.violations += sum(isinstance(e, ZoneViolation) for e in out)
         return out
+
+    def invalidate(self) -> None:
+        """Force exact queries at the next step (after a teleport: conservative advancement covers motion only)."""
+        self._due = {m: 0.0 for m in self.members}
+        self._pair_due = {p: 0.0 for p in self.sep}
 
     def _zone_violations(self, t: float, objects) -> list:
         out = []

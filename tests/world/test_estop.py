@@ -15,6 +15,14 @@ def _qvel(w) -> np.ndarray:
     return np.asarray(w.robot.articulation.get_qvel(), dtype=float)
 
 
+def _base_speed(w, step) -> np.ndarray:
+    """The base's joint speeds over one physics step, from its positions: what it does. (PhysX's reported velocity
+    of a driven joint lags that by about h times the drive's bandwidth: half of it at 50 Hz.)"""
+    before = w.robot.qpos()[w.robot.BASE]
+    step()
+    return np.abs(w.robot.qpos()[w.robot.BASE] - before) / w.h
+
+
 def _run_until_phase(w, h, moving, limit=60.0):
     while w.t < limit and not h.done:
         w.step(w.h)
@@ -49,18 +57,14 @@ def test_estop_brakes_a_moving_base_within_its_limit(kitting_lab):
     w = KittingWorld(kitting_lab, seed=12)
     h = w.robot_pick_and_place("green", 3)
     base = w.robot.BASE
-    while w.t < 30 and np.hypot(*_qvel(w)[base][:2]) < 0.2:
-        w.step(w.h)
-    v0 = np.abs(_qvel(w)[base])
+    v0 = _base_speed(w, lambda: w.step(w.h))
+    while w.t < 30 and np.hypot(*v0[:2]) < 0.2:
+        v0 = _base_speed(w, lambda: w.step(w.h))
     assert v0[:2].max() > 0.1, "the base never drove"
     w.emergency_stop(True)
     decel = w.robot.spec.limits()[3][base]
     stop_s = float(np.max(v0 / decel))
-    speeds = []
-    for _ in range(int((stop_s + 1.0) / w.h)):
-        w.step(w.h)
-        speeds.append(np.abs(_qvel(w)[base]))
-    speeds = np.array(speeds)
+    speeds = np.array([_base_speed(w, lambda: w.step(w.h)) for _ in range(int((stop_s + 1.0) / w.h))])
     # it brakes, not stops dead: it comes to rest in about the time its deceleration limit needs from that speed
     rest = int(np.argmax(speeds.max(axis=1) < 0.01)) * w.h
     assert speeds[-1].max() < 0.01 and 0.8 * stop_s <= rest <= stop_s + 0.5, (rest, stop_s)

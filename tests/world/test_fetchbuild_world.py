@@ -188,6 +188,7 @@ def test_monitor_reports_two_bodies_in_one_zone(lab):
     av = w.avatars["assistant"]
     st = lab.human_station_stand(4)
     av.xy = (st.x, st.y)
+    w.monitor.invalidate()  # a teleport, not a motion: the monitor's conservative advancement must be told
     w.step(0.1)
     ev = w.events()
     zv = [e for e in kinds(ev, ZoneViolation) if e.zone == "station1"]

@@ -59,7 +59,7 @@ def test_frames_come_every_fifth_of_a_second_and_hold_only_what_moved(moving):
     ts = [f.t for f in frames]
     assert ts == sorted(ts) and all(abs(b - a - 0.2) < 1e-6 for a, b in zip(ts, ts[1:]))
     keys = [f for f in frames if f.key]
-    assert [round(f.t, 3) for f in keys][:3] == [0.004, 5.004, 10.004]
+    assert [round(f.t, 3) for f in keys][:3] == [round(w.h + k, 3) for k in (0.0, 5.0, 10.0)]  # after the first step
     movable = {b.name for b in model.bodies if not b.static}
     assert {p.name for p in keys[0].poses} == movable
     rest = [f for f in frames if not f.key]

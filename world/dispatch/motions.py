@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from world.geometry import Pose2
-from world.motion import Segment, SegmentPlanner, total_duration
+from world.motion import RATE_HZ, Segment, SegmentPlanner, total_duration
 
 
 class LiftReachPlanner(SegmentPlanner):
@@ -28,7 +28,7 @@ class LiftReachPlanner(SegmentPlanner):
     CARRY_MARGIN = 0.0
     ALWAYS_SETTLE = False  # hold the settle after a release even when the lab's settle_s is 0
 
-    def __init__(self, lab, spec, rate: float = 250.0, sample: bool = True):
+    def __init__(self, lab, spec, rate: float = RATE_HZ, sample: bool = True):
         """``sample=False`` plans durations only: segments then hold just their start and goal."""
         super().__init__(spec, rate, sample)
         self.lab = lab

@@ -1,7 +1,7 @@
 """A dispatch lab in SAPIEN physics (001 Fig. 2, 003 eqs. 1-12; 004 section IV.A): the world base both labs share.
 
 ``DispatchWorld`` runs the members' skills over simulated time: ``step(dt)`` advances physics in fixed substeps
-(250 Hz by default) and every running skill (a generator, one ``next`` a substep). Skills, one at a time per
+(``world.motion.RATE_HZ``, 50 Hz) and every running skill (a generator, one ``next`` a substep). Skills, one at a time per
 member, are the lab's ``fetch`` and ``build`` of a part (a kit, a bin); a refused skill ends at once, failed, with
 the reason; ``cancel`` stops one where physics has it; ``emergency_stop`` holds the robots (``world.estop``) while
 the people go on. ``events()`` returns and clears the facts (``protocols.events``) in time order.
@@ -28,7 +28,7 @@ from protocols.events import WorldEvent
 from protocols.view import ViewPath, ViewZone, ZoneState
 from world.estop import Brake
 from world.grasping import hold, let_go, lift_path, offset_in
-from world.motion import Segment
+from world.motion import RATE_HZ, Segment
 from world.view import ViewedWorld, segment_ahead, walk_ahead
 from world.skills import Running, RunsUntil, SkillError, SkillHandle
 
@@ -56,7 +56,7 @@ class DispatchWorld(DispatchScene, ViewedWorld, RunsUntil):
     RUN_DT = 0.5
     PART: ClassVar[str] = "part"  # what the lab calls its parts in skills' args and reasons ("kit", "bin")
 
-    def __init__(self, lab, seed: int = 0, rate_hz: float = 250.0):
+    def __init__(self, lab, seed: int = 0, rate_hz: float = RATE_HZ):
         self.lab = lab
         self.seed = seed
         self.rate = float(rate_hz)
@@ -144,7 +144,7 @@ class DispatchWorld(DispatchScene, ViewedWorld, RunsUntil):
         mon = self.monitor
         violated = mon.violated_zones()
         return tuple(ZoneState(name=z, occupants=tuple(m for m in mon.members if z in mon.inside[m]),
-                               violated=z in violated) for z in self.lab.zones())
+                               violated=z in violated) for z in mon.zones)  # the lab's zones, built once
 
     def _view_paths(self) -> tuple[ViewPath, ...]:
         out = []
@@ -271,7 +271,7 @@ class DispatchWorld(DispatchScene, ViewedWorld, RunsUntil):
             yield
 
     def _link_poses(self, bot: Bot) -> dict:
-        return {name: (link.entity_pose.p, link.entity_pose.q) for name, link, _ in bot.robot.shaped_links()}
+        return bot.robot.link_poses()
 
     def refusal(self, member: str, skill: str, part: int, seconds: float | None) -> str:
         """Why the world cannot start this skill now ("" when it can): what every lab refuses, then the lab's

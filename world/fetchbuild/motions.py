@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from world.dispatch.motions import LiftReachPlanner, phases_duration
 from world.fetchbuild.lab import FetchBuildLab
-from world.motion import Segment
+from world.motion import RATE_HZ, Segment
 from world.robots.pr2 import PR2, REACH, TORSO
 
 __all__ = ["PR2Planner", "phases_duration"]
@@ -20,7 +20,7 @@ class PR2Planner(LiftReachPlanner):
     MOVING = (TORSO, REACH)
     ALWAYS_SETTLE = True
 
-    def __init__(self, lab: FetchBuildLab, spec=PR2, rate: float = 250.0, sample: bool = True):
+    def __init__(self, lab: FetchBuildLab, spec=PR2, rate: float = RATE_HZ, sample: bool = True):
         super().__init__(lab, spec, rate, sample)
 
     def fetch(self, q, kit: int) -> list[tuple[str, list[Segment]]]:

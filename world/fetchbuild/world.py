@@ -2,7 +2,7 @@
 the stations.
 
 ``FetchBuildWorld(lab, seed)`` builds the scene (``world.fetchbuild.scene``) and runs skills over simulated time
-(``world.dispatch.world.DispatchWorld``: fixed substeps, 250 Hz by default, every running skill a generator).
+(``world.dispatch.world.DispatchWorld``: fixed substeps, 50 Hz by default, every running skill a generator).
 
 Skills, one at a time per member: ``fetch(member, kit, seconds=None)`` (the PR2's in
 ``world.fetchbuild.robot_skills``, the humans' in ``world.fetchbuild.human_skills``) and ``build(member, kit,
@@ -25,6 +25,7 @@ import sapien
 
 from protocols.events import KitFetched, StationEntered, StationLeft, StationQueued, WorldEvent
 from world.dispatch.world import DispatchWorld
+from world.motion import RATE_HZ
 from world.fetchbuild.human_skills import HumanSkills
 from world.fetchbuild.lab import FetchBuildLab
 from world.fetchbuild.motions import PR2Planner, phases_duration
@@ -44,7 +45,7 @@ class FetchBuildWorld(FetchBuildScene, PR2Skills, HumanSkills, DispatchWorld):
 
     VIEW_LAB = "fetchbuild"
 
-    def __init__(self, lab: FetchBuildLab, seed: int = 0, rate_hz: float = 250.0,
+    def __init__(self, lab: FetchBuildLab, seed: int = 0, rate_hz: float = RATE_HZ,
                  robot: str | None = None, humans: tuple[str, ...] | None = None):
         super().__init__(lab, seed, rate_hz)
         self.robot_name = robot or self.lab.robot.name

@@ -89,17 +89,14 @@ class WorldPeer(LabPeer):
         return handle  # (never refused here: ``check`` turned a busy body down already)
 
     def _publish_state(self) -> None:
-        snap = self.world.poses()
-        x, y, yaw = snap.robot_base
+        (x, y, yaw), avatar, held = self.world.state_poses()
         p = self.params
-        poses = [Pose(p.robot, x, y, 0.0, yaw), Pose(p.human, *snap.avatar[:2], 0.0, snap.avatar[2])]
-        for block in (snap.held_by_robot, snap.held_by_human):
-            if block:
-                bx, by, bz = snap.blocks[block][:3]
-                poses.append(Pose(block, bx, by, bz))
+        poses = [Pose(p.robot, x, y, 0.0, yaw), Pose(p.human, *avatar[:2], 0.0, avatar[2])]
+        for block, (bx, by, bz) in held.items():
+            poses.append(Pose(block, bx, by, bz))
         contents = self.world.spot_contents()
         spots = tuple(contents[i] for i in range(1, N_SPOTS + 1))
-        self.publish(self.keys.world_state, WorldState(poses=tuple(poses), light=snap.light_on, spots=spots))
+        self.publish(self.keys.world_state, WorldState(poses=tuple(poses), light=self.world.light_on, spots=spots))
 
     def teardown(self) -> None:
         self.log.info("world: %.1f s simulated, %d zone violations", self.world.t, self.world.zones.violations)

@@ -135,7 +135,7 @@ class KittingScene:
                 self.blocks[bid] = Block(bid, color, side, ent, body, t.name)
 
     def _robot_link_poses(self) -> dict:
-        return {name: (link.entity_pose.p, link.entity_pose.q) for name, link, _ in self.robot.shaped_links()}
+        return self.robot.link_poses()
 
     def block_pose(self, block_id: str) -> object:
         return self.blocks[block_id].entity.pose
@@ -183,6 +183,14 @@ class KittingScene:
             held_by_robot=self._held.id if self._held else None,
             held_by_human=self._human_held.id if self._human_held else None,
         )
+
+    def state_poses(self) -> tuple[list[float], list[float], dict[str, list[float]]]:
+        """What ``world/state`` publishes, read alone (``poses()`` reads every link and block): the robot's base
+        (x, y, yaw), the avatar (x, y, heading), and the position of each block in a hand."""
+        q = self.robot.qpos()
+        held = {b.id: [float(v) for v in b.entity.pose.p] for b in (self._held, self._human_held) if b is not None}
+        return ([float(q[0]), float(q[1]), float(q[2])],
+                [float(self.avatar.xy[0]), float(self.avatar.xy[1]), float(self.avatar.heading)], held)
 
     def _check_deliveries(self) -> None:
         cv = self.lab.conveyor

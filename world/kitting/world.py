@@ -1,7 +1,7 @@
 """The kitting lab in SAPIEN physics (000 IV.A): the Fetch, the human avatar, 72 blocks, the conveyor and the light.
 
 ``KittingWorld(lab, seed)`` builds the scene (``world.kitting.scene``) and runs skills over simulated time:
-``step(dt)`` advances physics in fixed substeps (250 Hz by default) and every running skill, one generator
+``step(dt)`` advances physics in fixed substeps (``world.motion.RATE_HZ``, 50 Hz) and every running skill, one generator
 ``next`` a substep.
 
 Robot skills (``world.kitting.robot_skills``, one at a time): ``navigate(target)``, ``pick(color)``,
@@ -34,6 +34,7 @@ from world.geometry import Pose2, yaw_quat
 from world.kitting.human_skills import HumanSkills
 from world.kitting.lab import Lab
 from world.kitting.motions import MotionPlanner
+from world.motion import RATE_HZ
 from world.kitting.robot_skills import RobotSkills
 from world.kitting.scene import Block, KittingScene
 from world.skills import Running, RunsUntil, SkillError, SkillHandle
@@ -47,7 +48,7 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, ViewedWorld, RunsUnti
     """The lab in physics with its skills. ``robot`` / ``human``: the members whose bodies are the Fetch and the
     avatar (the names on the events)."""
 
-    def __init__(self, lab: Lab, seed: int = 0, rate_hz: float = 250.0, robot: str = "robot", human: str = "human"):
+    def __init__(self, lab: Lab, seed: int = 0, rate_hz: float = RATE_HZ, robot: str = "robot", human: str = "human"):
         if robot == human:
             raise ValueError(f"the robot and the human need two names, got {robot!r} twice")
         self.lab = lab
@@ -146,7 +147,7 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, ViewedWorld, RunsUnti
         t = self.t
         held = self._held
         self._events.extend(self.zones.step(
-            t, self._robot_link_poses,
+            t, self.robot.lazy_link_poses,
             (lambda: (held.entity.pose.p, held.entity.pose.q)) if held is not None else None,
             self.avatar.xy))
         if t >= self._next_delivery_check:

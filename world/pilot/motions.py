@@ -11,7 +11,7 @@ import numpy as np
 
 from world.dispatch.motions import LiftReachPlanner, phases_duration
 from world.geometry import Pose2
-from world.motion import Segment
+from world.motion import RATE_HZ, Segment
 from world.pilot.lab import PilotLab
 from world.robots.youbot import LIFT, REACH, YouBot
 
@@ -23,7 +23,7 @@ class YouBotPlanner(LiftReachPlanner):
     MOVING = (LIFT, REACH)
     CARRY_MARGIN = 0.02
 
-    def __init__(self, lab: PilotLab, spec=YouBot, rate: float = 250.0, sample: bool = True):
+    def __init__(self, lab: PilotLab, spec=YouBot, rate: float = RATE_HZ, sample: bool = True):
         super().__init__(lab, spec, rate, sample)
 
     def drive(self, q, goal: Pose2, name: str) -> list[Segment]:

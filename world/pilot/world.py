@@ -2,7 +2,7 @@
 (Kooka the fetcher, Burra the builder of kit 2) and the human builder's avatar.
 
 ``PilotWorld(lab, seed)`` builds the scene (``world.dispatch.scene``: CPU PhysX, collision shapes only) and runs
-skills over simulated time (``world.dispatch.world.DispatchWorld``: fixed substeps, 250 Hz, every running skill a
+skills over simulated time (``world.dispatch.world.DispatchWorld``: fixed substeps, 50 Hz, every running skill a
 generator; ``cancel`` and the emergency stop as there). Skills, one at a time per member:
 
 - ``fetch(member, bin)``: claim the shelf (004 eqs. 6-7: one member at the shelf's front at a time; a member that
@@ -35,10 +35,11 @@ from world.avatars import Walk
 from world.dispatch.restore import Recorded
 from world.dispatch.scene import Part, rests_at
 from world.dispatch.world import Bot, DispatchWorld
+from world.motion import RATE_HZ
 from world.geometry import Pose2, pose7, yaw_quat
 from world.grasping import let_go
 from world.pilot.lab import PilotLab, parse_subtask
-from world.pilot.monitor import PilotMonitor
+from world.pilot.monitor import MONITOR_HZ, PilotMonitor
 from world.pilot.motions import YouBotPlanner, phases_duration
 from world.robots.youbot import YouBot
 from world.skills import SkillError, SkillHandle
@@ -51,7 +52,7 @@ class PilotWorld(DispatchWorld):
 
     VIEW_LAB = "pilot"
 
-    def __init__(self, lab: PilotLab, seed: int = 0, rate_hz: float = 250.0,
+    def __init__(self, lab: PilotLab, seed: int = 0, rate_hz: float = RATE_HZ,
                  robots: tuple[str, str] | None = None, human: str | None = None):
         super().__init__(lab, seed, rate_hz)
         self.robot_names = tuple(robots or lab.robot.names)
@@ -62,7 +63,8 @@ class PilotWorld(DispatchWorld):
         self._shelf_picked = False
         self.plan = YouBotPlanner(lab, rate=self.rate)
         self._build_scene()
-        self.monitor = PilotMonitor(lab, self.robot_names, (self.human_name,), YouBot)
+        self.monitor = PilotMonitor(lab, self.robot_names, (self.human_name,), YouBot,
+                                    every=max(1, round(self.rate / MONITOR_HZ)))
 
     # ---- the scene ---------------------------------------------------------------------------------------------
     def _build_scene(self) -> None:

@@ -312,6 +312,7 @@ class FetchRobot:
         by_name = {j.name: j for j in self.articulation.get_active_joints()}
         self.joints = [by_name[n] for n in self.spec.joint_names]
         self.links = {l.name: l for l in self.articulation.get_links()}
+        self._shaped = [(name, link) for name, link, _ in self.shaped_links()]
         for spec_link in self.spec.links:
             self.links[spec_link.name].disable_gravity = True
         for jspec, joint in zip(self.spec.active_joints(), self.joints):
@@ -360,6 +361,32 @@ class FetchRobot:
     def shaped_links(self):
         """(link name, link component, shapes) for every link that has collision shapes."""
         return [(l.name, self.links[l.name], l.shapes) for l in self.spec.links if l.shapes]
+
+    def lazy_link_poses(self) -> "LazyLinkPoses":
+        """``link_poses`` read link by link, on first use (a monitor that needs two links reads two)."""
+        return LazyLinkPoses(self.links)
+
+    def link_poses(self) -> dict:
+        """Link name -> (p, q wxyz) as lists of Python floats, for every link with shapes (the zone monitors'
+        input: one pose read a link, and float arithmetic, not NumPy scalars', in their loops)."""
+        out = {}
+        for name, link in self._shaped:
+            pose = link.entity_pose
+            out[name] = (pose.p.tolist(), pose.q.tolist())
+        return out
+
+
+class LazyLinkPoses(dict):
+    """Link name -> (p, q) as lists of floats, each read from physics the first time it is asked for."""
+
+    def __init__(self, links: dict):
+        super().__init__()
+        self._links = links
+
+    def __missing__(self, name):
+        pose = self._links[name].entity_pose
+        self[name] = value = (pose.p.tolist(), pose.q.tolist())
+        return value
 
 
 def _checked(q, n: int) -> np.ndarray:
