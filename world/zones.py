@@ -68,13 +68,15 @@ class ZoneMonitor:
                 self._radii.append(radius(s))
         self._block = fcl.CollisionObject(fcl.Box(lab.block_size, lab.block_size, lab.block_size), fcl.Transform())
         self._block_radius = math.sqrt(3) * lab.block_size / 2
-        self._last_lb = [-math.inf] * len(self._shapes)  # each part's bound at its last reading, and when
-        self._last_t = [0.0] * len(self._shapes)
         self._human_box = (tuple(map(float, z.human_area_min)), tuple(map(float, z.human_area_max)))
         r, h = lab.human.radius, lab.human.height
         self._avatar_half = h / 2
         self._avatar = fcl.CollisionObject(fcl.Capsule(r, max(h - 2 * r, 0.0)), fcl.Transform())
         self.robot_speed_bound = spec.max_point_speed()
+        self._levers = spec.displacement_levers(self._block_radius)
+        self._q_checked = None  # the robot's joint values at its last exact query (given ``robot_q``)
+        self._clear_checked = 0.0  # and its clearance then
+        self._held_checked = False
         self.avatar_speed_bound = lab.human.speed * 1.5  # walking, plus margin for the turn at a waypoint
         self._robot_due = 0.0  # sim time of the next exact query
         self._avatar_due = 0.0
@@ -105,63 +107,66 @@ class ZoneMonitor:
             out.append(("held_block", self._block))
         return out
 
-    def robot_clearance(self, link_poses, held_pose=None, t: float | None = None) -> tuple[Clearance, list[Clearance]]:
+    def robot_clearance(self, link_poses, held_pose=None) -> tuple[Clearance, list[Clearance]]:
         """The robot's smallest signed distance to the human's area, and every part inside it: FCL's answer for
-        every part, though FCL is asked only about parts whose bounding sphere (``world.bounds``) comes nearer than
-        the nearest part so far or into the area (usually one or two of the 14). Given the time ``t``, a part's
-        pose is not even read while its bound at its last reading, less the robot's speed bound times the time
-        since, rules it out (``link_poses`` may then be lazy: ``FetchRobot.lazy_link_poses``)."""
+        every part, though FCL is asked only about the parts whose bounding sphere (``world.bounds``) comes nearer
+        than the nearest part so far or into the area (usually one or two of the 14)."""
         lo, hi = self._human_box
         n = len(self._shapes)
-        if t is None:
-            pred = [-math.inf] * n
-        else:
-            v = self.robot_speed_bound
-            pred = [lb - v * (t - t0) for lb, t0 in zip(self._last_lb, self._last_t)]
-        best, best_i, seen = math.inf, None, []
-
-        def consider(i, lb, obj, pose):
-            nonlocal best, best_i
-            if lb - SLACK >= max(best, 0.0):
-                return
-            if pose is not None:
-                obj.setTransform(pose())
-            d = self._signed(obj, self.human_area)
-            seen.append((d, i))
-            if d < best or (d == best and i < best_i):
-                best, best_i = d, i
-
-        if held_pose is not None:
-            p, q = held_pose
-            consider(n, box_gap(p, lo, hi) - self._block_radius, self._block,
-                     lambda: fcl.Transform(tuple(q), tuple(p)))
-        for i in sorted(range(n), key=pred.__getitem__):
-            if pred[i] - SLACK >= max(best, 0.0):
-                break  # this part, and every part after it, can be neither the nearest nor inside
-            name, obj, lp, lq = self._shapes[i]
+        cands, poses = [], []
+        for i, (name, obj, lp, lq) in enumerate(self._shapes):
             p, q = link_poses[name]
             wp = qrot(q, lp)
             c = (p[0] + wp[0], p[1] + wp[1], p[2] + wp[2])
-            lb = box_gap(c, lo, hi) - self._radii[i]
-            if t is not None:
-                self._last_lb[i], self._last_t[i] = lb, t
-            consider(i, lb, obj, lambda: fcl.Transform(qmul(q, lq), c))
+            cands.append((box_gap(c, lo, hi) - self._radii[i], i))
+            poses.append((obj, q, lq, c))
+        if held_pose is not None:
+            cands.append((box_gap(held_pose[0], lo, hi) - self._block_radius, n))
+
+        def exact(i):
+            if i == n:
+                p, q = held_pose
+                self._block.setTransform(fcl.Transform(tuple(q), tuple(p)))
+                return self._signed(self._block, self.human_area)
+            obj, q, lq, c = poses[i]
+            obj.setTransform(fcl.Transform(qmul(q, lq), c))
+            return self._signed(obj, self.human_area)
+
+        d, i, seen = least(cands, exact, stop=0.0)  # every part that may be inside is asked
         name = lambda i: "held_block" if i == n else self._shapes[i][0]  # noqa: E731
-        out = Clearance(best, name(best_i)) if best_i is not None else Clearance(math.inf, "")
-        inside = [Clearance(d, name(i)) for d, i in sorted(seen, key=lambda s: s[1]) if d < 0]  # in part order
-        return out, inside
+        best = Clearance(d, name(i)) if i is not None else Clearance(math.inf, "")
+        inside = [Clearance(v, name(k)) for v, k in sorted(seen, key=lambda s: s[1]) if v < 0]  # in part order
+        return best, inside
 
     def avatar_clearance(self, xy) -> Clearance:
         self._avatar.setTransform(fcl.Transform((float(xy[0]), float(xy[1]), self._avatar_half)))
         return Clearance(self._signed(self._avatar, self.robot_area), "avatar")
 
     # ---- every physics step -------------------------------------------------------------------------------
-    def step(self, t: float, robot_poses, held_pose, avatar_xy) -> list[ZoneViolation]:
+    def _robot_due_now(self, t: float, robot_q, held: bool) -> bool:
+        """Could the robot have used up its clearance since its last exact query? Given its joint values, by how
+        far they moved (no point moves farther than |d base xy| + sum |dq_j| * lever_j, whatever the drives did);
+        without them, by the speed bound times the time."""
+        if robot_q is None:
+            return t >= self._robot_due
+        if self._q_checked is None or held != self._held_checked:  # first query, a block taken or let go
+            return True
+        dq = np.abs(np.asarray(robot_q, float) - self._q_checked)
+        moved = math.hypot(dq[0], dq[1]) + float(dq @ self._levers)
+        return moved * (1 + 1e-6) + 1e-5 >= self._clear_checked  # 10 um: PhysX's float32 poses against q
+
+    def step(self, t: float, robot_poses, held_pose, avatar_xy, robot_q=None) -> list[ZoneViolation]:
         """Check both members at sim time ``t``. ``robot_poses`` is a callable returning the link poses (it is
-        only called when an exact query is due); ``held_pose`` likewise (or None)."""
+        only called when an exact query is due); ``held_pose`` likewise (or None). ``robot_q``: the robot's joint
+        values now, which make the robot's query due by how far it really moved (it is due on every step a part
+        is inside, so a violation is reported on the step it begins, as by a query every step)."""
         out: list[ZoneViolation] = []
-        if t >= self._robot_due:
-            best, inside = self.robot_clearance(robot_poses(), held_pose() if held_pose else None, t)
+        if self._robot_due_now(t, robot_q, held_pose is not None):
+            best, inside = self.robot_clearance(robot_poses(), held_pose() if held_pose else None)
+            if robot_q is not None:
+                self._q_checked = np.array(robot_q, float)
+                self._clear_checked = max(best.distance, 0.0)
+                self._held_checked = held_pose is not None
             self.robot_checks += 1
             self.min_robot_clearance = min(self.min_robot_clearance, best.distance)
             names = {c.part for c in inside}
@@ -195,7 +200,7 @@ class ZoneMonitor:
     def invalidate(self) -> None:
         """Force exact queries at the next step (after a teleport)."""
         self._robot_due = self._avatar_due = 0.0
-        self._last_lb = [-math.inf] * len(self._shapes)
+        self._q_checked = None
 
 
 class SeparationLog:

@@ -147,9 +147,9 @@ class KittingWorld(KittingScene, RobotSkills, HumanSkills, ViewedWorld, RunsUnti
         t = self.t
         held = self._held
         self._events.extend(self.zones.step(
-            t, self.robot.lazy_link_poses,
+            t, self._robot_link_poses,
             (lambda: (held.entity.pose.p, held.entity.pose.q)) if held is not None else None,
-            self.avatar.xy))
+            self.avatar.xy, self.robot.articulation.get_qpos()))
         if t >= self._next_delivery_check:
             self._next_delivery_check = t + 0.1
             self._check_deliveries()

@@ -237,6 +237,24 @@ class Fetch:
         return 1.25 * v
 
     @classmethod
+    def displacement_levers(cls, extra: float = 0.0) -> np.ndarray:
+        """Per joint (in ``joint_names`` order): how far any point of the robot (and of what it holds, reaching
+        ``extra`` beyond the gripper) moves at most per unit of that joint's motion; base x and y count together
+        (``ZoneMonitor``: a point moves at most |d base xy| + sum |dq_j| * lever_j between two configurations)."""
+        of_joint = {l.joint.name: l for l in cls.links if l.joint is not None}
+        out = []
+        for j in cls.active_joints():
+            if j.name in ("base_x", "base_y"):
+                out.append(0.0)  # the base's xy displacement is taken whole
+            elif j.name == "base_yaw":
+                out.append(cls.horizontal_reach() + extra)
+            elif j.type == "prismatic":
+                out.append(1.0)
+            else:
+                out.append(cls.subtree_bound(of_joint[j.name].name) + extra)
+        return np.array(out)
+
+    @classmethod
     def build(cls, scene, pose=None, name: str = "fetch") -> "FetchRobot":
         import sapien
 
@@ -362,10 +380,6 @@ class FetchRobot:
         """(link name, link component, shapes) for every link that has collision shapes."""
         return [(l.name, self.links[l.name], l.shapes) for l in self.spec.links if l.shapes]
 
-    def lazy_link_poses(self) -> "LazyLinkPoses":
-        """``link_poses`` read link by link, on first use (a monitor that needs two links reads two)."""
-        return LazyLinkPoses(self.links)
-
     def link_poses(self) -> dict:
         """Link name -> (p, q wxyz) as lists of Python floats, for every link with shapes (the zone monitors'
         input: one pose read a link, and float arithmetic, not NumPy scalars', in their loops)."""
@@ -374,19 +388,6 @@ class FetchRobot:
             pose = link.entity_pose
             out[name] = (pose.p.tolist(), pose.q.tolist())
         return out
-
-
-class LazyLinkPoses(dict):
-    """Link name -> (p, q) as lists of floats, each read from physics the first time it is asked for."""
-
-    def __init__(self, links: dict):
-        super().__init__()
-        self._links = links
-
-    def __missing__(self, name):
-        pose = self._links[name].entity_pose
-        self[name] = value = (pose.p.tolist(), pose.q.tolist())
-        return value
 
 
 def _checked(q, n: int) -> np.ndarray:
