@@ -28,7 +28,8 @@ $(CHROMIUM):
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium >/dev/null
 
 # Test files side by side (pytest-xdist): most tests wait on sessions of other processes, so more workers than
-# cores help (2 cores: 25 min in one process, 18 min in four); a file stays on one worker, its module fixtures once
+# cores help (2 cores: 25 min in one process; 14.5 min in three on a fresh clone); a file stays on one worker, its
+# module fixtures once
 TEST_WORKERS ?= 3
 
 test: $(STAMP) $(CHROMIUM)  ## run the test suite (slow studies excluded)
