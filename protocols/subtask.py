@@ -215,10 +215,16 @@ def finish(board: TaskBoard, member: str) -> TaskBoard:
         raise ValueError(f"the {member} has no action in progress to finish")
     state = board.state(activity.subtask)
     correct = activity.color == board.pattern[activity.subtask - 1]
-    row = next(
-        t for t in TRANSITIONS
-        if t.code == activity.code and t.source is state and (t.when == "any" or (t.when == "correct") == correct)
-    )
+    code = activity.code
+    if state is S.INITIAL and code in (ActionCode.H4, ActionCode.R4):
+        # the assignment was taken back while the block was on its way (its member went down and its work went
+        # back to the board): a block placed on a free spot is a placement for oneself
+        code = ActionCode.H1 if code is ActionCode.H4 else ActionCode.R1
+    row = next((t for t in TRANSITIONS if t.code == code and t.source is state
+                and (t.when == "any" or (t.when == "correct") == correct)), None)
+    if row is None:  # the subtask moved on while the action ran in a way Fig. 6 has no move for
+        raise ValueError(f"the {member}'s {activity.code.value} on {board.label(activity.subtask)} cannot finish: "
+                         f"the spot is {state.value} now")
     rest = tuple(a for a in board.busy if a is not activity)
     board = msgspec.structs.replace(board, busy=rest)
     return _with_state(board, activity.subtask, row.target, activity)

@@ -124,3 +124,34 @@ def test_board_done():
     for s in range(1, 21):
         board = apply(board, action("R1", s))
     assert board.done and board.count(S.PLACED_CORRECT) == 20
+
+
+def _running(board: TaskBoard, code: ActionCode, color: str, state: S) -> TaskBoard:
+    """``board`` with the robot's ``code`` on spot 1 under way while the spot itself is at ``state``."""
+    from protocols.subtask import Activity
+    states = (state,) + board.states[1:]
+    return msgspec.structs.replace(board, states=states, busy=(Activity("robot", code, 1, color, 0.0),))
+
+
+def test_a_placement_whose_assignment_was_taken_back_meanwhile_is_a_placement_for_oneself():
+    """The robot went down carrying a block to a spot the human had assigned it (R4); its work went back to the
+    board, so the spot is initial again; then its body set the block down: the spot is placed (as R1), by color."""
+    board = TaskBoard.new(PATTERN)
+    right = finish(_running(board, ActionCode.R4, PATTERN[0], S.INITIAL), "robot")
+    assert right.state(1) is S.PLACED_CORRECT and right.spot_colors[0] == PATTERN[0] and not right.busy
+    other = next(c for c in ("red", "green", "blue", "yellow", "pink", "orange") if c != PATTERN[0])
+    assert finish(_running(board, ActionCode.R4, other, S.INITIAL), "robot").state(1) is S.MISPLACED
+
+
+def test_an_action_fig6_has_no_move_for_any_more_is_refused_with_a_reason_and_the_loop_goes_on():
+    """A return (R3) of a block the human has meanwhile taken away: no Fig. 6 move from initial; finish says so
+    (it raised StopIteration, which crashed the kitting planner in a fault study session), and the planner's loop
+    drops the action and answers with the reason."""
+    from planner.kitting.loop import KittingLoop
+    board = _running(TaskBoard.new(PATTERN), ActionCode.R3, None, S.INITIAL)
+    with pytest.raises(ValueError, match="cannot finish: the spot is"):
+        finish(board, "robot")
+    loop = KittingLoop(PATTERN)
+    loop.board = board
+    problem = loop.finished("robot", 1, True)
+    assert problem and "cannot finish" in problem and loop.board.activity_of("robot") is None

@@ -84,7 +84,11 @@ class KittingLoop:
         if not ok:
             self.board = st.abort(self.board, role)
         else:
-            self.board = st.finish(self.board, role)
+            try:
+                self.board = st.finish(self.board, role)
+            except ValueError as e:  # Fig. 6 has no such move any more: nothing happened on the board
+                self.board = st.abort(self.board, role)
+                return str(e)
             wrong = self.board.state(subtask) is st.SubtaskState.MISPLACED
             if activity.code in PLACING:
                 self.placements.append((role, subtask, activity.color, not wrong))

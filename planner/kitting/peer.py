@@ -129,7 +129,8 @@ class PlannerPeer(Peer):
             running = self.loop.board.activity_of("robot")
             if running is not None:  # how it ended, by the world's word (Fig. 6)
                 ok = self.spots.settle(running, isinstance(env.body, SkillDone), self.params.robot, env.time)
-                self.loop.finished("robot", running.subtask, ok)
+                if (problem := self.loop.finished("robot", running.subtask, ok)) is not None:
+                    self.log.warning("the world ended the dead robot's last skill, but: %s", problem)
                 self._publish_state()
                 if not self.loop.robot_available:
                     self._publish_human_schedule()
