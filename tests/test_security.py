@@ -7,12 +7,15 @@ import sqlite3
 import stat
 import threading
 import time
+from pathlib import Path
+from typing import Callable
 
 import pytest
 import zenoh
 
 from deploy.team.security import (SecurityError, check_keys, issue_token, make_keys, roster, router_config,
                              security_on, verify_token)
+from deploy.run.launcher import RunResult
 from deploy.team.teamfile import load_team
 from protocols import codec
 from protocols.actions import SelectTask
@@ -399,46 +402,31 @@ def test_a_stamp_far_ahead_of_the_clock_is_refused_not_held(tmp_path):
     assert peer.exit_code == 0
 
 
-@pytest.mark.parametrize("count", [20_000, pytest.param(100_000, marks=pytest.mark.slow)])
-def test_far_future_stamps_and_huge_sequence_numbers_cannot_take_a_members_place(tmp_path, write_team, count):
-    """20 000 (and, marked slow, 100 000) hostile messages into an open team while it runs: actions in the participant's name stamped far
-    in the future or numbered far beyond its own (which, taken, moved its replay window past every real action
-    to come, and the session stalled), oversized and malformed payloads, another team's and unknown senders'.
-    Each is refused whole (nothing of it changes a peer's state) and the session is the undisturbed one."""
-    endpoint = free_endpoint()
-    text = DEMO.replace('[[peers]]', f'[zenoh]\nrouter = "{endpoint}"\n\n[[peers]]', 1) + OPEN
-    out = tmp_path / "run"
+def _flood_while_it_runs(team: Path, out: Path, client: Callable[[], ZenohSettings],
+                         batch: Callable[[int], list[tuple[str, bytes]]], count: int) -> tuple[RunResult, int]:
+    """Run ``team`` while a client (``client()``'s settings, tried until the router and its keys are up) puts
+    ``batch(i)`` for i = 0, 1, ... once every peer is up, until ``count`` messages; the result and how many went."""
     stop, sent = threading.Event(), [0]
 
     def forge():
         session = None
         while session is None and not stop.is_set():
             try:
-                session = open_session(ZenohSettings(mode="client", connect=(endpoint,)))
-            except Exception:  # noqa: BLE001 - the router is not up yet
+                session = open_session(client())
+            except Exception:  # noqa: BLE001 - the router (or the keys) not there yet
                 time.sleep(0.05)
+        if session is None:
+            return
         up: set[str] = set()
         tokens = session.liveliness().declare_subscriber(K.all_alive, lambda s: up.add(str(s.key_expr)), history=True)
         while len(up) < 4 and not stop.is_set():  # the team is running: every peer hears what comes now
             time.sleep(0.01)
-        act = SelectTask(actor="human", subtask=1, color="pink")
-        big = b"\x93" + b"x" * 200_000
         i = 0
         while not stop.is_set() and sent[0] < count:
-            batch = [
-                (K.action("participant"), codec.encode(codec.make(TEAM, "participant", i, 1e6 + i, act))),  # far ahead
-                (K.action("participant"), codec.encode(codec.make(TEAM, "participant", (1 << 40) + i, 0.5, act))),
-                (K.action("fetch"), codec.encode(codec.make(TEAM, "fetch", (1 << 50) + i, 0.5, act))),
-                (K.board, codec.encode(codec.make(TEAM, "planner", (1 << 45) + i, 1e9, Tick(tick=1, time=1.0, dt=0.5,
-                                                                                            mode="lockstep")))),
-                (K.session, _env("intruder", i, SessionEnd(reason="forged end"))),
-                (K.session, _env("planner", i, SessionEnd(reason="forged end"), team="other")),
-                (K.board, big if i % 50 == 0 else b"\x93garbage" * (i % 7)),
-                (K.world_event, b"\xc1" * (i % 13 + 1)),
-            ]
-            for key, payload in batch:
+            msgs = batch(i)
+            for key, payload in msgs:
                 session.put(key, payload)
-            sent[0] += len(batch)
+            sent[0] += len(msgs)
             i += 1
             if i % 25 == 0:
                 time.sleep(0.002)
@@ -449,14 +437,44 @@ def test_far_future_stamps_and_huge_sequence_numbers_cannot_take_a_members_place
     forger = threading.Thread(target=forge)
     forger.start()
     try:
-        result = run_team(write_team(text), out)
+        result = run_team(team, out)
     finally:
         stop.set()
         forger.join(30)
+    return result, sent[0]
+
+
+@pytest.mark.parametrize("count", [20_000, pytest.param(100_000, marks=pytest.mark.slow)])
+def test_far_future_stamps_and_huge_sequence_numbers_cannot_take_a_members_place(tmp_path, write_team, count):
+    """20 000 (and, marked slow, 100 000) hostile messages into an open team while it runs: actions in the participant's name stamped far
+    in the future or numbered far beyond its own (which, taken, moved its replay window past every real action
+    to come, and the session stalled), oversized and malformed payloads, another team's and unknown senders'.
+    Each is refused whole (nothing of it changes a peer's state) and the session is the undisturbed one."""
+    endpoint = free_endpoint()
+    text = DEMO.replace('[[peers]]', f'[zenoh]\nrouter = "{endpoint}"\n\n[[peers]]', 1) + OPEN
+    out = tmp_path / "run"
+    act = SelectTask(actor="human", subtask=1, color="pink")
+    big = b"\x93" + b"x" * 200_000
+
+    def batch(i: int) -> list[tuple[str, bytes]]:
+        return [
+            (K.action("participant"), codec.encode(codec.make(TEAM, "participant", i, 1e6 + i, act))),  # far ahead
+            (K.action("participant"), codec.encode(codec.make(TEAM, "participant", (1 << 40) + i, 0.5, act))),
+            (K.action("fetch"), codec.encode(codec.make(TEAM, "fetch", (1 << 50) + i, 0.5, act))),
+            (K.board, codec.encode(codec.make(TEAM, "planner", (1 << 45) + i, 1e9, Tick(tick=1, time=1.0, dt=0.5,
+                                                                                        mode="lockstep")))),
+            (K.session, _env("intruder", i, SessionEnd(reason="forged end"))),
+            (K.session, _env("planner", i, SessionEnd(reason="forged end"), team="other")),
+            (K.board, big if i % 50 == 0 else b"\x93garbage" * (i % 7)),
+            (K.world_event, b"\xc1" * (i % 13 + 1)),
+        ]
+
+    result, sent = _flood_while_it_runs(write_team(text), out,
+                                        lambda: ZenohSettings(mode="client", connect=(endpoint,)), batch, count)
     # the flood came while the team ran (how much of it depends on how fast the team ran beside it: the
     # forger shares this process with the launcher; the peers' reasons below show it reached them)
-    print(f"flood: {sent[0]} of {count} hostile messages sent while the session ran")  # (pytest -s shows it)
-    assert sent[0] >= 1_000, sent[0]
+    print(f"flood: {sent} of {count} hostile messages sent while the session ran")  # (pytest -s shows it)
+    assert sent >= 1_000, sent
     assert result.outcome == "completed", result.reason
     assert result.reason.startswith("planner:") and "forged" not in result.reason
     honest = tmp_path / "honest"
@@ -477,55 +495,29 @@ def test_an_insiders_flood_with_its_own_credential_reaches_only_its_own_key_and_
     endpoint = free_endpoint()
     text = DEMO.replace('[[peers]]', f'[zenoh]\nrouter = "{endpoint}"\n\n[[peers]]', 1)
     out = tmp_path / "run"
-    stop, sent = threading.Event(), [0]
+    act = SelectTask(actor="human", subtask=1, color="pink")
+    tick = Tick(tick=1, time=1.0, dt=0.5, mode="lockstep")
 
-    def forge():
-        credential = out / "keys" / "credentials" / "participant.json"
-        session = None
-        while session is None and not stop.is_set():
-            try:
-                session = open_session(ZenohSettings(mode="client", connect=(endpoint,), credential=str(credential)))
-            except Exception:  # noqa: BLE001 - the keys or the router are not there yet
-                time.sleep(0.05)
-        up: set[str] = set()
-        tokens = session.liveliness().declare_subscriber(K.all_alive, lambda s: up.add(str(s.key_expr)), history=True)
-        while len(up) < 4 and not stop.is_set():
-            time.sleep(0.01)
-        act = SelectTask(actor="human", subtask=1, color="pink")
-        tick = Tick(tick=1, time=1.0, dt=0.5, mode="lockstep")
-        i = 0
-        while not stop.is_set() and sent[0] < 20_000:
-            batch = [  # its own key: through the router, refused by the peers
-                (K.action("participant"), codec.encode(codec.make(TEAM, "participant", i, 1e6 + i, act))),
-                (K.action("participant"), codec.encode(codec.make(TEAM, "participant", (1 << 40) + i, 0.5, act))),
-                (K.action("participant"), codec.encode(codec.make(TEAM, "fetch", i, 0.5, act))),
-                (K.action("participant"), b"\x93" + b"x" * 200_000 if i % 50 == 0 else b"\x93garbage" * (i % 7)),
-                # every other key: refused by the router's ACL
-                (K.session, _env("planner", i, SessionEnd(reason="forged end"))),
-                (K.clock, _env("clock", (1 << 30) + i, tick)),
-                (K.board, _env("planner", (1 << 30) + i, tick)),
-                (K.fault("fetch"), _env("experimenter", i, Fault(member="fetch", fault="fail_task"))),
-                (K.action("fetch"), _env("fetch", (1 << 30) + i, act)),
-            ]
-            for key, payload in batch:
-                session.put(key, payload)
-            sent[0] += len(batch)
-            i += 1
-            if i % 25 == 0:
-                time.sleep(0.002)
-        stop.wait()
-        tokens.undeclare()
-        session.close()
+    def batch(i: int) -> list[tuple[str, bytes]]:
+        return [  # its own key: through the router, refused by the peers
+            (K.action("participant"), codec.encode(codec.make(TEAM, "participant", i, 1e6 + i, act))),
+            (K.action("participant"), codec.encode(codec.make(TEAM, "participant", (1 << 40) + i, 0.5, act))),
+            (K.action("participant"), codec.encode(codec.make(TEAM, "fetch", i, 0.5, act))),
+            (K.action("participant"), b"\x93" + b"x" * 200_000 if i % 50 == 0 else b"\x93garbage" * (i % 7)),
+            # every other key: refused by the router's ACL
+            (K.session, _env("planner", i, SessionEnd(reason="forged end"))),
+            (K.clock, _env("clock", (1 << 30) + i, tick)),
+            (K.board, _env("planner", (1 << 30) + i, tick)),
+            (K.fault("fetch"), _env("experimenter", i, Fault(member="fetch", fault="fail_task"))),
+            (K.action("fetch"), _env("fetch", (1 << 30) + i, act)),
+        ]
 
-    forger = threading.Thread(target=forge)
-    forger.start()
-    try:
-        result = run_team(write_team(text), out)
-    finally:
-        stop.set()
-        forger.join(30)
-    print(f"insider flood: {sent[0]} of 20000 messages sent while the session ran")  # (pytest -s shows it)
-    assert sent[0] >= 1_000, sent[0]
+    credential = out / "keys" / "credentials" / "participant.json"  # written by the launcher as it starts
+    result, sent = _flood_while_it_runs(
+        write_team(text), out, lambda: ZenohSettings(mode="client", connect=(endpoint,), credential=str(credential)),
+        batch, 20_000)
+    print(f"insider flood: {sent} of 20000 messages sent while the session ran")  # (pytest -s shows it)
+    assert sent >= 1_000, sent
     assert result.outcome == "completed", result.reason
     assert result.reason.startswith("planner:") and "forged" not in result.reason
     # nothing on another key got past the router: the recorder heard the insider on its own key only
